@@ -1,0 +1,3 @@
+from chromocap.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,114 @@
+"""The `chromocap` command: sub-commands over the same core functions the GUI uses."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from chromocap import __version__
+from chromocap.core.csm import DERIVATIONS
+from chromocap.errors import ChromocapError, OutputError
+
+log = logging.getLogger(__name__)
+
+
+def _cmd_process(args: argparse.Namespace) -> int:
+    from chromocap.progress import ProgressBar
+    from chromocap.session.files import check_writable
+    from chromocap.session.processing import open_session, process_session, write_outputs
+    from chromocap.session.session import load_session
+
+    session = load_session(args.session)
+    out_dir = Path(args.out) if args.out else session.folder / "out"
+    opened = open_session(session)
+    check_writable(out_dir)
+    bar = ProgressBar(f"processing {session.name}")
+    result = process_session(opened, progress=bar)
+    bar.finish()
+    written = write_outputs(result, session, out_dir, args.csm_derivation)
+    joints = result.track.joints
+    seen = int((~(joints[..., 0] != joints[..., 0])).sum())
+    print(f"{opened.session_frames} frames, {seen} of {joints.shape[0] * joints.shape[1]} joint-frames "
+          f"triangulated; wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from chromocap.session.files import write_text_atomic
+    from chromocap.session.outputs import csm_text, read_joints_csv
+
+    output = Path(args.output)
+    suffix = output.suffix.lower()
+    if suffix != ".csm":
+        raise OutputError(f"unknown export format {suffix or '(no extension)'!r}; use .csm", output)
+    track = read_joints_csv(args.joints_csv, args.fps)
+    write_text_atomic(output, csm_text(track, args.csm_derivation, output.name))
+    print(f"wrote {output} ({len(track.frames)} frames, {args.csm_derivation} derivation)")
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from chromocap.core.csm import read_csm
+    from chromocap.progress import ProgressBar
+    from chromocap.session.demo import DemoSpec, write_demo_session
+
+    motion = read_csm(args.motion) if args.motion else None
+    bar = ProgressBar("rendering demo")
+    session = write_demo_session(args.dir, DemoSpec(frames=args.frames, motion=motion, seed=args.seed), bar)
+    bar.finish()
+    print(f"wrote demo session {session.path} ({args.frames} frames, {len(session.cameras)} cameras)")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="chromocap", description="Low-cost optical motion capture from coloured balls and ordinary cameras.",
+    )
+    parser.add_argument("--version", action="version", version=f"chromocap {__version__}")
+    parser.add_argument("--verbose", action="store_true", help="log details to the terminal")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("process", help="detect, label and triangulate a session (headless)")
+    p.add_argument("session", help="session folder (or its session.toml)")
+    p.add_argument("--out", help="output folder (default SESSION/out)")
+    p.add_argument("--csm-derivation", choices=DERIVATIONS, default="body",
+                   help="CSM marker offsets along the actor's own axes (body) "
+                   "or along the world axes as in the thesis (paper)")
+    p.set_defaults(run=_cmd_process)
+
+    p = sub.add_parser("export", help="write a joints.csv as CSM")
+    p.add_argument("joints_csv")
+    p.add_argument("output", help="output file; the format follows the extension (.csm)")
+    p.add_argument("--fps", type=float, help="frame rate (default: from the time column)")
+    p.add_argument("--csm-derivation", choices=DERIVATIONS, default="body")
+    p.set_defaults(run=_cmd_export)
+
+    p = sub.add_parser("demo", help="write a synthetic demo session with ground truth")
+    p.add_argument("dir", help="folder to write the session into")
+    p.add_argument("--frames", type=int, default=120, help="session frames (default 120)")
+    p.add_argument("--motion", help="CSM take to film (default: the bundled jog)")
+    p.add_argument("--seed", type=int, default=1, help="noise seed")
+    p.set_defaults(run=_cmd_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        return args.run(args)
+    except ChromocapError as exc:
+        print(f"chromocap: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("chromocap: interrupted; existing files were left as they were", file=sys.stderr)
+        return 130

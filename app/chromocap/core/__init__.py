@@ -1,0 +1,1 @@
+"""Pure numpy/OpenCV core: no Qt, no files beyond the formats module."""

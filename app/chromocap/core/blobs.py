@@ -1,0 +1,261 @@
+"""Blobs: 8-connected pixels of one colour class (SPEC 1.2), with ball centres.
+
+Connected components are found on the sparse list of coloured pixels rather
+than on a full-frame image, so the cost follows the number of coloured pixels,
+not the frame size.
+
+A ball lit from one side has a bright half that passes the colour gates and a
+shadowed half that may not; the plain centroid of its classified pixels is
+then pulled towards the light. `find_blobs` therefore also fits a circle to the
+blob's outline and iteratively drops the outline points that lie well inside
+the circle (the shading terminator, or the edge of an occluder): what remains
+is the ball's silhouette, whose centre is unbiased by shading.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from chromocap.core.colour import ColourPixels
+
+_FIT_ITERATIONS = 4
+_TERMINATOR_TOLERANCE_PX = 0.6
+_MIN_FIT_AREA_PX = 12
+_PROFILE_INNER = -2  # brightness profile across an edge, in pixels from the
+_PROFILE_OUTER = 3  # boundary pixel: from 2 inside to 3 outside
+_LUMA_BGR = np.array([0.114, 0.587, 0.299])
+
+
+@dataclass(frozen=True)
+class Blobs:
+    """The blobs of one frame, largest first within no particular colour order.
+
+    centres : (N, 2) float64 ball centre estimates, x y in raw image pixels.
+    centroids : (N, 2) float64 plain centroids of the blob pixels.
+    areas : (N,) int64 pixel counts.
+    colours : (N,) uint8 colour class ids 1..6.
+    bboxes : (N, 4) int32 x0 y0 x1 y1, inclusive pixel bounds.
+    radii : (N,) float64 fitted ball radius in pixels (from the area where no fit).
+    """
+
+    centres: np.ndarray
+    centroids: np.ndarray
+    areas: np.ndarray
+    colours: np.ndarray
+    bboxes: np.ndarray
+    radii: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.areas)
+
+    @classmethod
+    def empty(cls) -> Blobs:
+        """No blobs."""
+        return cls(
+            np.empty((0, 2)), np.empty((0, 2)), np.empty(0, np.int64),
+            np.empty(0, np.uint8), np.empty((0, 4), np.int32), np.empty(0),
+        )
+
+    def select(self, index: np.ndarray) -> Blobs:
+        """The blobs at `index` (an integer or boolean array)."""
+        return Blobs(
+            self.centres[index], self.centroids[index], self.areas[index],
+            self.colours[index], self.bboxes[index], self.radii[index],
+        )
+
+
+def _neighbour_index(keys: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """Position of each `wanted` key in the sorted `keys`, or -1 where absent."""
+    pos = np.searchsorted(keys, wanted)
+    np.minimum(pos, len(keys) - 1, out=pos)
+    return np.where(keys[pos] == wanted, pos, -1)
+
+
+def _component_labels(pixels: ColourPixels) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Label 8-connected same-class components of sparse pixels.
+
+    Returns the pixel order used (sorted by class, then raster), the component
+    id of each pixel in that order (0..M-1), and for the four 4-neighbours
+    (+x, -x, +y, -y) of each pixel whether it is in the same component, as a
+    (4, K) boolean array, and M.
+    """
+    height, width = pixels.shape
+    # Pixels arrive in raster order; a stable sort by class keeps that within a class.
+    order = np.argsort(pixels.classes, kind="stable")
+    xs = pixels.xs[order]
+    keys = (pixels.classes[order].astype(np.int64) * height + pixels.ys[order]) * width + xs
+    count = len(keys)
+    same_4 = np.zeros((4, count), bool)
+    heads, tails = [], []
+    # Forward neighbours: right, down-left, down, down-right (each edge once).
+    for dx, dy in ((1, 0), (-1, 1), (0, 1), (1, 1)):
+        idx = _neighbour_index(keys, keys + (dy * width + dx))
+        hit = idx >= 0
+        if dx == 1:
+            hit &= xs < width - 1
+        elif dx == -1:
+            hit &= xs > 0
+        head = np.nonzero(hit)[0]
+        tail = idx[head]
+        heads.append(head)
+        tails.append(tail)
+        if dy == 0:
+            same_4[0, head] = True
+            same_4[1, tail] = True
+        elif dx == 0:
+            same_4[2, head] = True
+            same_4[3, tail] = True
+    a = np.concatenate(heads)
+    b = np.concatenate(tails)
+    parent = np.arange(count)
+    # Hook-and-compress union-find, vectorised over all edges at once.
+    while True:
+        pa, pb = parent[a], parent[b]
+        differ = pa != pb
+        if not differ.any():
+            break
+        np.minimum.at(parent, np.maximum(pa[differ], pb[differ]), np.minimum(pa[differ], pb[differ]))
+        while True:
+            grand = parent[parent]
+            if np.array_equal(grand, parent):
+                break
+            parent = grand
+    roots = parent == np.arange(count)
+    compact = np.cumsum(roots) - 1
+    return order, compact[parent], same_4, int(roots.sum())
+
+
+def _fit_circles(
+    products: np.ndarray, starts: np.ndarray, u: np.ndarray, v: np.ndarray, edge_blob: np.ndarray,
+    weight: np.ndarray, area_radius: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fit one circle per blob to its outline points, dropping interior points.
+
+    Outline points come sorted by blob; `starts` are the first index of each
+    blob, `products` the (P, 9) per-point terms of the least-squares circle
+    fit (1, u, v, uu, vv, uv, uz, vz, z with z = uu + vv), u v relative to the
+    blob's centroid. Returns centres relative to the centroid (N, 2), radii
+    (N,), and a boolean (N,) of blobs whose fit is trustworthy.
+    """
+    use = np.ones(len(u), bool)
+    for _ in range(_FIT_ITERATIONS):
+        w = use * weight
+        sums = np.add.reduceat(products * w[:, None], starts, axis=0)
+        count_used = np.add.reduceat(use.astype(np.int64), starts)
+        n, su, sv, suu, svv, suv, suz, svz, sz = sums.T
+        # Solve [[suu suv su] [suv svv sv] [su sv n]] @ (d e f) = -(suz svz sz) by Cramer's rule.
+        r0, r1, r2 = -suz, -svz, -sz
+        c00 = svv * n - sv * sv
+        c01 = sv * su - suv * n
+        c02 = suv * sv - svv * su
+        det = suu * c00 + suv * c01 + su * c02
+        ok = (count_used >= 8) & (np.abs(det) > 1e-9 * np.maximum(n, 1.0) ** 3)
+        safe = np.where(ok, det, 1.0)
+        d = (r0 * c00 + r1 * (su * sv - suv * n) + r2 * (suv * sv - su * svv)) / safe
+        e = (r0 * c01 + r1 * (suu * n - su * su) + r2 * (su * suv - suu * sv)) / safe
+        f = (r0 * c02 + r1 * (suv * su - suu * sv) + r2 * (suu * svv - suv * suv)) / safe
+        cu, cv = -d / 2.0, -e / 2.0
+        r_squared = cu * cu + cv * cv - f
+        ok &= r_squared > 0
+        radius = np.where(ok, np.sqrt(np.abs(r_squared)), area_radius)
+        dist = np.hypot(u - cu[edge_blob], v - cv[edge_blob]) - radius[edge_blob]
+        use = dist > -_TERMINATOR_TOLERANCE_PX
+    # A circle far off the blob's own size belongs to a merged or odd blob.
+    ok &= (radius > 0.5 * area_radius) & (radius < 2.5 * area_radius)
+    return np.stack([cu, cv], -1), radius, ok
+
+
+def find_blobs(pixels: ColourPixels, min_area: float, frame: np.ndarray) -> Blobs:
+    """Blobs of at least `min_area` pixels among the coloured pixels of a frame.
+
+    Parameters
+    ----------
+    pixels : the frame's coloured pixels (see `colour.coloured_pixels`).
+    min_area : noise threshold in pixels for this image size.
+    frame : (H, W, 3) uint8 BGR image the pixels come from; its brightness
+        tells a silhouette edge (sharp) from a shading terminator (soft).
+
+    Returns
+    -------
+    Blobs, with `centres` from the silhouette fit where it is trustworthy and
+    the centroid elsewhere (blobs under 12 pixels, merged blobs).
+    """
+    if len(pixels.xs) == 0:
+        return Blobs.empty()
+    order, labels, same_4, count = _component_labels(pixels)
+    areas = np.bincount(labels, minlength=count)
+    keep = areas >= min_area
+    if not keep.any():
+        return Blobs.empty()
+    new_id = np.cumsum(keep) - 1
+    n_blobs = int(new_id[-1] + 1)
+    on = keep[labels]
+    # Sort the kept pixels by blob so that per-blob reductions are contiguous.
+    by_blob = np.argsort(new_id[labels[on]], kind="stable")
+    pick = np.nonzero(on)[0][by_blob]
+    blob = new_id[labels[pick]]
+    src = order[pick]
+    px, py = pixels.xs[src], pixels.ys[src]
+    same = same_4[:, pick]
+    starts = np.searchsorted(blob, np.arange(n_blobs))
+    areas = areas[keep]
+    xs = px.astype(np.float64)
+    ys = py.astype(np.float64)
+    centroids = np.stack([np.add.reduceat(xs, starts), np.add.reduceat(ys, starts)], -1) / areas[:, None]
+    colours = pixels.classes[src[starts]]
+    bboxes = np.stack([
+        np.minimum.reduceat(px, starts), np.minimum.reduceat(py, starts),
+        np.maximum.reduceat(px, starts), np.maximum.reduceat(py, starts),
+    ], -1).astype(np.int32)
+
+    # Outline points: where the brightness profile across each open pixel edge
+    # falls to half-way between the ball just inside and the dark outside
+    # (sub-pixel, and independent of how bright that part of the ball is),
+    # weighted by the contrast across it (sharp at a silhouette, soft at a
+    # shading terminator).
+    height, width = pixels.shape
+    side, point = np.nonzero(~same)
+    resort = np.argsort(point, kind="stable")
+    side, point = side[resort], point[resort]
+    step_x = np.array([1, -1, 0, 0])[side]
+    step_y = np.array([0, 0, 1, -1])[side]
+    bx, by = px[point], py[point]
+
+    steps = np.arange(_PROFILE_INNER, _PROFILE_OUTER + 1)
+    xs_profile = np.clip(bx[:, None] + steps * step_x[:, None], 0, width - 1)
+    ys_profile = np.clip(by[:, None] + steps * step_y[:, None], 0, height - 1)
+    # Luma, not the max channel: video codecs keep luma sharp but blur chroma.
+    profile = frame[ys_profile, xs_profile] @ _LUMA_BGR  # (P, S)
+    inner = -_PROFILE_INNER  # column of the boundary pixel itself
+    # The ball just inside its edge: further in, shading may be brighter.
+    v_ball = profile[:, inner - 1 : inner + 1].max(axis=1)
+    v_dark = profile[:, inner + 1 :].min(axis=1)
+    half = (v_ball + v_dark) / 2
+    # First fall through `half` going outwards from the brightest inner sample.
+    start_col = np.argmax(profile[:, : inner + 1], axis=1)
+    cols = np.arange(len(steps) - 1)
+    falls = (profile[:, :-1] >= half[:, None]) & (profile[:, 1:] < half[:, None]) & (cols >= start_col[:, None])
+    has_fall = falls.any(axis=1)
+    k = np.argmax(falls, axis=1)
+    rows = np.arange(len(k))
+    hi, lo = profile[rows, k], profile[rows, k + 1]
+    drop = np.maximum(hi - lo, 1e-9)
+    shift = np.where(has_fall, steps[k] + (hi - half) / drop, 0.5)
+    contrast = np.clip((v_ball - v_dark) / np.maximum(v_ball, 1.0), 0.0, 1.0)
+    # A silhouette falls within a pixel or two; a shading terminator slowly.
+    sharpness = np.clip(2.0 * drop / np.maximum(v_ball - v_dark, 1.0), 0.0, 1.0)
+    weight = np.where(has_fall, (contrast * sharpness) ** 2, 0.0)
+    edge_blob = blob[point]
+    u = bx + shift * step_x - centroids[edge_blob, 0]
+    v = by + shift * step_y - centroids[edge_blob, 1]
+    z = u * u + v * v
+    products = np.stack([np.ones_like(u), u, v, u * u, v * v, u * v, u * z, v * z, z], -1)
+    edge_starts = np.searchsorted(edge_blob, np.arange(n_blobs))
+    area_radius = np.sqrt(areas / np.pi)
+    offsets, radii, fitted = _fit_circles(products, edge_starts, u, v, edge_blob, weight, area_radius)
+    fitted &= areas >= _MIN_FIT_AREA_PX
+    centres = np.where(fitted[:, None], centroids + offsets, centroids)
+    radii = np.where(fitted, radii, area_radius)
+    return Blobs(centres, centroids, areas, colours, bboxes, radii)

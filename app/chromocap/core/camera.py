@@ -1,0 +1,213 @@
+"""Pinhole cameras with OpenCV's distortion model, shaped like aniposelib's.
+
+A world point X (millimetres) maps to camera coordinates ``R @ X + t``; the
+camera looks along its +z axis with image x to the right and y down. Pixels
+are raw (distorted) image coordinates with the origin at the centre of the
+top-left pixel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+PAPER_DISTANCES_MM = np.array([600, 1200, 1800, 2400, 3000, 3600, 4200, 4800], float)
+PAPER_WIDTH_PX = np.array([391, 190, 120, 90, 73, 60, 53, 45], float)
+PAPER_HEIGHT_PX = np.array([363, 186, 123, 94, 75, 63, 54, 48], float)
+PAPER_OBJECT_WIDTH_MM = 270.0
+PAPER_OBJECT_HEIGHT_MM = 280.0
+
+
+def rodrigues_to_matrix(rvec: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation matrix of a Rodrigues vector (axis times angle in radians)."""
+    rvec = np.asarray(rvec, float).reshape(3)
+    angle = float(np.linalg.norm(rvec))
+    if angle < 1e-12:
+        return np.eye(3)
+    k = rvec / angle
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(angle) * kx + (1 - np.cos(angle)) * (kx @ kx)
+
+
+def matrix_to_rodrigues(matrix: np.ndarray) -> np.ndarray:
+    """Rodrigues vector (3,) of a rotation matrix."""
+    m = np.asarray(matrix, float)
+    cos_angle = np.clip((np.trace(m) - 1) / 2, -1.0, 1.0)
+    angle = np.arccos(cos_angle)
+    if angle < 1e-12:
+        return np.zeros(3)
+    if np.pi - angle < 1e-6:
+        # Near 180 degrees the antisymmetric part vanishes: use the symmetric one.
+        axis = np.sqrt(np.maximum((np.diag(m) + 1) / 2, 0))
+        signs = np.sign([m[0, 1] + m[1, 0], m[0, 2] + m[2, 0], m[1, 2] + m[2, 1]])
+        if axis[0] > 1e-6:
+            axis[1] *= signs[0] or 1
+            axis[2] *= signs[1] or 1
+        else:
+            axis[2] *= signs[2] or 1
+        return axis / np.linalg.norm(axis) * angle
+    axis = np.array([m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]]) / (2 * np.sin(angle))
+    return axis * angle
+
+
+@dataclass(frozen=True)
+class Camera:
+    """One calibrated camera (aniposelib's `calibration.toml` fields).
+
+    size : (width, height) in pixels.
+    matrix : (3, 3) intrinsics, pixels.
+    distortion : (5,) OpenCV k1 k2 p1 p2 k3.
+    rotation : (3,) Rodrigues vector, world to camera.
+    translation : (3,) millimetres, world to camera.
+    """
+
+    name: str
+    size: tuple[int, int]
+    matrix: np.ndarray
+    distortion: np.ndarray = field(default_factory=lambda: np.zeros(5))
+    rotation: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    translation: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self) -> None:
+        matrix = np.asarray(self.matrix, float).reshape(3, 3)
+        distortion = np.zeros(5)
+        given = np.asarray(self.distortion, float).ravel()
+        if given.size > 5:
+            raise ValueError("distortion takes at most 5 coefficients (k1 k2 p1 p2 k3)")
+        distortion[: given.size] = given
+        object.__setattr__(self, "matrix", matrix)
+        object.__setattr__(self, "distortion", distortion)
+        object.__setattr__(self, "rotation", np.asarray(self.rotation, float).reshape(3))
+        object.__setattr__(self, "translation", np.asarray(self.translation, float).reshape(3))
+        object.__setattr__(self, "size", (int(self.size[0]), int(self.size[1])))
+
+    @classmethod
+    def looking_at(
+        cls, name: str, position: np.ndarray, target: np.ndarray, focal_px: float,
+        size: tuple[int, int] = (640, 480), distortion: np.ndarray | None = None,
+        roll_deg: float = 0.0,
+    ) -> Camera:
+        """A camera at `position` (mm) whose optical axis passes through `target`.
+
+        The image's x axis stays horizontal (world Z up) unless `roll_deg` turns it.
+        """
+        position = np.asarray(position, float)
+        forward = np.asarray(target, float) - position
+        forward /= np.linalg.norm(forward)
+        right = np.cross(forward, [0.0, 0.0, 1.0])
+        if np.linalg.norm(right) < 1e-9:
+            raise ValueError("a camera looking straight up or down needs another constructor")
+        right /= np.linalg.norm(right)
+        down = np.cross(forward, right)
+        roll = np.deg2rad(roll_deg)
+        right, down = (np.cos(roll) * right + np.sin(roll) * down,
+                       -np.sin(roll) * right + np.cos(roll) * down)
+        rot = np.stack([right, down, forward])
+        matrix = np.array([[focal_px, 0, (size[0] - 1) / 2], [0, focal_px, (size[1] - 1) / 2], [0, 0, 1]])
+        return cls(
+            name, size, matrix, np.zeros(5) if distortion is None else distortion,
+            matrix_to_rodrigues(rot), -rot @ position,
+        )
+
+    @property
+    def rotation_matrix(self) -> np.ndarray:
+        """(3, 3) world-to-camera rotation."""
+        return rodrigues_to_matrix(self.rotation)
+
+    @property
+    def position(self) -> np.ndarray:
+        """(3,) camera centre in world millimetres."""
+        return -self.rotation_matrix.T @ self.translation
+
+    def to_camera(self, points: np.ndarray) -> np.ndarray:
+        """(N, 3) world millimetres -> (N, 3) camera coordinates."""
+        return np.asarray(points, float) @ self.rotation_matrix.T + self.translation
+
+    def distort_normalized(self, xy: np.ndarray) -> np.ndarray:
+        """(N, 2) ideal normalised coordinates (x/z, y/z) -> (N, 2) raw pixels."""
+        k1, k2, p1, p2, k3 = self.distortion
+        x, y = xy[..., 0], xy[..., 1]
+        r2 = x * x + y * y
+        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        m = self.matrix
+        return np.stack([m[0, 0] * xd + m[0, 1] * yd + m[0, 2], m[1, 1] * yd + m[1, 2]], -1)
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """(N, 3) world millimetres -> (N, 2) raw pixels; NaN for points behind the camera."""
+        cam = self.to_camera(points)
+        z = cam[..., 2:3]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xy = np.where(z > 1e-6, cam[..., :2] / z, np.nan)
+        return self.distort_normalized(xy)
+
+    def undistort_points(self, pixels: np.ndarray, iterations: int = 20) -> np.ndarray:
+        """(N, 2) raw pixels -> (N, 2) ideal normalised coordinates (x/z, y/z).
+
+        Inverts the distortion by fixed-point iteration (as OpenCV does), run
+        long enough to converge for the lenses of ordinary cameras.
+        """
+        pixels = np.asarray(pixels, float)
+        m = self.matrix
+        yd = (pixels[..., 1] - m[1, 2]) / m[1, 1]
+        xd = (pixels[..., 0] - m[0, 2] - m[0, 1] * yd) / m[0, 0]
+        k1, k2, p1, p2, k3 = self.distortion
+        if not self.distortion.any():
+            return np.stack([xd, yd], -1)
+        x, y = xd.copy(), yd.copy()
+        for _ in range(iterations):
+            r2 = x * x + y * y
+            radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+            dx = 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+            dy = p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+            x = (xd - dx) / radial
+            y = (yd - dy) / radial
+        return np.stack([x, y], -1)
+
+    def in_image(self, pixels: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """(N,) bool: pixel coordinates inside the image, `margin` pixels from its edges."""
+        w, h = self.size
+        x, y = pixels[..., 0], pixels[..., 1]
+        return (x >= -0.5 + margin) & (x <= w - 0.5 - margin) & (y >= -0.5 + margin) & (y <= h - 0.5 - margin)
+
+
+def fit_paper_focal_length(min_distance_mm: float = 1200.0) -> float:
+    """Pinhole focal length (px) that best fits the thesis' size-vs-distance tables.
+
+    Uses both tables from `min_distance_mm` on and minimises the relative size
+    error: the focal length f with ``f * size_mm / distance ~= size_px``.
+    """
+    use = min_distance_mm <= PAPER_DISTANCES_MM
+    ratios = np.concatenate([
+        PAPER_OBJECT_WIDTH_MM / (PAPER_DISTANCES_MM[use] * PAPER_WIDTH_PX[use]),
+        PAPER_OBJECT_HEIGHT_MM / (PAPER_DISTANCES_MM[use] * PAPER_HEIGHT_PX[use]),
+    ])
+    return float(ratios.sum() / (ratios**2).sum())
+
+
+def ring_layout(
+    focal_px: float, count: int = 3, radius_mm: float = 3000.0, height_mm: float = 1200.0,
+    aim_height_mm: float | None = None, size: tuple[int, int] = (640, 480),
+    distortion: np.ndarray | None = None, first_angle_deg: float = 0.0,
+) -> list[Camera]:
+    """`count` cameras evenly spaced on a circle, all aimed at its centre.
+
+    Camera 1 stands at `first_angle_deg` (0 = the +X axis), the others follow
+    anticlockwise seen from above. Cameras aim at (0, 0, aim_height_mm), by
+    default their own height (horizontal optical axes, as in the thesis).
+    """
+    aim = height_mm if aim_height_mm is None else aim_height_mm
+    cameras = []
+    for i in range(count):
+        angle = np.deg2rad(first_angle_deg + 360.0 * i / count)
+        position = np.array([radius_mm * np.cos(angle), radius_mm * np.sin(angle), height_mm])
+        cameras.append(Camera.looking_at(f"cam{i + 1}", position, [0.0, 0.0, aim], focal_px, size, distortion))
+    return cameras
+
+
+def paper_layout() -> list[Camera]:
+    """The thesis rig (SPEC 1.4): three horizontal 640x480 cameras 120 degrees apart,
+    3000 mm from the centre, 1200 mm high, with the focal length fitted to its tables."""
+    return ring_layout(fit_paper_focal_length())

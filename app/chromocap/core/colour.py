@@ -1,0 +1,120 @@
+"""Six colour classes of the thesis (SPEC 1.1), exact and fast.
+
+A pixel is coloured when it passes two gates, chroma ``max - min >= min_chroma``
+and brightness ``max >= min_value``, and then falls into the first of the six
+hue sectors (red, yellow, green, cyan, blue, magenta) whose inequalities it
+satisfies. Most pixels of a black-suit capture are dark, so the brightness gate
+is applied to the whole frame with OpenCV and the exact rules only to the few
+pixels that pass it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+NO_COLOUR = 0
+
+
+@dataclass(frozen=True)
+class DetectionSettings:
+    """Gates and noise threshold of detection (SPEC 4 `[detection]`).
+
+    `min_area` is in pixels at 640x480 and scales with the image area.
+    """
+
+    min_chroma: int = 40
+    min_value: int = 50
+    min_area: float = 30.0
+
+    def min_area_for(self, width: int, height: int) -> float:
+        """Noise threshold in pixels for an image of `width` x `height`."""
+        return self.min_area * (width * height) / (640.0 * 480.0)
+
+
+@dataclass(frozen=True)
+class ColourPixels:
+    """The coloured pixels of one frame, in raster order.
+
+    xs, ys : (K,) int32 pixel columns and rows.
+    classes : (K,) uint8 colour class, 1..6 in the order of `skeleton.COLOURS`.
+    shape : (height, width) of the frame.
+    """
+
+    xs: np.ndarray
+    ys: np.ndarray
+    classes: np.ndarray
+    shape: tuple[int, int]
+
+    def label_image(self) -> np.ndarray:
+        """(H, W) uint8 label image: class id per pixel, 0 where no colour."""
+        labels = np.zeros(self.shape, np.uint8)
+        labels[self.ys, self.xs] = self.classes
+        return labels
+
+
+def classify_values(bgr: np.ndarray, min_chroma: int, min_value: int) -> np.ndarray:
+    """Colour class of each pixel value by the thesis inequalities.
+
+    Parameters
+    ----------
+    bgr : (..., 3) uint8 pixel values, channels in B, G, R order.
+
+    Returns
+    -------
+    (...) uint8 class ids, 0 for pixels that fail a gate or match no rule.
+    """
+    v = bgr.astype(np.int16)
+    b, g, r = v[..., 0], v[..., 1], v[..., 2]
+    top = np.maximum(np.maximum(r, g), b)
+    chroma = top - np.minimum(np.minimum(r, g), b)
+    gated = (chroma >= min_chroma) & (top >= min_value)
+    rg, gb, br = r - g, g - b, b - r
+    abs_rg, abs_gb, abs_br = np.abs(rg), np.abs(gb), np.abs(br)
+    rules = np.stack(
+        [
+            (rg >= abs_gb) & (-br >= abs_gb),  # red: R-G >= |G-B|, R-B >= |G-B|
+            (-br >= abs_rg) & (gb >= abs_rg),  # yellow: R-B >= |R-G|, G-B >= |R-G|
+            (-rg >= abs_br) & (gb >= abs_br),  # green: G-R >= |R-B|, G-B >= |R-B|
+            (br >= abs_gb) & (-rg >= abs_gb),  # cyan: B-R >= |B-G|, G-R >= |B-G|
+            (br >= abs_rg) & (-gb >= abs_rg),  # blue: B-R >= |R-G|, B-G >= |R-G|
+            (-gb >= abs_br) & (rg >= abs_br),  # magenta: B-G >= |B-R|, R-G >= |B-R|
+        ]
+    )
+    first = np.argmax(rules, axis=0)
+    matched = np.take_along_axis(rules, first[None], axis=0)[0]
+    return np.where(gated & matched, first + 1, NO_COLOUR).astype(np.uint8)
+
+
+def coloured_pixels(frame: np.ndarray, settings: DetectionSettings) -> ColourPixels:
+    """Find and classify the coloured pixels of a frame.
+
+    Parameters
+    ----------
+    frame : (H, W, 3) uint8 image, BGR as OpenCV decodes it.
+
+    Returns
+    -------
+    ColourPixels with only the pixels whose class is not 0.
+    """
+    height, width = frame.shape[:2]
+    # Brightness gate on the whole frame: a pixel passes when any channel does.
+    _, bright = cv2.threshold(frame, settings.min_value - 1, 255, cv2.THRESH_BINARY)
+    any_bright = cv2.cvtColor(np.ascontiguousarray(bright), cv2.COLOR_BGR2GRAY)
+    points = cv2.findNonZero(any_bright)
+    if points is None:
+        empty = np.empty(0, np.int32)
+        return ColourPixels(empty, empty, np.empty(0, np.uint8), (height, width))
+    points = points.reshape(-1, 2)  # (K, 1, 2) in OpenCV 4, (K, 2) in OpenCV 5
+    xs = points[:, 0]
+    ys = points[:, 1]
+    classes = classify_values(frame[ys, xs], settings.min_chroma, settings.min_value)
+    keep = classes != NO_COLOUR
+    return ColourPixels(xs[keep], ys[keep], classes[keep], (height, width))
+
+
+def classify(frame: np.ndarray, settings: DetectionSettings | None = None) -> np.ndarray:
+    """(H, W) uint8 label image of a BGR frame: class 1..6 per pixel, 0 for none."""
+    return coloured_pixels(frame, settings or DetectionSettings()).label_image()

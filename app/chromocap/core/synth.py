@@ -1,0 +1,398 @@
+"""Synthetic capture footage: real motion, a dark body, shaded fabric balls.
+
+Drives the demo session and the tests. The actor is built from a marker
+recording (CSM): the twelve balls sit on the skin at marker positions, and a
+body of capsules and spheres between estimated joint centres hides the balls
+behind it. Frames are ray-cast through a pinhole canvas with a z-buffer, then
+warped through the camera's lens distortion, blurred like optics, and given
+sensor noise and small coloured specks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from chromocap.core.camera import Camera
+from chromocap.core.csm import MarkerMotion
+from chromocap.core.skeleton import COLOUR_BGR, COLOURS, JOINTS
+
+BALL_RADIUS_MM = 25.0
+
+# Ball joint -> the markers whose mean is the ball centre.
+_BALL_MARKERS: dict[str, tuple[str, ...]] = {
+    "LSHO": ("LSHO",), "LELB": ("LELB",), "LWRI": ("LWRI",),
+    "RSHO": ("RSHO",), "RELB": ("RELB",), "RWRI": ("RWRI",),
+    "LHIP": ("LFWT", "LBWT"), "LKNE": ("LKNE",), "LANK": ("LANK",),
+    "RHIP": ("RFWT", "RBWT"), "RKNE": ("RKNE",), "RANK": ("RANK",),
+}
+
+
+@dataclass(frozen=True)
+class Actor:
+    """A moving actor: ball centres and body primitives per frame.
+
+    balls : (F, 12, 3) ball centres, millimetres, `skeleton.JOINTS` order.
+    capsules : (F, K, 2, 3) end points of body capsules, millimetres.
+    capsule_radii : (K,) millimetres.
+    spheres : (F, S, 3) centres of body spheres (the head), millimetres.
+    sphere_radii : (S,) millimetres.
+    """
+
+    balls: np.ndarray
+    capsules: np.ndarray
+    capsule_radii: np.ndarray
+    spheres: np.ndarray
+    sphere_radii: np.ndarray
+
+    @property
+    def frame_count(self) -> int:
+        return self.balls.shape[0]
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 1e-9, n, 1.0)
+
+
+def _perpendicular(v: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """Component of v perpendicular to the unit vectors `axis` (both (F, 3))."""
+    return v - np.sum(v * axis, -1, keepdims=True) * axis
+
+
+def actor_from_markers(motion: MarkerMotion) -> Actor:
+    """Build an actor from a marker recording with the usual Vicon-style names.
+
+    Needs the markers LFHD LBHD RFHD RBHD C7 CLAV LSHO LELB LWRI LFIN RSHO RELB
+    RWRI RFIN LFWT LBWT RFWT RBWT LKNE LKNI LANK LHEL LTOE and their right twins.
+    """
+    m = motion.marker
+    balls = np.stack([np.mean([m(n) for n in _BALL_MARKERS[j]], axis=0) for j in JOINTS], axis=1)
+    pelvis = np.mean([m("LFWT"), m("LBWT"), m("RFWT"), m("RBWT")], axis=0)
+    neck = (m("C7") + m("CLAV")) / 2
+    head = np.mean([m("LFHD"), m("LBHD"), m("RFHD"), m("RBHD")], axis=0)
+    up = _unit(neck - pelvis)
+    mid_spine = pelvis + 0.5 * (neck - pelvis)
+    capsules: list[tuple[np.ndarray, np.ndarray, float]] = [
+        (pelvis, mid_spine, 105.0),
+        (mid_spine, neck - 40 * up, 115.0),
+        (neck, head - 40 * up, 45.0),
+    ]
+    # Balls are mounted on the suit: each ball centre stands a little more
+    # than a ball radius off the surface of the limb it sits on.
+    for side in "LR":
+        def outward(p: np.ndarray) -> np.ndarray:
+            return _unit(_perpendicular(p - pelvis, up))
+
+        shoulder = m(f"{side}SHO") - 62 * up
+        elbow = m(f"{side}ELB") - 55 * outward(m(f"{side}ELB"))
+        wrist = m(f"{side}WRI") - 45 * outward(m(f"{side}WRI"))
+        hip_ball = balls[:, JOINTS.index(f"{side}HIP")]
+        hip = hip_ball - 85 * outward(hip_ball) - 60 * up
+        knee = (m(f"{side}KNE") + m(f"{side}KNI")) / 2
+        lateral = _unit(m(f"{side}KNE") - m(f"{side}KNI"))
+        ankle = m(f"{side}ANK") - 50 * lateral
+        capsules += [
+            (shoulder, (neck + shoulder) / 2, 42.0),
+            (shoulder, elbow, 38.0),
+            (elbow, wrist, 29.0),
+            (wrist, m(f"{side}FIN"), 24.0),
+            (hip, knee, 52.0),
+            (knee, ankle, 38.0),
+            (m(f"{side}HEL"), m(f"{side}TOE"), 32.0),
+        ]
+    ends = np.stack([np.stack([a, b], axis=1) for a, b, _ in capsules], axis=1)
+    radii = np.array([r for _, _, r in capsules])
+    spheres = (head - 20 * up)[:, None, :]
+    return Actor(balls, ends, radii, spheres, np.array([100.0]))
+
+
+def drop_reference_pose(motion: MarkerMotion, jump_mm: float = 60.0) -> MarkerMotion:
+    """Remove a leading reference pose (a first frame far from the second).
+
+    Many CSM takes start with a static calibration pose and jump to the motion.
+    """
+    if len(motion.frames) < 3:
+        return motion
+    jump = np.nanmean(np.linalg.norm(motion.points[1] - motion.points[0], axis=-1))
+    if jump <= jump_mm:
+        return motion
+    return MarkerMotion(motion.markers, motion.frames[1:], motion.points[1:], motion.rate)
+
+
+def place_in_volume(motion: MarkerMotion, facing_deg: float = 0.0) -> MarkerMotion:
+    """Move a take to the centre of the capture circle, facing `facing_deg` from +X.
+
+    Removes the straight-line travel of the pelvis (a walk becomes a walk on
+    the spot, keeping its sway), turns the actor so that on average they face
+    the given direction, and sets the pelvis' mean ground position to the origin.
+    """
+    pts = motion.points.copy()
+    names = motion.markers
+    pelvis = np.mean([pts[:, names.index(n)] for n in ("LFWT", "LBWT", "RFWT", "RBWT")], axis=0)
+    t = np.arange(len(pts), dtype=float)
+    design = np.stack([t, np.ones_like(t)], -1)
+    coeff, *_ = np.linalg.lstsq(design, pelvis[:, :2], rcond=None)
+    trend = design @ coeff
+    pts[..., :2] -= trend[:, None, :]
+    left = pts[:, names.index("LSHO")] - pts[:, names.index("RSHO")]
+    heading_left = np.arctan2(np.nanmean(left[:, 1]), np.nanmean(left[:, 0]))
+    # The actor faces 90 degrees clockwise of their left (seen from above).
+    heading = heading_left - np.pi / 2
+    turn = np.deg2rad(facing_deg) - heading
+    c, s = np.cos(turn), np.sin(turn)
+    rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    pts = pts @ rot.T
+    return MarkerMotion(motion.markers, motion.frames, pts, motion.rate)
+
+
+def tip_over(motion: MarkerMotion, start: int, duration: int, axis_deg: float = 0.0) -> MarkerMotion:
+    """Tip the actor over onto the floor, as in a fall, from frame `start`.
+
+    The body rotates by up to 90 degrees about a horizontal axis through the
+    lowest point of the feet, whose direction is `axis_deg` from +X, easing in
+    over `duration` frames, then stays down; it is lifted so no marker goes
+    below the floor.
+    """
+    pts = motion.points.copy()
+    count = len(pts)
+    progress = np.clip((np.arange(count) - start) / max(duration, 1), 0.0, 1.0)
+    angle = (np.pi / 2) * (0.5 - 0.5 * np.cos(np.pi * progress))
+    axis = np.array([np.cos(np.deg2rad(axis_deg)), np.sin(np.deg2rad(axis_deg)), 0.0])
+    pivot = np.nanmean(pts, axis=1)
+    pivot[:, 2] = 0.0
+    for f in range(count):
+        k = axis
+        kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+        rot = np.eye(3) + np.sin(angle[f]) * kx + (1 - np.cos(angle[f])) * (kx @ kx)
+        pts[f] = (pts[f] - pivot[f]) @ rot.T + pivot[f]
+        low = np.nanmin(pts[f, :, 2])
+        floor = 30.0
+        if low < floor:
+            pts[f, :, 2] += floor - low
+    return MarkerMotion(motion.markers, motion.frames, pts, motion.rate)
+
+
+def ping_pong(motion: MarkerMotion, frame_count: int) -> MarkerMotion:
+    """Lengthen a take to `frame_count` frames by playing it forwards and backwards."""
+    n = len(motion.frames)
+    if n >= frame_count:
+        idx = np.arange(frame_count)
+    else:
+        period = 2 * (n - 1)
+        k = np.arange(frame_count) % period
+        idx = np.where(k < n, k, period - k)
+    return MarkerMotion(motion.markers, motion.frames[0] + np.arange(frame_count),
+                        motion.points[idx], motion.rate)
+
+
+@dataclass(frozen=True)
+class RenderStyle:
+    """Lighting and noise of synthetic footage (BGR intensities 0..255)."""
+
+    light_direction: tuple[float, float, float] = (0.25, 0.15, 1.0)
+    ambient: float = 0.3
+    body_bgr: tuple[float, float, float] = (26.0, 23.0, 22.0)
+    background_bgr: tuple[float, float, float] = (8.0, 8.0, 9.0)
+    noise_sigma: float = 2.5
+    blur_sigma: float = 0.7
+    specks_per_frame: int = 12
+    ball_colours: tuple[tuple[float, float, float], ...] = tuple(
+        tuple(float(v) for v in COLOUR_BGR[c]) for c in COLOURS
+    )
+
+
+@dataclass(frozen=True)
+class RenderedFrame:
+    """One synthetic camera frame with its ground truth.
+
+    image : (H, W, 3) uint8 BGR.
+    ball_centres : (12, 2) projected ball centres, raw pixels.
+    visible_fraction : (12,) share of each ball's disk left unhidden and in the image.
+    """
+
+    image: np.ndarray
+    ball_centres: np.ndarray
+    visible_fraction: np.ndarray
+
+
+class Renderer:
+    """Renders an actor through one camera.
+
+    The lens is handled by ray-casting a pinhole canvas large enough to cover
+    the distorted field of view, then remapping it into the raw image.
+    """
+
+    def __init__(self, camera: Camera, style: RenderStyle | None = None) -> None:
+        self.camera = camera
+        self.style = style or RenderStyle()
+        w, h = camera.size
+        grid_x, grid_y = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
+        ideal = camera.undistort_points(np.stack([grid_x, grid_y], -1).reshape(-1, 2))
+        m = camera.matrix
+        canvas_x = ideal[:, 0] * m[0, 0] + m[0, 2]
+        canvas_y = ideal[:, 1] * m[1, 1] + m[1, 2]
+        self._pad_x = int(np.ceil(max(0.0, -canvas_x.min(), canvas_x.max() - (w - 1)))) + 2
+        self._pad_y = int(np.ceil(max(0.0, -canvas_y.min(), canvas_y.max() - (h - 1)))) + 2
+        self._canvas_size = (w + 2 * self._pad_x, h + 2 * self._pad_y)
+        self._map_x = (canvas_x + self._pad_x).reshape(h, w).astype(np.float32)
+        self._map_y = (canvas_y + self._pad_y).reshape(h, w).astype(np.float32)
+        self._focal = (m[0, 0], m[1, 1])
+        self._centre = (m[0, 2] + self._pad_x, m[1, 2] + self._pad_y)
+        light = np.asarray(self.style.light_direction, float)
+        self._light_cam = camera.rotation_matrix @ (light / np.linalg.norm(light))
+
+    def _rays(self, x0: int, y0: int, x1: int, y1: int) -> tuple[np.ndarray, np.ndarray]:
+        """Unit ray directions (h, w, 3) for a canvas box, and their z component."""
+        us, vs = np.meshgrid(np.arange(x0, x1), np.arange(y0, y1))
+        d = np.stack([(us - self._centre[0]) / self._focal[0], (vs - self._centre[1]) / self._focal[1],
+                      np.ones(us.shape)], -1)
+        d /= np.linalg.norm(d, axis=-1, keepdims=True)
+        return d, d[..., 2]
+
+    def _box(self, centres_cam: np.ndarray, radius: float) -> tuple[int, int, int, int] | None:
+        """Canvas box covering spheres of `radius` at camera-frame centres (N, 3)."""
+        z = centres_cam[:, 2]
+        if np.any(z <= radius + 1.0):
+            return None
+        u = centres_cam[:, 0] / z * self._focal[0] + self._centre[0]
+        v = centres_cam[:, 1] / z * self._focal[1] + self._centre[1]
+        pad = self._focal[0] * radius / (z - radius) + 2
+        x0 = int(max(0, np.floor((u - pad).min())))
+        y0 = int(max(0, np.floor((v - pad).min())))
+        x1 = int(min(self._canvas_size[0], np.ceil((u + pad).max()) + 1))
+        y1 = int(min(self._canvas_size[1], np.ceil((v + pad).max()) + 1))
+        if x1 <= x0 or y1 <= y0:
+            return None
+        return x0, y0, x1, y1
+
+    @staticmethod
+    def _hit_sphere(d: np.ndarray, centre: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """Ray parameter of the first hit (inf where missed) and the surface normals."""
+        b = d @ centre
+        disc = b * b - (centre @ centre - radius * radius)
+        t = np.where(disc >= 0, b - np.sqrt(np.maximum(disc, 0)), np.inf)
+        normal = (np.where(np.isfinite(t), t, 0.0)[..., None] * d - centre) / radius
+        return t, normal
+
+    @staticmethod
+    def _hit_capsule(d: np.ndarray, a: np.ndarray, b: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """Ray/capsule intersection for rays from the origin (after I. Quilez)."""
+        ba = b - a
+        oa = -a
+        baba = ba @ ba
+        bard = d @ ba
+        baoa = ba @ oa
+        rdoa = d @ oa
+        oaoa = oa @ oa
+        qa = baba - bard * bard
+        qb = baba * rdoa - baoa * bard
+        qc = baba * oaoa - baoa * baoa - radius * radius * baba
+        h = qb * qb - qa * qc
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_side = (-qb - np.sqrt(np.maximum(h, 0))) / qa
+        y = baoa + t_side * bard
+        side_ok = (h >= 0) & (y > 0) & (y < baba) & (qa > 1e-12)
+        # End caps: the sphere at whichever end the side hit fell beyond.
+        cap_centre_is_a = (y <= 0)[..., None]
+        oc = np.where(cap_centre_is_a, oa, -b)
+        cb = np.sum(d * oc, -1)
+        cc = np.sum(oc * oc, -1) - radius * radius
+        ch = cb * cb - cc
+        t_cap = np.where(ch >= 0, -cb - np.sqrt(np.maximum(ch, 0)), np.inf)
+        t = np.where(side_ok, t_side, np.where(h >= 0, t_cap, np.inf))
+        t = np.where(t > 0, t, np.inf)
+        p = np.where(np.isfinite(t), t, 0.0)[..., None] * d
+        s = np.clip(((p - a) @ ba) / baba, 0, 1)
+        normal = (p - (a + s[..., None] * ba)) / radius
+        return t, normal
+
+    def render(self, actor: Actor, frame: int, rng: np.random.Generator) -> RenderedFrame:
+        """Render frame `frame` of `actor`; `rng` draws the noise and specks."""
+        cam = self.camera
+        style = self.style
+        cw, ch = self._canvas_size
+        depth = np.full((ch, cw), np.inf)
+        colour = np.empty((ch, cw, 3))
+        colour[:] = style.background_bgr
+        owner = np.full((ch, cw), -1, np.int16)  # ball index that owns each pixel
+        light = self._light_cam
+        body_colour = np.asarray(style.body_bgr)
+
+        def composite(box: tuple[int, int, int, int], t: np.ndarray, shade_bgr: np.ndarray, tag: int) -> None:
+            x0, y0, x1, y1 = box
+            z_here = depth[y0:y1, x0:x1]
+            nearer = t < z_here
+            z_here[nearer] = t[nearer]
+            colour[y0:y1, x0:x1][nearer] = shade_bgr[nearer]
+            owner[y0:y1, x0:x1][nearer] = tag
+
+        # Body capsules and the head: dark, softly lit.
+        ends_cam = cam.to_camera(actor.capsules[frame].reshape(-1, 3)).reshape(-1, 2, 3)
+        for (a, b), radius in zip(ends_cam, actor.capsule_radii, strict=True):
+            box = self._box(np.stack([a, b]), radius)
+            if box is None:
+                continue
+            d, dz = self._rays(*box)
+            t, normal = self._hit_capsule(d, a, b, radius)
+            lit = style.ambient + (1 - style.ambient) * np.clip(normal @ light, 0, 1)
+            composite(box, t * dz, lit[..., None] * body_colour, -1)
+        spheres_cam = cam.to_camera(actor.spheres[frame])
+        for centre, radius in zip(spheres_cam, actor.sphere_radii, strict=True):
+            box = self._box(centre[None], radius)
+            if box is None:
+                continue
+            d, dz = self._rays(*box)
+            t, normal = self._hit_sphere(d, centre, radius)
+            lit = style.ambient + (1 - style.ambient) * np.clip(normal @ light, 0, 1)
+            composite(box, t * dz, lit[..., None] * body_colour, -1)
+        # Balls: matte fabric, Lambertian.
+        balls_cam = cam.to_camera(actor.balls[frame])
+        full_area = np.zeros(len(JOINTS))
+        for j, centre in enumerate(balls_cam):
+            box = self._box(centre[None], BALL_RADIUS_MM)
+            if box is None:
+                continue
+            d, dz = self._rays(*box)
+            t, normal = self._hit_sphere(d, centre, BALL_RADIUS_MM)
+            full_area[j] = np.isfinite(t).sum()
+            lit = style.ambient + (1 - style.ambient) * np.clip(normal @ light, 0, 1)
+            fabric = np.asarray(style.ball_colours[j % len(style.ball_colours)])
+            composite(box, t * dz, lit[..., None] * fabric, j)
+        # Lens: canvas -> raw image; visibility counted in the raw image.
+        image = cv2.remap(colour.astype(np.float32), self._map_x, self._map_y, cv2.INTER_LINEAR)
+        ys, xs = np.nonzero(owner >= 0)
+        tags = owner[ys, xs]
+        ideal = np.stack([(xs - self._centre[0]) / self._focal[0], (ys - self._centre[1]) / self._focal[1]], -1)
+        inside = cam.in_image(cam.distort_normalized(ideal))
+        seen = np.bincount(tags[inside], minlength=len(JOINTS))
+        visible = np.where(full_area > 0, seen / np.maximum(full_area, 1), 0.0)
+        if style.blur_sigma > 0:
+            image = cv2.GaussianBlur(image, (0, 0), style.blur_sigma)
+        image += rng.normal(0.0, style.noise_sigma, image.shape).astype(np.float32)
+        self._add_specks(image, rng)
+        return RenderedFrame(
+            np.clip(image + 0.5, 0, 255).astype(np.uint8),
+            cam.project(actor.balls[frame]),
+            visible,
+        )
+
+    def _add_specks(self, image: np.ndarray, rng: np.random.Generator) -> None:
+        """Small saturated dots well under the noise threshold (1 to 4 pixels)."""
+        h, w = image.shape[:2]
+        for _ in range(rng.poisson(self.style.specks_per_frame)):
+            size = int(rng.integers(1, 3))
+            x, y = int(rng.integers(0, w - size)), int(rng.integers(0, h - size))
+            hue = np.asarray(self.style.ball_colours[int(rng.integers(0, len(self.style.ball_colours)))])
+            image[y:y + size, x:x + size] = hue * rng.uniform(0.6, 1.0)
+
+
+def render_views(
+    actor: Actor, cameras: Sequence[Camera], frame: int, rng: np.random.Generator,
+    style: RenderStyle | None = None,
+) -> list[RenderedFrame]:
+    """Render one frame through every camera (convenience for tests)."""
+    return [Renderer(cam, style).render(actor, frame, rng) for cam in cameras]

@@ -1,0 +1,165 @@
+"""Triangulation of labelled 2D points from every camera that sees them.
+
+Linear DLT on undistorted coordinates gives a start; Gauss-Newton then
+minimises the reprojection error in raw pixels through the full lens model.
+With three or more views, a view whose error stands far above the others is
+dropped and the point solved again.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from chromocap.core.camera import Camera
+
+OUTLIER_PX = 4.0
+"""A view is an outlier candidate when its reprojection error exceeds this."""
+
+
+@dataclass(frozen=True)
+class Triangulation:
+    """Triangulated points.
+
+    points : (N, 3) world millimetres, NaN where fewer than two views remain.
+    errors : (N,) RMS reprojection error over the views used, pixels (NaN likewise).
+    views : (N, C) bool, the cameras each point was solved from.
+    """
+
+    points: np.ndarray
+    errors: np.ndarray
+    views: np.ndarray
+
+
+def _project_all(cameras: Sequence[Camera], points: np.ndarray) -> np.ndarray:
+    """(N, 3) -> (C, N, 2) raw pixels."""
+    return np.stack([cam.project(points) for cam in cameras])
+
+
+def _dlt(cameras: Sequence[Camera], normalized: np.ndarray, views: np.ndarray) -> np.ndarray:
+    """Linear triangulation. normalized (C, N, 2), views (C, N) bool -> (N, 3)."""
+    count = normalized.shape[1]
+    rows = np.zeros((count, 2 * len(cameras), 4))
+    for c, cam in enumerate(cameras):
+        pose = np.hstack([cam.rotation_matrix, cam.translation[:, None]])
+        x = normalized[c, :, 0:1]
+        y = normalized[c, :, 1:2]
+        weight = views[c][:, None].astype(float)
+        rows[:, 2 * c] = np.nan_to_num(x * pose[2] - pose[0]) * weight
+        rows[:, 2 * c + 1] = np.nan_to_num(y * pose[2] - pose[1]) * weight
+    # Scale columns for conditioning: millimetres are large next to the unit column.
+    scale = np.array([1e-3, 1e-3, 1e-3, 1.0])
+    _, _, vt = np.linalg.svd(rows * scale)
+    homog = vt[:, -1] * scale
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return homog[:, :3] / homog[:, 3:4]
+
+
+def _refine(
+    cameras: Sequence[Camera], pixels: np.ndarray, views: np.ndarray, points: np.ndarray,
+    iterations: int = 6,
+) -> np.ndarray:
+    """Gauss-Newton on raw-pixel reprojection error, all points at once."""
+    step = 0.5  # mm, for the numerical Jacobian
+    weight = views[..., None].astype(float)
+    target = np.nan_to_num(pixels)
+    for _ in range(iterations):
+        base = _project_all(cameras, points)
+        residual = np.nan_to_num(base - target) * weight  # (C, N, 2)
+        jac = np.empty((len(cameras), len(points), 2, 3))
+        for axis in range(3):
+            shifted = points.copy()
+            shifted[:, axis] += step
+            jac[..., axis] = (np.nan_to_num(_project_all(cameras, shifted)) - np.nan_to_num(base)) / step
+        jac *= weight[..., None]
+        jtj = np.einsum("cnki,cnkj->nij", jac, jac) + 1e-9 * np.eye(3)
+        jtr = np.einsum("cnki,cnk->ni", jac, residual)
+        delta = np.linalg.solve(jtj, -jtr[..., None])[..., 0]
+        points = points + np.where(np.isfinite(delta), delta, 0.0)
+        if np.nanmax(np.abs(delta), initial=0.0) < 1e-3:
+            break
+    return points
+
+
+def _view_errors(cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(C, N) reprojection distance of each view, pixels."""
+    return np.linalg.norm(_project_all(cameras, points) - pixels, axis=-1)
+
+
+def _solve(cameras: Sequence[Camera], pixels: np.ndarray, views: np.ndarray) -> np.ndarray:
+    normalized = np.stack([cam.undistort_points(pixels[c]) for c, cam in enumerate(cameras)])
+    start = _dlt(cameras, normalized, views)
+    start = np.where(np.isfinite(start), start, 0.0)
+    return _refine(cameras, pixels, views, start)
+
+
+def _drop_outlier_views(
+    cameras: Sequence[Camera], pixels: np.ndarray, views: np.ndarray, points: np.ndarray,
+    outlier_px: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Leave-one-out: drop the one view that explains a large reprojection error."""
+    err = np.where(views, _view_errors(cameras, pixels, points), 0.0)
+    suspect = (views.sum(0) >= 3) & (err.max(0) > outlier_px)
+    if not suspect.any():
+        return points, views
+    idx = np.nonzero(suspect)[0]
+    best_err = np.full(len(idx), np.inf)
+    best_cam = np.full(len(idx), -1)
+    best_points = points[idx].copy()
+    for c in range(len(cameras)):
+        trial_views = views[:, idx].copy()
+        can = trial_views[c].copy()
+        if not can.any():
+            continue
+        trial_views[c] = False
+        trial_pixels = pixels[:, idx].copy()
+        trial_pixels[~trial_views] = np.nan
+        trial = _solve(cameras, trial_pixels, trial_views)
+        trial_err = np.where(trial_views, _view_errors(cameras, trial_pixels, trial), 0.0).max(0)
+        better = can & (trial_err < best_err)
+        best_err[better] = trial_err[better]
+        best_cam[better] = c
+        best_points[better] = trial[better]
+    accept = (best_cam >= 0) & (best_err <= outlier_px)
+    points = points.copy()
+    views = views.copy()
+    points[idx[accept]] = best_points[accept]
+    views[best_cam[accept], idx[accept]] = False
+    return points, views
+
+
+def triangulate(cameras: Sequence[Camera], pixels: np.ndarray, outlier_px: float = OUTLIER_PX) -> Triangulation:
+    """Triangulate points seen by two or more cameras.
+
+    Parameters
+    ----------
+    cameras : the C cameras, in the order of `pixels`' first axis.
+    pixels : (C, N, 2) raw image pixels, NaN where a camera has no point.
+    outlier_px : with three or more views and a view erring by more than
+        this, the view whose removal leaves the others all within it is dropped.
+
+    Returns
+    -------
+    Triangulation with points NaN where fewer than two views were available.
+    """
+    pixels = np.asarray(pixels, float)
+    count = pixels.shape[1]
+    views = np.all(np.isfinite(pixels), axis=-1)
+    points = np.full((count, 3), np.nan)
+    errors = np.full(count, np.nan)
+    solvable = views.sum(0) >= 2
+    if solvable.any():
+        sub_pixels = pixels[:, solvable]
+        sub_views = views[:, solvable]
+        sub_points = _solve(cameras, sub_pixels, sub_views)
+        sub_points, sub_views = _drop_outlier_views(cameras, sub_pixels, sub_views, sub_points, outlier_px)
+        err = np.where(sub_views, _view_errors(cameras, sub_pixels, sub_points), 0.0)
+        rms = np.sqrt((err**2).sum(0) / sub_views.sum(0))
+        points[solvable] = sub_points
+        errors[solvable] = rms
+        views = views.copy()
+        views[:, solvable] = sub_views
+    views[:, ~solvable] = False
+    return Triangulation(points, errors, views.T.copy())

@@ -1,0 +1,1 @@
+"""Session folder, calibration and video I/O, and headless processing."""

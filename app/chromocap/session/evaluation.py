@@ -1,0 +1,66 @@
+"""Scoring processing results against a synthetic session's ground truth."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from chromocap.session.demo import GroundTruth
+from chromocap.session.processing import ProcessResult
+
+VISIBLE_SHARE = 0.5
+"""A ball counts as visible in a camera when this share of its disk is unhidden and in the image."""
+
+
+@dataclass(frozen=True)
+class Score:
+    """How well a result matches the truth.
+
+    rms_mm : RMS 3D error over triangulated joint-frames visible in >= 2 cameras.
+    completeness : share of joint-frames visible in >= 2 cameras that were triangulated.
+    label_accuracy : share of labelled 2D detections that sit on the ball they are named for.
+    detections : number of labelled detections.
+    worst_mm : largest 3D error among the scored joint-frames.
+    """
+
+    rms_mm: float
+    completeness: float
+    label_accuracy: float
+    detections: int
+    worst_mm: float
+
+    def summary(self) -> str:
+        return (f"RMS {self.rms_mm:.2f} mm (worst {self.worst_mm:.1f}), "
+                f"{100 * self.completeness:.2f} % triangulated, "
+                f"{100 * self.label_accuracy:.2f} % of {self.detections} detections labelled right")
+
+
+def score(result: ProcessResult, truth: GroundTruth, colour_of_joint: np.ndarray, tolerance_px: float = 6.0) -> Score:
+    """Compare a result with ground truth.
+
+    colour_of_joint : (12,) colour class id of each joint (from the session's markers).
+    A labelled detection of joint j is right when j's true ball is the nearest
+    true ball of that colour and lies within `tolerance_px`.
+    """
+    visible = truth.visible >= VISIBLE_SHARE  # (C, F, 12)
+    seen_twice = visible.sum(0) >= 2  # (F, 12)
+    joints = result.track.joints
+    done = np.isfinite(joints[..., 0])
+    scored = seen_twice & done
+    err = np.linalg.norm(joints - truth.balls, axis=-1)
+    rms = float(np.sqrt(np.mean(err[scored] ** 2))) if scored.any() else float("nan")
+    worst = float(err[scored].max()) if scored.any() else float("nan")
+    completeness = float(scored.sum() / max(seen_twice.sum(), 1))
+
+    points = np.stack([t.points for t in result.cameras])  # (C, F, 12, 2)
+    labelled = np.isfinite(points[..., 0])
+    c_idx, f_idx, j_idx = np.nonzero(labelled)
+    p = points[c_idx, f_idx, j_idx]  # (D, 2)
+    all_true = truth.pixels[c_idx, f_idx]  # (D, 12, 2)
+    dist = np.linalg.norm(all_true - p[:, None, :], axis=-1)
+    same_colour = colour_of_joint[None, :] == colour_of_joint[j_idx][:, None]
+    dist = np.where(same_colour & np.isfinite(dist), dist, np.inf)
+    right = (np.argmin(dist, axis=1) == j_idx) & (dist[np.arange(len(j_idx)), j_idx] <= tolerance_px)
+    accuracy = float(right.mean()) if len(right) else float("nan")
+    return Score(rms, completeness, accuracy, int(len(right)), worst)

@@ -1,0 +1,201 @@
+"""Headless processing of a session: videos in, labelled 2D points and 3D joints out.
+
+Each camera's video is decoded and analysed in its own thread (OpenCV and
+numpy release the interpreter lock for the heavy parts), in time order so
+that labelling can use the camera's own history; the labelled points of all
+cameras are then triangulated in one vectorised pass.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from chromocap.core.blobs import find_blobs
+from chromocap.core.camera import Camera
+from chromocap.core.colour import coloured_pixels
+from chromocap.core.labelling import label_blobs
+from chromocap.core.skeleton import JOINTS
+from chromocap.core.triangulation import triangulate
+from chromocap.errors import ChromocapError, VideoError
+from chromocap.session.files import write_text_atomic
+from chromocap.session.outputs import (
+    CAPTURE_CSM,
+    DETECTIONS_CSV,
+    JOINTS_CSV,
+    JointTrack,
+    csm_text,
+    detections_csv_text,
+    joints_csv_text,
+)
+from chromocap.session.session import Session
+from chromocap.session.video import VideoSource
+
+ProgressCallback = Callable[[int, int], None]
+"""Called with (frames done, frames in all) as camera frames are analysed."""
+
+
+class Cancelled(ChromocapError):
+    """Processing was stopped on request."""
+
+
+@dataclass(frozen=True)
+class CameraTrack:
+    """Labelled detections of one camera over the session.
+
+    points : (F, 12, 2) blob centres, raw pixels, NaN where a joint is unlabelled.
+    areas : (F, 12) blob areas in pixels (0 where unlabelled).
+    has_image : (F,) whether the video has a frame at each session frame.
+    """
+
+    points: np.ndarray
+    areas: np.ndarray
+    has_image: np.ndarray
+
+
+@dataclass(frozen=True)
+class ProcessResult:
+    """Everything processing found.
+
+    track : the 3D joints.
+    errors : (F, 12) RMS reprojection error in pixels, NaN where not triangulated.
+    views : (F, 12, C) cameras used per joint-frame.
+    cameras : the C per-camera tracks, in session camera order.
+    """
+
+    track: JointTrack
+    errors: np.ndarray
+    views: np.ndarray
+    cameras: tuple[CameraTrack, ...]
+
+
+@dataclass(frozen=True)
+class OpenedSession:
+    """A session whose calibration and videos have been checked."""
+
+    session: Session
+    cameras: list[Camera]
+    frame_counts: list[int]
+
+    @property
+    def session_frames(self) -> int:
+        """Number of session frames: up to the last frame any camera has."""
+        return max(0, max(n - c.offset for n, c in zip(self.frame_counts, self.session.cameras, strict=True)))
+
+
+def open_session(session: Session) -> OpenedSession:
+    """Check that the calibration names every camera and each video opens with its size.
+
+    Raises a ChromocapError naming the file and the problem.
+    """
+    cameras = session.load_cameras()
+    counts = []
+    for i, (entry, cam) in enumerate(zip(session.cameras, cameras, strict=True)):
+        with VideoSource(session.video_path(i)) as video:
+            if video.size != cam.size:
+                raise VideoError(
+                    f"frames are {video.width}x{video.height} but calibration camera {entry.name!r} "
+                    f"is {cam.size[0]}x{cam.size[1]}", video.path,
+                )
+            counts.append(video.frame_count)
+    return OpenedSession(session, cameras, counts)
+
+
+def _analyse_camera(
+    opened: OpenedSession, index: int, frame_count: int, tick: Callable[[], None], stop: threading.Event,
+) -> CameraTrack:
+    session = opened.session
+    entry = session.cameras[index]
+    cam = opened.cameras[index]
+    settings = session.detection
+    min_area = settings.min_area_for(*cam.size)
+    colour_joints = session.colour_joints()
+    points = np.full((frame_count, len(JOINTS), 2), np.nan)
+    areas = np.zeros((frame_count, len(JOINTS)), np.int64)
+    has_image = np.zeros(frame_count, bool)
+    last_known = np.full((len(JOINTS), 2), np.nan)
+    first_video = max(0, entry.offset)
+    with VideoSource(session.video_path(index)) as video:
+        for video_index, frame in video.frames(first_video):
+            if stop.is_set():
+                raise Cancelled("processing cancelled")
+            f = video_index - entry.offset
+            if f >= frame_count:
+                break
+            has_image[f] = True
+            blobs = find_blobs(coloured_pixels(frame, settings), min_area, frame)
+            assignment = label_blobs(blobs, colour_joints, last_known)
+            labelled = assignment >= 0
+            points[f, labelled] = blobs.centres[assignment[labelled]]
+            areas[f, labelled] = blobs.areas[assignment[labelled]]
+            last_known[labelled] = points[f, labelled]
+            tick()
+    return CameraTrack(points, areas, has_image)
+
+
+def process_session(
+    opened: OpenedSession, progress: ProgressCallback | None = None, stop: threading.Event | None = None,
+) -> ProcessResult:
+    """Detect, label and triangulate every session frame.
+
+    `progress` is called from worker threads; `stop` cancels (raises Cancelled).
+    """
+    session = opened.session
+    frame_count = opened.session_frames
+    stop = stop or threading.Event()
+    totals = [
+        max(0, min(n - c.offset, frame_count) - max(0, -c.offset))
+        for n, c in zip(opened.frame_counts, session.cameras, strict=True)
+    ]
+    total = sum(totals)
+    done = [0]
+    lock = threading.Lock()
+
+    def tick() -> None:
+        with lock:
+            done[0] += 1
+            count = done[0]
+        if progress is not None:
+            progress(count, total)
+
+    with ThreadPoolExecutor(max_workers=len(session.cameras), thread_name_prefix="camera") as pool:
+        futures = [
+            pool.submit(_analyse_camera, opened, i, frame_count, tick, stop) for i in range(len(session.cameras))
+        ]
+        try:
+            tracks = tuple(f.result() for f in futures)
+        except BaseException:
+            stop.set()
+            raise
+    pixels = np.stack([t.points for t in tracks])  # (C, F, 12, 2)
+    result = triangulate(opened.cameras, pixels.reshape(len(tracks), -1, 2))
+    joints = result.points.reshape(frame_count, len(JOINTS), 3)
+    track = JointTrack(np.arange(frame_count), joints, session.fps)
+    return ProcessResult(
+        track,
+        result.errors.reshape(frame_count, len(JOINTS)),
+        result.views.reshape(frame_count, len(JOINTS), len(tracks)),
+        tracks,
+    )
+
+
+def write_outputs(result: ProcessResult, session: Session, out_dir: Path, derivation: str = "body") -> list[Path]:
+    """Write joints.csv, detections.csv and capture.csm into `out_dir`, each atomically."""
+    names = [c.name for c in session.cameras]
+    points = np.stack([t.points for t in result.cameras])
+    areas = np.stack([t.areas for t in result.cameras])
+    files = {
+        JOINTS_CSV: joints_csv_text(result.track),
+        DETECTIONS_CSV: detections_csv_text(names, points, areas),
+        CAPTURE_CSM: csm_text(result.track, derivation),
+    }
+    written = []
+    for name, text in files.items():
+        write_text_atomic(out_dir / name, text)
+        written.append(out_dir / name)
+    return written

@@ -1,0 +1,220 @@
+"""session.toml: the cameras' videos and offsets, the marker colours, detection settings."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from chromocap.core.camera import Camera
+from chromocap.core.colour import DetectionSettings
+from chromocap.core.skeleton import COLOURS, JOINTS, colour_name
+from chromocap.errors import SessionError
+from chromocap.session.calibration import load_calibration
+from chromocap.session.files import backup_and_write, dumps_toml, write_text_atomic
+
+SESSION_FILE = "session.toml"
+
+
+@dataclass(frozen=True)
+class CameraEntry:
+    """One `[[cameras]]` table: calibration name, video path (relative to the
+    session folder) and the video frame shown at session frame 0."""
+
+    name: str
+    video: str
+    offset: int = 0
+
+
+@dataclass(frozen=True)
+class Session:
+    """A capture session as described by its session.toml.
+
+    markers : joint name -> colour name, every joint of `skeleton.JOINTS` once.
+    """
+
+    folder: Path
+    name: str
+    fps: float
+    calibration: str
+    cameras: tuple[CameraEntry, ...]
+    markers: dict[str, str] = field(default_factory=dict)
+    detection: DetectionSettings = field(default_factory=DetectionSettings)
+
+    @property
+    def path(self) -> Path:
+        """The session.toml file."""
+        return self.folder / SESSION_FILE
+
+    @property
+    def calibration_path(self) -> Path:
+        return self.folder / self.calibration
+
+    def video_path(self, index: int) -> Path:
+        """Absolute path of camera `index`'s video."""
+        return self.folder / self.cameras[index].video
+
+    @property
+    def offsets(self) -> tuple[int, ...]:
+        return tuple(c.offset for c in self.cameras)
+
+    def with_offsets(self, offsets: list[int] | tuple[int, ...]) -> Session:
+        """A copy with new camera offsets (same order as `cameras`)."""
+        if len(offsets) != len(self.cameras):
+            raise ValueError("one offset per camera")
+        cameras = tuple(replace(c, offset=int(o)) for c, o in zip(self.cameras, offsets, strict=True))
+        return replace(self, cameras=cameras)
+
+    def colour_joints(self) -> dict[int, tuple[int, ...]]:
+        """Colour class id (1..6) -> indices of the joints wearing that colour."""
+        out: dict[int, list[int]] = {}
+        for j, joint in enumerate(JOINTS):
+            out.setdefault(COLOURS.index(self.markers[joint]) + 1, []).append(j)
+        return {k: tuple(v) for k, v in out.items()}
+
+    def load_cameras(self) -> list[Camera]:
+        """The calibrated cameras of this session, in `cameras` order.
+
+        Raises SessionError when calibration.toml lacks a camera named here.
+        """
+        calibrated = {cam.name: cam for cam in load_calibration(self.calibration_path)}
+        missing = [c.name for c in self.cameras if c.name not in calibrated]
+        if missing:
+            raise SessionError(
+                f"camera {', '.join(repr(m) for m in missing)} is not in {self.calibration}", self.path
+            )
+        return [calibrated[c.name] for c in self.cameras]
+
+    def to_toml(self) -> str:
+        """session.toml text."""
+        data: dict[str, Any] = {
+            "session": {"name": self.name, "fps": float(self.fps), "calibration": self.calibration},
+            "cameras": [{"name": c.name, "video": c.video, "offset": int(c.offset)} for c in self.cameras],
+            "markers": {j: self.markers[j] for j in JOINTS},
+            "detection": {
+                "min_chroma": int(self.detection.min_chroma),
+                "min_value": int(self.detection.min_value),
+                "min_area": float(self.detection.min_area),
+            },
+        }
+        return dumps_toml(data, comments={
+            "markers": "joint -> ball colour (red yellow green cyan blue magenta)",
+            "detection": "colour gates; min_area in pixels at 640x480, scaled with image area",
+        })
+
+    def save(self, backup: bool = False) -> Path | None:
+        """Write session.toml atomically; with `backup`, keep the previous file first."""
+        if backup:
+            return backup_and_write(self.path, lambda p: write_text_atomic(p, self.to_toml()))
+        write_text_atomic(self.path, self.to_toml())
+        return None
+
+
+def _require(table: dict[str, Any], key: str, kind: type | tuple[type, ...], where: str, path: Path) -> Any:
+    if key not in table:
+        raise SessionError(f"{where} has no {key!r}", path)
+    value = table[key]
+    if not isinstance(value, kind) or isinstance(value, bool):
+        raise SessionError(f"{where} {key} has the wrong type ({type(value).__name__})", path)
+    return value
+
+
+def _markers(table: Any, path: Path) -> dict[str, str]:
+    if not isinstance(table, dict):
+        raise SessionError("[markers] is missing: it names the colour of every joint", path)
+    unknown = [k for k in table if k.upper() not in JOINTS]
+    if unknown:
+        raise SessionError(f"[markers] names unknown joint {unknown[0]!r} (joints: {' '.join(JOINTS)})", path)
+    upper = {k.upper(): v for k, v in table.items()}
+    missing = [j for j in JOINTS if j not in upper]
+    if missing:
+        raise SessionError(f"[markers] lacks joint {', '.join(missing)}", path)
+    markers = {}
+    for joint in JOINTS:
+        value = upper[joint]
+        if not isinstance(value, str):
+            raise SessionError(f"[markers] {joint} must be a colour name", path)
+        try:
+            markers[joint] = colour_name(value)
+        except ValueError as exc:
+            raise SessionError(f"[markers] {joint}: {exc}", path) from None
+    return markers
+
+
+def session_from_toml(data: dict[str, Any], folder: Path, path: Path) -> Session:
+    """Build a Session from parsed session.toml data; SessionError on any problem."""
+    head = data.get("session")
+    if not isinstance(head, dict):
+        raise SessionError("no [session] table", path)
+    fps = _require(head, "fps", (int, float), "[session]", path)
+    if fps <= 0:
+        raise SessionError("[session] fps must be positive", path)
+    cameras_data = data.get("cameras")
+    if not isinstance(cameras_data, list) or not cameras_data:
+        raise SessionError("no [[cameras]] tables", path)
+    cameras = []
+    for i, cam in enumerate(cameras_data, start=1):
+        where = f"[[cameras]] #{i}"
+        if not isinstance(cam, dict):
+            raise SessionError(f"{where} is not a table", path)
+        offset = _require(cam, "offset", int, where, path) if "offset" in cam else 0
+        cameras.append(CameraEntry(
+            _require(cam, "name", str, where, path), _require(cam, "video", str, where, path), offset,
+        ))
+    if len(cameras) < 2:
+        raise SessionError("at least two cameras are needed to triangulate", path)
+    names = [c.name for c in cameras]
+    if len(set(names)) != len(names):
+        raise SessionError("two [[cameras]] share a name", path)
+    detection_data = data.get("detection", {})
+    if not isinstance(detection_data, dict):
+        raise SessionError("[detection] is not a table", path)
+    defaults = DetectionSettings()
+    try:
+        detection = DetectionSettings(
+            int(detection_data.get("min_chroma", defaults.min_chroma)),
+            int(detection_data.get("min_value", defaults.min_value)),
+            float(detection_data.get("min_area", defaults.min_area)),
+        )
+    except (TypeError, ValueError):
+        raise SessionError("[detection] values must be numbers", path) from None
+    return Session(
+        folder=folder,
+        name=str(head.get("name", folder.name)),
+        fps=float(fps),
+        calibration=str(head.get("calibration", "calibration.toml")),
+        cameras=tuple(cameras),
+        markers=_markers(data.get("markers"), path),
+        detection=detection,
+    )
+
+
+def load_session(location: str | Path) -> Session:
+    """Read a session from its folder or its session.toml file."""
+    location = Path(location)
+    path = location / SESSION_FILE if location.is_dir() else location
+    if not path.exists():
+        where = location if location.exists() else path
+        raise SessionError("no session here (session.toml not found)", where)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise SessionError(f"cannot read ({exc.strerror})", path) from None
+    except UnicodeDecodeError:
+        raise SessionError("not a text file", path) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SessionError(f"malformed TOML ({exc})", path) from None
+    return session_from_toml(data, path.parent, path)
+
+
+def default_markers() -> dict[str, str]:
+    """The demo's colour assignment: each colour on one arm joint and the
+    leg joint below it (shoulder/hip, elbow/knee, wrist/ankle)."""
+    arm = ("LSHO", "LELB", "LWRI", "RSHO", "RELB", "RWRI")
+    leg = ("LHIP", "LKNE", "LANK", "RHIP", "RKNE", "RANK")
+    out = {}
+    for colour, a, b in zip(COLOURS, arm, leg, strict=True):
+        out[a] = colour
+        out[b] = colour
+    return out

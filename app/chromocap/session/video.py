@@ -1,0 +1,103 @@
+"""Video files: opening with clear errors, sequential and random access."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from chromocap.errors import VideoError
+
+
+class VideoSource:
+    """One video file, read frame by frame or at any frame index.
+
+    Frames are (H, W, 3) uint8 BGR. Raises VideoError naming the file when it
+    is missing, cannot be decoded, or is empty.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise VideoError("video not found", self.path)
+        self._capture = cv2.VideoCapture(str(self.path))
+        if not self._capture.isOpened():
+            raise VideoError("cannot open as a video (unknown or corrupt format)", self.path)
+        ok, frame = self._capture.read()
+        if not ok or frame is None:
+            self._capture.release()
+            raise VideoError("no decodable frame in this video", self.path)
+        self.height, self.width = frame.shape[:2]
+        self.frame_count = max(int(self._capture.get(cv2.CAP_PROP_FRAME_COUNT)), 1)
+        self.fps = float(self._capture.get(cv2.CAP_PROP_FPS) or 0.0)
+        self._next_index = 1
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """(width, height) in pixels."""
+        return self.width, self.height
+
+    def _seek(self, index: int) -> None:
+        if index != self._next_index:
+            self._capture.set(cv2.CAP_PROP_POS_FRAMES, index)
+            self._next_index = index
+
+    def read(self, index: int) -> np.ndarray | None:
+        """Frame `index` (0-based), or None outside the video or if it cannot be decoded."""
+        if index < 0 or index >= self.frame_count:
+            return None
+        self._seek(index)
+        ok, frame = self._capture.read()
+        self._next_index = index + 1 if ok else -1
+        return frame if ok else None
+
+    def frames(self, start: int = 0) -> Iterator[tuple[int, np.ndarray]]:
+        """(index, frame) from `start` to the end, decoded sequentially."""
+        index = max(start, 0)
+        self._seek(index)
+        while True:
+            ok, frame = self._capture.read()
+            if not ok:
+                break
+            yield index, frame
+            index += 1
+            self._next_index = index
+        self._next_index = -1
+
+    def close(self) -> None:
+        self._capture.release()
+
+    def __enter__(self) -> VideoSource:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float, quality: int = 90) -> int:
+    """Write BGR frames to an MJPG AVI under a temporary name, then rename it.
+
+    Returns the number of frames written.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    writer = None
+    count = 0
+    try:
+        for frame in frames:
+            if writer is None:
+                h, w = frame.shape[:2]
+                writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"MJPG"), fps, (w, h))
+                if not writer.isOpened():
+                    raise VideoError("cannot write a video here", path)
+                writer.set(cv2.VIDEOWRITER_PROP_QUALITY, quality)
+            writer.write(frame)
+            count += 1
+    finally:
+        if writer is not None:
+            writer.release()
+    if count:
+        tmp.replace(path)
+    return count

@@ -1,0 +1,1 @@
+"""Data shipped with Chromocap (installed as the `chromocap.resources` package)."""
