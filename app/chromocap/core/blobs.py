@@ -20,8 +20,8 @@ import numpy as np
 
 from chromocap.core.colour import ColourPixels
 
-_FIT_ITERATIONS = 4
-_TERMINATOR_TOLERANCE_PX = 0.6
+_FIT_ITERATIONS = 5
+_TERMINATOR_TOLERANCE_PX = 0.4
 _MIN_FIT_AREA_PX = 12
 _PROFILE_INNER = -2  # brightness profile across an edge, in pixels from the
 _PROFILE_OUTER = 3  # boundary pixel: from 2 inside to 3 outside

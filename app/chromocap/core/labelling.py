@@ -5,18 +5,25 @@ joint and one leg joint. With as many blobs of a colour as joints, the higher
 blob in the image goes to the joint that stands higher in an upright pose
 (the thesis rule, generalised to any pairing). With fewer blobs, each blob
 goes to the joint whose last known position in this camera is nearest; a
-blob that no history can place stays unlabelled.
+blob that no history can place is left for `label_by_other_views`, which
+names it from the cameras that did see that joint.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from itertools import permutations
 
 import numpy as np
 
 from chromocap.core.blobs import Blobs
+from chromocap.core.camera import Camera
 from chromocap.core.skeleton import JOINTS, upright_rank
+from chromocap.core.triangulation import triangulate
+
+MULTIVIEW_MAX_ERROR_PX = 3.0
+"""Largest reprojection error at which a blob is taken to be a joint other cameras saw."""
 
 
 def _nearest_assignment(
@@ -76,3 +83,89 @@ def label_blobs(
         for joint, blob in _nearest_assignment(candidates, joints, blobs.centres, last_known).items():
             assignment[joint] = blob
     return assignment
+
+
+@dataclass(frozen=True)
+class SpareBlobs:
+    """Blobs of one camera that no joint was given, over a whole take.
+
+    frames : (S,) session frame of each blob.
+    colours : (S,) colour class ids.
+    centres : (S, 2) raw pixels.
+    areas : (S,) pixels.
+    radii : (S,) fitted ball radii, pixels.
+    """
+
+    frames: np.ndarray
+    colours: np.ndarray
+    centres: np.ndarray
+    areas: np.ndarray
+    radii: np.ndarray
+
+    @classmethod
+    def collect(cls, frames: list[int], colours: list[np.ndarray], centres: list[np.ndarray],
+                areas: list[np.ndarray], radii: list[np.ndarray]) -> SpareBlobs:
+        """Concatenate per-frame lists (each entry the spare blobs of one frame)."""
+        if not frames:
+            return cls(np.empty(0, int), np.empty(0, np.uint8), np.empty((0, 2)), np.empty(0, np.int64),
+                       np.empty(0))
+        counts = [len(c) for c in colours]
+        return cls(np.repeat(np.asarray(frames, int), counts), np.concatenate(colours),
+                   np.concatenate(centres).reshape(-1, 2), np.concatenate(areas), np.concatenate(radii))
+
+
+def label_by_other_views(
+    cameras: Sequence[Camera], points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
+    spares: Sequence[SpareBlobs], colour_joints: Mapping[int, Sequence[int]],
+    max_error_px: float = MULTIVIEW_MAX_ERROR_PX,
+) -> int:
+    """Name blobs that one camera could not, from what the other cameras saw.
+
+    A blob left unlabelled in camera c (typically the only ball of its colour
+    in view, with no history) is tried as each joint of its colour that camera
+    c lacks in that frame, triangulated with that joint's labels in the other
+    cameras. It takes the joint it agrees with (largest reprojection error at
+    most `max_error_px`), if no other joint fits nearly as well.
+
+    points : (C, F, 12, 2) labelled pixels, NaN where missing; filled in place.
+    areas, radii : (C, F, 12) blob areas and fitted radii; filled in place.
+    Returns the number of blobs labelled.
+    """
+    cam_idx, blob_idx, joint_idx = [], [], []
+    for c, spare in enumerate(spares):
+        for s, (frame, colour) in enumerate(zip(spare.frames, spare.colours, strict=True)):
+            for j in colour_joints.get(int(colour), ()):
+                if np.isnan(points[c, frame, j, 0]) and np.isfinite(np.delete(points[:, frame, j, 0], c)).any():
+                    cam_idx.append(c)
+                    blob_idx.append(s)
+                    joint_idx.append(j)
+    if not cam_idx:
+        return 0
+    cam_idx, blob_idx, joint_idx = np.array(cam_idx), np.array(blob_idx), np.array(joint_idx)
+    frames = np.array([spares[c].frames[s] for c, s in zip(cam_idx, blob_idx, strict=True)])
+    trial = points[:, frames, joint_idx].copy()  # (C, M, 2)
+    trial[cam_idx, np.arange(len(cam_idx))] = [spares[c].centres[s] for c, s in zip(cam_idx, blob_idx, strict=True)]
+    solved = triangulate(cameras, trial, outlier_px=np.inf)
+    per_view = np.linalg.norm(np.stack([cam.project(solved.points) for cam in cameras]) - trial, axis=-1)
+    worst = np.nanmax(np.where(np.isfinite(per_view), per_view, -1.0), axis=0)
+    worst[~np.isfinite(solved.points[:, 0])] = np.inf
+    labelled = 0
+    # Best candidates first, so that a joint goes to the blob that fits it best.
+    taken: set[tuple[int, int, int]] = set()
+    used: set[tuple[int, int]] = set()
+    for m in np.argsort(worst, kind="stable"):
+        if worst[m] > max_error_px:
+            break
+        c, s, j, f = int(cam_idx[m]), int(blob_idx[m]), int(joint_idx[m]), int(frames[m])
+        if (c, s) in used or (c, f, j) in taken:
+            continue
+        rivals = (cam_idx == c) & (blob_idx == s) & (np.arange(len(worst)) != m)
+        if rivals.any() and worst[rivals].min() < 2.0 * worst[m]:
+            continue  # two joints explain this blob about equally: leave it
+        points[c, f, j] = spares[c].centres[s]
+        areas[c, f, j] = spares[c].areas[s]
+        radii[c, f, j] = spares[c].radii[s]
+        taken.add((c, f, j))
+        used.add((c, s))
+        labelled += 1
+    return labelled

@@ -38,15 +38,15 @@ def _project_all(cameras: Sequence[Camera], points: np.ndarray) -> np.ndarray:
     return np.stack([cam.project(points) for cam in cameras])
 
 
-def _dlt(cameras: Sequence[Camera], normalized: np.ndarray, views: np.ndarray) -> np.ndarray:
-    """Linear triangulation. normalized (C, N, 2), views (C, N) bool -> (N, 3)."""
+def _dlt(cameras: Sequence[Camera], normalized: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Linear triangulation. normalized (C, N, 2), weights (C, N), 0 for no view -> (N, 3)."""
     count = normalized.shape[1]
     rows = np.zeros((count, 2 * len(cameras), 4))
     for c, cam in enumerate(cameras):
         pose = np.hstack([cam.rotation_matrix, cam.translation[:, None]])
         x = normalized[c, :, 0:1]
         y = normalized[c, :, 1:2]
-        weight = views[c][:, None].astype(float)
+        weight = np.sqrt(weights[c])[:, None]
         rows[:, 2 * c] = np.nan_to_num(x * pose[2] - pose[0]) * weight
         rows[:, 2 * c + 1] = np.nan_to_num(y * pose[2] - pose[1]) * weight
     # Scale columns for conditioning: millimetres are large next to the unit column.
@@ -58,12 +58,12 @@ def _dlt(cameras: Sequence[Camera], normalized: np.ndarray, views: np.ndarray) -
 
 
 def _refine(
-    cameras: Sequence[Camera], pixels: np.ndarray, views: np.ndarray, points: np.ndarray,
+    cameras: Sequence[Camera], pixels: np.ndarray, weights: np.ndarray, points: np.ndarray,
     iterations: int = 6,
 ) -> np.ndarray:
-    """Gauss-Newton on raw-pixel reprojection error, all points at once."""
+    """Gauss-Newton on weighted raw-pixel reprojection error, all points at once."""
     step = 0.5  # mm, for the numerical Jacobian
-    weight = views[..., None].astype(float)
+    weight = np.sqrt(weights)[..., None]
     target = np.nan_to_num(pixels)
     for _ in range(iterations):
         base = _project_all(cameras, points)
@@ -88,16 +88,17 @@ def _view_errors(cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarr
     return np.linalg.norm(_project_all(cameras, points) - pixels, axis=-1)
 
 
-def _solve(cameras: Sequence[Camera], pixels: np.ndarray, views: np.ndarray) -> np.ndarray:
+def _solve(cameras: Sequence[Camera], pixels: np.ndarray, views: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    weights = np.where(views, weights, 0.0)
     normalized = np.stack([cam.undistort_points(pixels[c]) for c, cam in enumerate(cameras)])
-    start = _dlt(cameras, normalized, views)
+    start = _dlt(cameras, normalized, weights)
     start = np.where(np.isfinite(start), start, 0.0)
-    return _refine(cameras, pixels, views, start)
+    return _refine(cameras, pixels, weights, start)
 
 
 def _drop_outlier_views(
-    cameras: Sequence[Camera], pixels: np.ndarray, views: np.ndarray, points: np.ndarray,
-    outlier_px: float,
+    cameras: Sequence[Camera], pixels: np.ndarray, views: np.ndarray, weights: np.ndarray,
+    points: np.ndarray, outlier_px: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Leave-one-out: drop the one view that explains a large reprojection error."""
     err = np.where(views, _view_errors(cameras, pixels, points), 0.0)
@@ -116,7 +117,7 @@ def _drop_outlier_views(
         trial_views[c] = False
         trial_pixels = pixels[:, idx].copy()
         trial_pixels[~trial_views] = np.nan
-        trial = _solve(cameras, trial_pixels, trial_views)
+        trial = _solve(cameras, trial_pixels, trial_views, weights[:, idx])
         trial_err = np.where(trial_views, _view_errors(cameras, trial_pixels, trial), 0.0).max(0)
         better = can & (trial_err < best_err)
         best_err[better] = trial_err[better]
@@ -130,13 +131,18 @@ def _drop_outlier_views(
     return points, views
 
 
-def triangulate(cameras: Sequence[Camera], pixels: np.ndarray, outlier_px: float = OUTLIER_PX) -> Triangulation:
+def triangulate(
+    cameras: Sequence[Camera], pixels: np.ndarray, outlier_px: float = OUTLIER_PX,
+    weights: np.ndarray | None = None,
+) -> Triangulation:
     """Triangulate points seen by two or more cameras.
 
     Parameters
     ----------
     cameras : the C cameras, in the order of `pixels`' first axis.
     pixels : (C, N, 2) raw image pixels, NaN where a camera has no point.
+    weights : (C, N) relative trust in each view (e.g. lower for a partly
+        hidden ball), 1 where omitted.
     outlier_px : with three or more views and a view erring by more than
         this, the view whose removal leaves the others all within it is dropped.
 
@@ -149,12 +155,16 @@ def triangulate(cameras: Sequence[Camera], pixels: np.ndarray, outlier_px: float
     views = np.all(np.isfinite(pixels), axis=-1)
     points = np.full((count, 3), np.nan)
     errors = np.full(count, np.nan)
+    weights = np.ones(views.shape) if weights is None else np.clip(np.nan_to_num(weights), 1e-6, None)
     solvable = views.sum(0) >= 2
     if solvable.any():
         sub_pixels = pixels[:, solvable]
         sub_views = views[:, solvable]
-        sub_points = _solve(cameras, sub_pixels, sub_views)
-        sub_points, sub_views = _drop_outlier_views(cameras, sub_pixels, sub_views, sub_points, outlier_px)
+        sub_weights = weights[:, solvable]
+        sub_points = _solve(cameras, sub_pixels, sub_views, sub_weights)
+        sub_points, sub_views = _drop_outlier_views(
+            cameras, sub_pixels, sub_views, sub_weights, sub_points, outlier_px,
+        )
         err = np.where(sub_views, _view_errors(cameras, sub_pixels, sub_points), 0.0)
         rms = np.sqrt((err**2).sum(0) / sub_views.sum(0))
         points[solvable] = sub_points

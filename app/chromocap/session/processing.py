@@ -19,7 +19,7 @@ import numpy as np
 from chromocap.core.blobs import find_blobs
 from chromocap.core.camera import Camera
 from chromocap.core.colour import coloured_pixels
-from chromocap.core.labelling import label_blobs
+from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.triangulation import triangulate
 from chromocap.errors import ChromocapError, VideoError
@@ -50,12 +50,16 @@ class CameraTrack:
 
     points : (F, 12, 2) blob centres, raw pixels, NaN where a joint is unlabelled.
     areas : (F, 12) blob areas in pixels (0 where unlabelled).
+    radii : (F, 12) fitted ball radius in pixels, 0 where unlabelled.
     has_image : (F,) whether the video has a frame at each session frame.
+    spare : the blobs no joint was given in this camera's own pass.
     """
 
     points: np.ndarray
     areas: np.ndarray
+    radii: np.ndarray
     has_image: np.ndarray
+    spare: SpareBlobs
 
 
 @dataclass(frozen=True)
@@ -117,8 +121,14 @@ def _analyse_camera(
     colour_joints = session.colour_joints()
     points = np.full((frame_count, len(JOINTS), 2), np.nan)
     areas = np.zeros((frame_count, len(JOINTS)), np.int64)
+    radii = np.zeros((frame_count, len(JOINTS)))
     has_image = np.zeros(frame_count, bool)
     last_known = np.full((len(JOINTS), 2), np.nan)
+    spare_frames: list[int] = []
+    spare_colours: list[np.ndarray] = []
+    spare_centres: list[np.ndarray] = []
+    spare_areas: list[np.ndarray] = []
+    spare_radii: list[np.ndarray] = []
     first_video = max(0, entry.offset)
     with VideoSource(session.video_path(index)) as video:
         for video_index, frame in video.frames(first_video):
@@ -133,9 +143,38 @@ def _analyse_camera(
             labelled = assignment >= 0
             points[f, labelled] = blobs.centres[assignment[labelled]]
             areas[f, labelled] = blobs.areas[assignment[labelled]]
+            radii[f, labelled] = blobs.radii[assignment[labelled]]
             last_known[labelled] = points[f, labelled]
+            unused = np.ones(len(blobs), bool)
+            unused[assignment[labelled]] = False
+            if unused.any():
+                spare_frames.append(f)
+                spare_colours.append(blobs.colours[unused])
+                spare_centres.append(blobs.centres[unused])
+                spare_areas.append(blobs.areas[unused])
+                spare_radii.append(blobs.radii[unused])
             tick()
-    return CameraTrack(points, areas, has_image)
+    spare = SpareBlobs.collect(spare_frames, spare_colours, spare_centres, spare_areas, spare_radii)
+    return CameraTrack(points, areas, radii, has_image, spare)
+
+
+def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """How much of each detected ball's disk the blob shows, from the ball's true size.
+
+    The ball's radius in millimetres is estimated from the data itself (the
+    median of fitted pixel radius x depth / focal length); each view's
+    expected disk then follows from its depth. A partly hidden ball shows a
+    smaller share, and its centre is less certain.
+
+    points : (N, 3) first triangulation; areas, radii : (C, N) per view.
+    Returns (C, N) share, NaN where a view has no detection or no depth.
+    """
+    depth = np.stack([cam.to_camera(points)[:, 2] for cam in cameras])
+    focal = np.array([cam.matrix[0, 0] for cam in cameras])[:, None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        radius_mm = np.nanmedian(np.where(areas > 0, radii * depth / focal, np.nan))
+        expected = np.pi * (focal * radius_mm / depth) ** 2
+        return np.where(areas > 0, areas / expected, np.nan)
 
 
 def process_session(
@@ -173,7 +212,19 @@ def process_session(
             stop.set()
             raise
     pixels = np.stack([t.points for t in tracks])  # (C, F, 12, 2)
-    result = triangulate(opened.cameras, pixels.reshape(len(tracks), -1, 2))
+    blob_areas = np.stack([t.areas for t in tracks])
+    blob_radii = np.stack([t.radii for t in tracks])
+    label_by_other_views(
+        opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], session.colour_joints(),
+    )
+    tracks = tuple(
+        CameraTrack(pixels[c], blob_areas[c], blob_radii[c], t.has_image, t.spare) for c, t in enumerate(tracks)
+    )
+    flat_pixels = pixels.reshape(len(tracks), -1, 2)
+    first = triangulate(opened.cameras, flat_pixels)
+    share = visible_share(opened.cameras, first.points, blob_areas.reshape(len(tracks), -1),
+                          blob_radii.reshape(len(tracks), -1))
+    result = triangulate(opened.cameras, flat_pixels, weights=np.clip(share, 0.05, 1.0) ** 2)
     joints = result.points.reshape(frame_count, len(JOINTS), 3)
     track = JointTrack(np.arange(frame_count), joints, session.fps)
     return ProcessResult(

@@ -76,10 +76,11 @@ class VideoSource:
         self.close()
 
 
-def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float, quality: int = 90) -> int:
+def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float, quality: int = 85) -> int:
     """Write BGR frames to an MJPG AVI under a temporary name, then rename it.
 
-    Returns the number of frames written.
+    `quality` is the JPEG quality (0-100) of every frame. Returns the number
+    of frames written.
     """
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
@@ -89,7 +90,8 @@ def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float, qual
         for frame in frames:
             if writer is None:
                 h, w = frame.shape[:2]
-                writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"MJPG"), fps, (w, h))
+                # OpenCV's own MJPEG writer honours the quality setting; FFmpeg's ignores it.
+                writer = cv2.VideoWriter(str(tmp), cv2.CAP_OPENCV_MJPEG, cv2.VideoWriter_fourcc(*"MJPG"), fps, (w, h))
                 if not writer.isOpened():
                     raise VideoError("cannot write a video here", path)
                 writer.set(cv2.VIDEOWRITER_PROP_QUALITY, quality)

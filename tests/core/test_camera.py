@@ -1,0 +1,98 @@
+"""Cameras: OpenCV's lens model, aniposelib's conventions, the thesis' focal length."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from chromocap.core.camera import (
+    PAPER_DISTANCES_MM, PAPER_HEIGHT_PX, PAPER_OBJECT_HEIGHT_MM, PAPER_OBJECT_WIDTH_MM, PAPER_WIDTH_PX,
+    Camera, fit_paper_focal_length, matrix_to_rodrigues, paper_layout, ring_layout, rodrigues_to_matrix,
+)
+
+LENSES = [np.zeros(5), np.array([-0.25, 0.08, 0.002, -0.001, -0.01]), np.array([0.1, -0.05, 0.0, 0.003, 0.0])]
+
+
+def random_camera(rng, distortion) -> Camera:
+    position = rng.uniform([-4000, -4000, 500], [4000, 4000, 2500])
+    target = rng.uniform([-300, -300, 600], [300, 300, 1400])
+    return Camera.looking_at("c", position, target, rng.uniform(400, 1200), (640, 480), distortion,
+                             roll_deg=rng.uniform(-10, 10))
+
+
+@pytest.mark.parametrize("distortion", LENSES)
+def test_projection_matches_opencv(distortion, rng):
+    cam = random_camera(rng, distortion)
+    points = cam.position + rng.normal(0, 1, (500, 3)) * 200 + (cam.rotation_matrix.T @ [0, 0, 3000])
+    ours = cam.project(points)
+    theirs, _ = cv2.projectPoints(points, cam.rotation, cam.translation, cam.matrix, cam.distortion)
+    assert np.allclose(ours, theirs.reshape(-1, 2), atol=1e-6)
+
+
+@pytest.mark.parametrize("distortion", LENSES)
+def test_undistort_inverts_distortion_across_the_image(distortion, rng):
+    cam = random_camera(rng, distortion)
+    xs, ys = np.meshgrid(np.linspace(0, 639, 33), np.linspace(0, 479, 25))
+    pixels = np.stack([xs.ravel(), ys.ravel()], -1)
+    normalised = cam.undistort_points(pixels)
+    assert np.allclose(cam.distort_normalized(normalised), pixels, atol=1e-4)
+
+
+def test_rodrigues_agrees_with_opencv(rng):
+    for _ in range(50):
+        rvec = rng.normal(0, 1.2, 3)
+        ours = rodrigues_to_matrix(rvec)
+        theirs, _ = cv2.Rodrigues(rvec)
+        assert np.allclose(ours, theirs, atol=1e-12)
+        assert np.allclose(rodrigues_to_matrix(matrix_to_rodrigues(ours)), ours, atol=1e-9)
+    half_turn = np.diag([1.0, -1.0, -1.0])
+    assert np.allclose(rodrigues_to_matrix(matrix_to_rodrigues(half_turn)), half_turn, atol=1e-9)
+
+
+def test_world_to_camera_convention_is_R_X_plus_t():
+    cam = Camera.looking_at("c", [3000, 0, 1200], [0, 0, 1200], 800)
+    assert np.allclose(cam.position, [3000, 0, 1200])
+    assert np.allclose(cam.to_camera([[3000, 0, 1200]]), 0, atol=1e-9)
+    # Looking from +X at the origin: the centre is the image centre, +Y is to the right, +Z up.
+    centre, right, up = cam.project(np.array([[0, 0, 1200], [0, 100, 1200], [0, 0, 1300.0]]))
+    assert np.allclose(centre, [319.5, 239.5])
+    assert right[0] > centre[0] and np.isclose(right[1], centre[1])
+    assert up[1] < centre[1] and np.isclose(up[0], centre[0])
+
+
+def test_points_behind_the_camera_do_not_project():
+    cam = Camera.looking_at("c", [3000, 0, 1200], [0, 0, 1200], 800)
+    assert np.all(np.isnan(cam.project(np.array([[4000.0, 0, 1200]]))))
+
+
+def test_paper_focal_length_reproduces_the_thesis_tables(capsys):
+    focal = fit_paper_focal_length()
+    with capsys.disabled():
+        print(f"\n  fitted thesis focal length: {focal:.1f} px")
+    use = PAPER_DISTANCES_MM >= 1200
+    width = focal * PAPER_OBJECT_WIDTH_MM / PAPER_DISTANCES_MM[use]
+    height = focal * PAPER_OBJECT_HEIGHT_MM / PAPER_DISTANCES_MM[use]
+    assert np.all(np.abs(width / PAPER_WIDTH_PX[use] - 1) <= 0.05)
+    assert np.all(np.abs(height / PAPER_HEIGHT_PX[use] - 1) <= 0.05)
+    assert 790 < focal < 830
+
+
+def test_paper_layout_is_the_thesis_rig():
+    cams = paper_layout()
+    assert [c.name for c in cams] == ["cam1", "cam2", "cam3"]
+    positions = np.array([c.position for c in cams])
+    assert np.allclose(positions[0], [3000, 0, 1200])
+    assert np.allclose(np.linalg.norm(positions[:, :2], axis=1), 3000)
+    assert np.allclose(positions[:, 2], 1200)
+    angles = np.degrees(np.arctan2(positions[:, 1], positions[:, 0])) % 360
+    assert np.allclose(np.sort(angles), [0, 120, 240])
+    for cam in cams:  # horizontal optical axes aimed at the centre
+        assert np.allclose(cam.project(np.array([[0, 0, 1200.0]])), [[319.5, 239.5]])
+        assert np.isclose(cam.rotation_matrix[2, 2], 0, atol=1e-12)
+
+
+def test_ring_layout_with_tilt_aims_at_the_target():
+    cams = ring_layout(560, count=4, radius_mm=2500, height_mm=1800, aim_height_mm=900)
+    for cam in cams:
+        assert np.allclose(cam.project(np.array([[0, 0, 900.0]])), [[319.5, 239.5]])

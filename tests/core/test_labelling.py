@@ -1,0 +1,73 @@
+"""Joint names from blobs: the thesis rule, history, and any colour assignment."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chromocap.core.blobs import Blobs
+from chromocap.core.skeleton import JOINT_INDEX, JOINTS
+from chromocap.core.labelling import label_blobs
+
+
+def blobs_at(points, colours, areas=None) -> Blobs:
+    points = np.asarray(points, float).reshape(-1, 2)
+    n = len(points)
+    areas = np.full(n, 50) if areas is None else np.asarray(areas)
+    return Blobs(points, points, areas, np.asarray(colours, np.uint8), np.zeros((n, 4), np.int32), np.full(n, 4.0))
+
+
+UNKNOWN = np.full((12, 2), np.nan)
+J = JOINT_INDEX
+
+
+def test_higher_blob_is_the_upper_body_joint():
+    colours = {1: (J["LSHO"], J["LHIP"])}
+    labels = label_blobs(blobs_at([[300, 250], [310, 120]], [1, 1]), colours, UNKNOWN)
+    assert labels[J["LSHO"]] == 1 and labels[J["LHIP"]] == 0
+
+
+def test_rule_follows_the_marker_pairing_not_the_joint_order():
+    # A pairing the thesis never used: wrist with knee. The wrist hangs higher than the knee.
+    colours = {4: (J["RKNE"], J["RWRI"])}
+    labels = label_blobs(blobs_at([[300, 380], [310, 260]], [4, 4]), colours, UNKNOWN)
+    assert labels[J["RWRI"]] == 1 and labels[J["RKNE"]] == 0
+
+
+def test_single_blob_goes_to_the_nearest_last_known_joint():
+    colours = {2: (J["LELB"], J["LKNE"])}
+    history = UNKNOWN.copy()
+    history[J["LELB"]] = [200, 150]
+    history[J["LKNE"]] = [210, 330]
+    labels = label_blobs(blobs_at([[205, 320]], [2]), colours, history)
+    assert labels[J["LKNE"]] == 0 and labels[J["LELB"]] == -1
+
+
+def test_single_blob_without_history_stays_unlabelled():
+    colours = {2: (J["LELB"], J["LKNE"])}
+    labels = label_blobs(blobs_at([[205, 320]], [2]), colours, UNKNOWN)
+    assert np.all(labels == -1)
+
+
+def test_extra_small_blobs_of_a_colour_are_ignored():
+    colours = {3: (J["LWRI"], J["LANK"])}
+    blobs = blobs_at([[100, 100], [120, 300], [50, 50]], [3, 3, 3], areas=[60, 55, 12])
+    labels = label_blobs(blobs, colours, UNKNOWN)
+    assert labels[J["LWRI"]] == 0 and labels[J["LANK"]] == 1
+
+
+def test_same_height_joints_need_history():
+    colours = {5: (J["LSHO"], J["RSHO"])}
+    blobs = blobs_at([[100, 100], [200, 100]], [5, 5])
+    assert np.all(label_blobs(blobs, colours, UNKNOWN) == -1)
+    history = UNKNOWN.copy()
+    history[J["LSHO"]] = [195, 102]
+    history[J["RSHO"]] = [104, 99]
+    labels = label_blobs(blobs, colours, history)
+    assert labels[J["LSHO"]] == 1 and labels[J["RSHO"]] == 0
+
+
+def test_every_joint_has_a_height_rank():
+    from chromocap.core.skeleton import upright_rank
+
+    ranks = {j: upright_rank(j) for j in JOINTS}
+    assert ranks["LSHO"] > ranks["LELB"] > ranks["LHIP"] > ranks["LWRI"] > ranks["LKNE"] > ranks["LANK"]

@@ -1,0 +1,56 @@
+"""Triangulation from every camera that sees a point, with outlier views dropped."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chromocap.core.camera import ring_layout
+from chromocap.core.triangulation import triangulate
+
+LENS = np.array([-0.18, 0.04, 0.001, -0.001, 0.0])
+
+
+def scene(rng, count=2000, cams=3):
+    cameras = ring_layout(560, count=cams, aim_height_mm=950, distortion=LENS)
+    points = rng.uniform([-700, -700, 50], [700, 700, 1900], (count, 3))
+    pixels = np.stack([c.project(points) for c in cameras])
+    return cameras, points, pixels
+
+
+def test_exact_pixels_give_exact_points(rng):
+    cameras, points, pixels = scene(rng)
+    result = triangulate(cameras, pixels)
+    assert np.allclose(result.points, points, atol=1e-3)
+    assert np.all(result.views)
+    assert np.nanmax(result.errors) < 1e-4
+
+
+def test_two_views_suffice_and_one_does_not(rng):
+    cameras, points, pixels = scene(rng, 300)
+    pixels[0, :100] = np.nan
+    pixels[:2, 200:] = np.nan
+    result = triangulate(cameras, pixels)
+    assert np.allclose(result.points[:200], points[:200], atol=1e-3)
+    assert result.views[:100].tolist() == [[False, True, True]] * 100
+    assert np.all(np.isnan(result.points[200:])) and np.all(np.isnan(result.errors[200:]))
+    assert not result.views[200:].any()
+
+
+def test_noise_gives_millimetre_accuracy(rng):
+    cameras, points, pixels = scene(rng)
+    result = triangulate(cameras, pixels + rng.normal(0, 0.3, pixels.shape))
+    rms = np.sqrt(np.mean(np.sum((result.points - points) ** 2, -1)))
+    assert rms < 2.5
+    assert 0.1 < np.median(result.errors) < 0.4
+
+
+def test_a_wrong_view_is_dropped(rng):
+    cameras, points, pixels = scene(rng, 200, cams=4)
+    noisy = pixels + rng.normal(0, 0.3, pixels.shape)
+    noisy[2, :100] += 25.0  # a mislabelled or merged blob in one camera
+    result = triangulate(cameras, noisy)
+    err = np.linalg.norm(result.points - points, axis=-1)
+    assert not result.views[:100, 2].any()
+    assert result.views[100:].all()
+    assert np.sqrt(np.mean(err**2)) < 3.0
+    assert np.nanmax(result.errors) < 2.0

@@ -1,0 +1,82 @@
+"""Accuracy of the whole pipeline on synthetic footage with known ground truth.
+
+Acceptance of issue 2: on upright motion, RMS 3D error <= 5 mm over joint-frames
+visible in >= 2 cameras, >= 98 % of them triangulated, >= 99 % of detections
+labelled right. Held on the demo and on rigs, lenses and colour assignments
+the demo does not use.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from chromocap.core.camera import Camera, ring_layout
+from chromocap.core.skeleton import COLOURS, JOINTS
+from chromocap.core.synth import RenderStyle
+from chromocap.session.demo import DemoSpec, GroundTruth, write_demo_session
+from chromocap.session.evaluation import Score, score
+from chromocap.session.processing import open_session, process_session
+
+
+def evaluate(session) -> Score:
+    result = process_session(open_session(session))
+    truth = GroundTruth.load(session.folder)
+    colours = np.array([COLOURS.index(session.markers[j]) + 1 for j in JOINTS])
+    return score(result, truth, colours)
+
+
+def check(result: Score, capsys, label: str) -> None:
+    with capsys.disabled():
+        print(f"\n  {label}: {result.summary()}")
+    assert result.rms_mm <= 5.0
+    assert result.completeness >= 0.98
+    assert result.label_accuracy >= 0.99
+
+
+def test_demo_session_accuracy(demo_session, capsys):
+    check(evaluate(demo_session), capsys, "demo")
+
+
+SHUFFLED_MARKERS = {
+    "LSHO": "blue", "RHIP": "blue", "RSHO": "yellow", "LHIP": "yellow",
+    "LELB": "magenta", "RKNE": "magenta", "RELB": "red", "LANK": "red",
+    "LWRI": "cyan", "RANK": "cyan", "RWRI": "green", "LKNE": "green",
+}
+
+
+def high_tilted_rig() -> list[Camera]:
+    """Three cameras on a wider circle, 1.8 m up and looking down, with a stronger
+    lens, rolled a little, not evenly spaced, with different focal lengths."""
+    cams = []
+    for i, (angle, focal, roll) in enumerate(((15, 600, 2.0), (140, 640, -3.0), (250, 580, 1.0))):
+        a = np.deg2rad(angle)
+        position = [3400 * np.cos(a), 3400 * np.sin(a), 1800]
+        cams.append(Camera.looking_at(f"cam{i + 1}", position, [0, 0, 900], focal, (640, 480),
+                                      np.array([-0.22, 0.06, -0.002, 0.001, 0.0]), roll_deg=roll))
+    return cams
+
+
+@pytest.fixture(scope="module")
+def varied_session(tmp_path_factory):
+    spec = DemoSpec(
+        frames=75, cameras=high_tilted_rig(), offsets=(11, 0, -6), markers=SHUFFLED_MARKERS, seed=7,
+        facing_deg=130.0, style=RenderStyle(light_direction=(-0.4, 0.3, 1.0), ambient=0.22, noise_sigma=3.0),
+    )
+    return write_demo_session(tmp_path_factory.mktemp("varied"), spec)
+
+
+def test_other_rig_lens_and_colours(varied_session, capsys):
+    check(evaluate(varied_session), capsys, "tilted rig, shuffled colours")
+
+
+@pytest.fixture(scope="module")
+def four_camera_session(tmp_path_factory):
+    spec = DemoSpec(frames=60, cameras=ring_layout(520, count=4, radius_mm=2800, height_mm=1400,
+                                                   aim_height_mm=900, first_angle_deg=45.0),
+                    offsets=(0, -4, 3, 9), seed=3)
+    return write_demo_session(tmp_path_factory.mktemp("four"), spec)
+
+
+def test_four_cameras(four_camera_session, capsys):
+    check(evaluate(four_camera_session), capsys, "four cameras")

@@ -1,0 +1,41 @@
+"""Video sources: frames at any index, and clear errors for bad files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from chromocap.errors import VideoError
+from chromocap.session.video import VideoSource, write_video
+
+
+def numbered_frames(count):
+    for i in range(count):
+        frame = np.zeros((48, 64, 3), np.uint8)
+        frame[:, : 2 * i + 2] = 200  # the bright band's width tells the frame number
+        yield frame
+
+
+def band(frame) -> int:
+    return int((frame[24, :, 0] > 100).sum()) // 2 - 1
+
+
+def test_random_and_sequential_access(tmp_path):
+    path = tmp_path / "v.avi"
+    assert write_video(path, numbered_frames(20), 30.0) == 20
+    with VideoSource(path) as video:
+        assert video.frame_count == 20 and video.size == (64, 48)
+        assert [band(video.read(i)) for i in (5, 6, 2, 19, 0)] == [5, 6, 2, 19, 0]
+        assert video.read(20) is None and video.read(-1) is None
+        assert [i for i, _ in video.frames(15)] == [15, 16, 17, 18, 19]
+        assert all(band(f) == i for i, f in video.frames(3))
+
+
+def test_missing_and_corrupt_videos(tmp_path):
+    with pytest.raises(VideoError, match="not found"):
+        VideoSource(tmp_path / "none.avi")
+    junk = tmp_path / "junk.avi"
+    junk.write_bytes(b"RIFF" + bytes(range(256)) * 40)
+    with pytest.raises(VideoError) as caught:
+        VideoSource(junk)
+    assert "junk.avi" in str(caught.value)

@@ -1,0 +1,138 @@
+"""The command line, end to end: demo -> process -> outputs, export, and bad input."""
+
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from chromocap.cli import main
+from chromocap.core.csm import read_csm
+from chromocap.core.skeleton import JOINTS
+from tests.conftest import TESTS
+
+
+def run(capsys, *argv) -> tuple[int, str, str]:
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture
+def processed(demo_session, tmp_path, capsys):
+    out = tmp_path / "out"
+    code, stdout, stderr = run(capsys, "process", demo_session.folder, "--out", out)
+    assert code == 0, stderr
+    return out
+
+
+def test_process_writes_the_three_outputs(processed, demo_session):
+    assert sorted(p.name for p in processed.iterdir()) == ["capture.csm", "detections.csv", "joints.csv"]
+    with open(processed / "joints.csv") as handle:
+        rows = list(csv.reader(handle))
+    assert rows[0] == ["frame", "time"] + [f"{j}_{a}" for j in JOINTS for a in "xyz"]
+    assert len(rows) == 1 + 90
+    assert rows[31][0] == "30" and float(rows[31][1]) == pytest.approx(1.0)
+    with open(processed / "detections.csv") as handle:
+        detections = list(csv.DictReader(handle))
+    assert {d["camera"] for d in detections} == {"cam1", "cam2", "cam3"}
+    assert all(0 <= float(d["x"]) < 640 and 0 <= float(d["y"]) < 480 for d in detections)
+    csm = read_csm(processed / "capture.csm")
+    assert len(csm.markers) == 30 and len(csm.frames) == 90
+
+
+def test_default_output_folder_is_session_out(demo_session, capsys, tmp_path):
+    copy = tmp_path / "session"
+    shutil.copytree(demo_session.folder, copy)
+    code, _, err = run(capsys, "process", copy)
+    assert code == 0, err
+    assert (copy / "out" / "joints.csv").exists()
+
+
+def test_export_reproduces_the_thesis_sample(tmp_path, capsys):
+    out = tmp_path / "thesis.csm"
+    code, _, err = run(capsys, "export", TESTS / "data" / "thesis_joints.csv", out, "--csm-derivation", "paper")
+    assert code == 0, err
+    ours = read_csm(out)
+    sample = read_csm(TESTS / "data" / "thesis_sample.csm")
+    assert ours.markers == sample.markers
+    assert np.abs(ours.points - sample.points).max() <= 1e-3
+
+
+def test_export_refuses_unknown_formats(tmp_path, capsys):
+    code, _, err = run(capsys, "export", TESTS / "data" / "thesis_joints.csv", tmp_path / "a.xyz")
+    assert code != 0 and "a.xyz" in err and "Traceback" not in err
+
+
+def broken_copy(demo_session, tmp_path, breakage) -> Path:
+    copy = tmp_path / "broken"
+    shutil.copytree(demo_session.folder, copy)
+    (copy / "out").mkdir()
+    (copy / "out" / "joints.csv").write_text("precious\n")
+    breakage(copy)
+    return copy
+
+
+BREAKAGES = {
+    "missing video": (lambda d: (d / "cam2.avi").unlink(), "cam2.avi", "not found"),
+    "corrupt video": (lambda d: (d / "cam3.avi").write_bytes(b"\x00garbage" * 1000), "cam3.avi", "video"),
+    "calibration lacks a camera": (
+        lambda d: (d / "calibration.toml").write_text(
+            (d / "calibration.toml").read_text().replace('name = "cam2"', 'name = "other"')),
+        "session.toml", "'cam2' is not in calibration.toml"),
+    "markers lack a joint": (
+        lambda d: (d / "session.toml").write_text((d / "session.toml").read_text().replace('RKNE = "blue"\n', "")),
+        "session.toml", "lacks joint RKNE"),
+    "malformed TOML": (
+        lambda d: (d / "session.toml").write_text((d / "session.toml").read_text() + "\n[[cameras]\n"),
+        "session.toml", "malformed TOML"),
+    "video size mismatch": (
+        lambda d: (d / "calibration.toml").write_text(
+            (d / "calibration.toml").read_text().replace("size = [640, 480]", "size = [1280, 720]", 1)),
+        "cam1.avi", "calibration camera 'cam1' is 1280x720"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BREAKAGES))
+def test_bad_input_gives_one_clear_line_and_keeps_outputs(case, demo_session, tmp_path, capsys):
+    breakage, file_name, problem = BREAKAGES[case]
+    copy = broken_copy(demo_session, tmp_path, breakage)
+    code, out, err = run(capsys, "process", copy)
+    assert code != 0
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert file_name in lines[0] and problem in lines[0]
+    assert (copy / "out" / "joints.csv").read_text() == "precious\n"
+    assert not (copy / "out" / "detections.csv").exists()
+
+
+@pytest.mark.skipif(os.geteuid() == 0 if hasattr(os, "geteuid") else True, reason="root can write anywhere")
+def test_unwritable_output_folder(demo_session, tmp_path, capsys):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    code, _, err = run(capsys, "process", demo_session.folder, "--out", locked)
+    assert code != 0 and "locked" in err
+
+
+def test_output_path_that_is_a_file(demo_session, tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, _, err = run(capsys, "process", demo_session.folder, "--out", blocker / "out")
+    assert code != 0 and "cannot write" in err and "Traceback" not in err
+
+
+def test_console_script_reports_errors_without_traceback(tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "chromocap", "process", str(tmp_path / "missing")],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert result.returncode != 0
+    assert result.stderr.strip().count("\n") == 0 and "Traceback" not in result.stderr
+    assert "session.toml not found" in result.stderr
