@@ -24,6 +24,10 @@ class ChromocapError(Exception):
         self.problem = message
         super().__init__(f"{self.path}: {message}" if self.path is not None else message)
 
+    def __reduce__(self) -> tuple:
+        # Rebuild from (message, path), so errors cross process boundaries intact.
+        return (type(self), (self.problem, self.path))
+
 
 class SessionError(ChromocapError):
     """session.toml is missing, malformed or inconsistent."""

@@ -28,7 +28,10 @@ def test_components_match_opencv_per_colour(rng):
         n, _, stats, centroids = cv2.connectedComponentsWithStats((labels == colour).astype(np.uint8), connectivity=8)
         for k in range(1, n):
             want.append((colour, stats[k, cv2.CC_STAT_AREA], *np.round(centroids[k], 6)))
-    got = [(int(c), int(a), *np.round(p, 6)) for c, a, p in zip(blobs.colours, blobs.areas, blobs.centroids, strict=True)]
+    got = [
+        (int(c), int(a), *np.round(p, 6))
+        for c, a, p in zip(blobs.colours, blobs.areas, blobs.centroids, strict=True)
+    ]
     assert sorted(got) == sorted(want)
     # Bounding boxes enclose every pixel of their blob.
     assert np.all(blobs.bboxes[:, 2] >= blobs.bboxes[:, 0]) and np.all(blobs.bboxes[:, 3] >= blobs.bboxes[:, 1])

@@ -7,8 +7,17 @@ import numpy as np
 import pytest
 
 from chromocap.core.camera import (
-    PAPER_DISTANCES_MM, PAPER_HEIGHT_PX, PAPER_OBJECT_HEIGHT_MM, PAPER_OBJECT_WIDTH_MM, PAPER_WIDTH_PX,
-    Camera, fit_paper_focal_length, matrix_to_rodrigues, paper_layout, ring_layout, rodrigues_to_matrix,
+    PAPER_DISTANCES_MM,
+    PAPER_HEIGHT_PX,
+    PAPER_OBJECT_HEIGHT_MM,
+    PAPER_OBJECT_WIDTH_MM,
+    PAPER_WIDTH_PX,
+    Camera,
+    fit_paper_focal_length,
+    matrix_to_rodrigues,
+    paper_layout,
+    ring_layout,
+    rodrigues_to_matrix,
 )
 
 LENSES = [np.zeros(5), np.array([-0.25, 0.08, 0.002, -0.001, -0.01]), np.array([0.1, -0.05, 0.0, 0.003, 0.0])]

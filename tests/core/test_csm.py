@@ -35,7 +35,7 @@ def test_reads_every_shared_sample_up_to_its_last_frame(name):
     assert len(motion.markers) == 36 and motion.points.shape == (last - first + 1, 36, 3)
     assert np.all(np.isfinite(motion.points))
     head = np.mean([motion.marker(m)[:, 2] for m in ("LFHD", "RFHD", "LBHD", "RBHD")], axis=0)
-    assert 900 < head.min() and head.max() < 1900  # millimetres, Z up
+    assert head.min() > 900 and head.max() < 1900  # millimetres, Z up
 
 
 def test_columns_are_found_by_name_whatever_the_order():

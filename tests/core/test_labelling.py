@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from chromocap.core.blobs import Blobs
-from chromocap.core.skeleton import JOINT_INDEX, JOINTS
 from chromocap.core.labelling import label_blobs
+from chromocap.core.skeleton import JOINT_INDEX, JOINTS
 
 
 def blobs_at(points, colours, areas=None) -> Blobs:

@@ -1,18 +1,19 @@
 """Headless processing of a session: videos in, labelled 2D points and 3D joints out.
 
-Each camera's video is decoded and analysed in its own thread (OpenCV and
-numpy release the interpreter lock for the heavy parts), in time order so
-that labelling can use the camera's own history; the labelled points of all
-cameras are then triangulated in one vectorised pass.
+Each camera's video is decoded and analysed in its own worker process, in
+time order so that labelling can use the camera's own history; the labelled
+points of all cameras are then triangulated in one vectorised pass.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import threading
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import FIRST_EXCEPTION, Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -177,12 +178,98 @@ def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, 
         return np.where(areas > 0, areas / expected, np.nan)
 
 
+_worker_counter: Any = None
+_worker_halt: Any = None
+
+
+def _init_worker(counter: Any, halt: Any) -> None:
+    """Runs once in each worker process: keep the shared progress counter and stop flag."""
+    global _worker_counter, _worker_halt
+    _worker_counter, _worker_halt = counter, halt
+
+
+def _count_frame() -> None:
+    with _worker_counter.get_lock():
+        _worker_counter.value += 1
+
+
+def _camera_in_worker(opened: OpenedSession, index: int, frame_count: int) -> CameraTrack:
+    return _analyse_camera(opened, index, frame_count, _count_frame, _worker_halt)
+
+
+class _ThreadCounter:
+    """The interface of a multiprocessing.Value, for worker threads."""
+
+    def __init__(self) -> None:
+        self.value = 0
+        self._lock = threading.Lock()
+
+    def get_lock(self) -> threading.Lock:
+        return self._lock
+
+
+def _analyse_all_cameras(
+    opened: OpenedSession, frame_count: int, total: int, progress: ProgressCallback | None,
+    stop: threading.Event, use_processes: bool,
+) -> tuple[CameraTrack, ...]:
+    """Run `_analyse_camera` for every camera in parallel, reporting progress from this thread."""
+    count = len(opened.session.cameras)
+    executor: Executor
+    if use_processes:
+        # Forking is fastest, but unsafe once the parent runs other threads (a GUI).
+        can_fork = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
+        context = multiprocessing.get_context("fork" if can_fork else "spawn")
+        counter: Any = context.Value("q", 0)
+        halt: Any = context.Event()
+        executor = ProcessPoolExecutor(count, mp_context=context, initializer=_init_worker, initargs=(counter, halt))
+        with executor:
+            futures = [executor.submit(_camera_in_worker, opened, i, frame_count) for i in range(count)]
+            return _collect(futures, counter, halt, total, progress, stop)
+    counter = _ThreadCounter()
+
+    def tick() -> None:
+        with counter.get_lock():
+            counter.value += 1
+
+    executor = ThreadPoolExecutor(count, thread_name_prefix="camera")
+    with executor:
+        futures = [executor.submit(_analyse_camera, opened, i, frame_count, tick, stop) for i in range(count)]
+        return _collect(futures, counter, stop, total, progress, stop)
+
+
+def _collect(
+    futures: list[Future[CameraTrack]], counter: Any, halt: Any, total: int,
+    progress: ProgressCallback | None, stop: threading.Event,
+) -> tuple[CameraTrack, ...]:
+    pending = set(futures)
+    try:
+        while pending:
+            finished, pending = wait(pending, timeout=0.05, return_when=FIRST_EXCEPTION)
+            for future in finished:
+                future.result()  # raises the first worker error here
+            if stop.is_set():
+                halt.set()
+                raise Cancelled("processing cancelled")
+            if progress is not None:
+                progress(counter.value, total)
+    except BaseException:
+        halt.set()
+        for future in futures:
+            future.cancel()
+        raise
+    return tuple(f.result() for f in futures)
+
+
 def process_session(
     opened: OpenedSession, progress: ProgressCallback | None = None, stop: threading.Event | None = None,
+    use_processes: bool = True,
 ) -> ProcessResult:
     """Detect, label and triangulate every session frame.
 
-    `progress` is called from worker threads; `stop` cancels (raises Cancelled).
+    Each camera is analysed in its own worker (a process by default, a thread
+    with `use_processes=False`). `progress(done, total)` is called from the
+    calling thread about twenty times a second; setting `stop` cancels
+    (raises Cancelled).
     """
     session = opened.session
     frame_count = opened.session_frames
@@ -192,25 +279,9 @@ def process_session(
         for n, c in zip(opened.frame_counts, session.cameras, strict=True)
     ]
     total = sum(totals)
-    done = [0]
-    lock = threading.Lock()
-
-    def tick() -> None:
-        with lock:
-            done[0] += 1
-            count = done[0]
-        if progress is not None:
-            progress(count, total)
-
-    with ThreadPoolExecutor(max_workers=len(session.cameras), thread_name_prefix="camera") as pool:
-        futures = [
-            pool.submit(_analyse_camera, opened, i, frame_count, tick, stop) for i in range(len(session.cameras))
-        ]
-        try:
-            tracks = tuple(f.result() for f in futures)
-        except BaseException:
-            stop.set()
-            raise
+    tracks = _analyse_all_cameras(opened, frame_count, total, progress, stop, use_processes)
+    if progress is not None:
+        progress(total, total)
     pixels = np.stack([t.points for t in tracks])  # (C, F, 12, 2)
     blob_areas = np.stack([t.areas for t in tracks])
     blob_radii = np.stack([t.radii for t in tracks])

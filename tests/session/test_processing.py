@@ -1,0 +1,47 @@
+"""Processing: progress, cancellation, and workers that agree with each other."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from chromocap.session.processing import Cancelled, open_session, process_session
+
+
+def test_threads_and_processes_give_the_same_result(demo_session):
+    opened = open_session(demo_session)
+    a = process_session(opened, use_processes=True)
+    b = process_session(opened, use_processes=False)
+    assert np.array_equal(a.track.joints, b.track.joints, equal_nan=True)
+    assert a.views.shape == (opened.session_frames, 12, 3)
+
+
+@pytest.mark.parametrize("use_processes", [True, False])
+def test_progress_reaches_the_total(demo_session, use_processes):
+    calls = []
+    process_session(open_session(demo_session), progress=lambda d, t: calls.append((d, t)),
+                    use_processes=use_processes)
+    done, total = calls[-1]
+    assert done == total == 90 + 90 + 87  # the third camera starts 3 frames late
+    assert all(a[0] <= b[0] for a, b in zip(calls, calls[1:], strict=False))
+
+
+@pytest.mark.parametrize("use_processes", [True, False])
+def test_stop_cancels(demo_session, use_processes):
+    stop = threading.Event()
+
+    def progress(done, total):
+        if done > 0:
+            stop.set()
+
+    with pytest.raises(Cancelled):
+        process_session(open_session(demo_session), progress=progress, stop=stop, use_processes=use_processes)
+
+
+def test_negative_offset_means_no_image_there(demo_session):
+    result = process_session(open_session(demo_session), use_processes=False)
+    late = result.cameras[2]
+    assert not late.has_image[:3].any() and late.has_image[3:].all()
+    assert np.all(np.isnan(late.points[:3]))
