@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from chromocap.errors import VideoError
-from chromocap.session.video import VideoSource, write_video
+from chromocap.session.video import SessionVideos, VideoSource, write_video
 
 
 def numbered_frames(count):
@@ -39,3 +39,25 @@ def test_missing_and_corrupt_videos(tmp_path):
     with pytest.raises(VideoError) as caught:
         VideoSource(junk)
     assert "junk.avi" in str(caught.value)
+
+
+def test_session_frames_follow_the_offsets(tmp_path):
+    paths = []
+    for name in ("a", "b", "c"):
+        paths.append(tmp_path / f"{name}.avi")
+        write_video(paths[-1], numbered_frames(20), 30.0)
+    with SessionVideos(paths, [0, 5, -3]) as videos:
+        assert videos.frame_count == 23
+        first = videos.frame(0)
+        assert band(first[0]) == 0 and band(first[1]) == 5 and first[2] is None
+        assert [band(f) if f is not None else None for f in videos.frame(16)] == [16, None, 13]
+        last = videos.frame(22)
+        assert last[0] is None and last[1] is None and band(last[2]) == 19
+        assert videos.frame(23) == [None, None, None]
+
+
+def test_session_videos_report_the_bad_file(tmp_path):
+    good = tmp_path / "good.avi"
+    write_video(good, numbered_frames(3), 30.0)
+    with pytest.raises(VideoError, match="missing.avi"):
+        SessionVideos([good, tmp_path / "missing.avi"], [0, 0])

@@ -53,8 +53,11 @@ class DemoSpec:
     style: RenderStyle | None = None
     seed: int = 1
     facing_deg: float = 0.0
+    # The wide demo lens shows a ball as about 70 px at 3 m, not the thesis' 300:
+    # keep the noise threshold at a sixth of that rather than the default 30.
     detection: DetectionSettings = DetectionSettings(min_area=12)
     name: str = "demo"
+    video_quality: int = 85
 
 
 @dataclass(frozen=True)
@@ -135,7 +138,7 @@ def write_demo_session(
                 yield shot.image
 
         video_name = f"{cam.name}.avi"
-        write_video(folder / video_name, frames(), 30.0)
+        write_video(folder / video_name, frames(), 30.0, spec.video_quality)
         entries.append(CameraEntry(cam.name, video_name, offset))
     save_calibration(folder / "calibration.toml", cameras)
     session = Session(folder, spec.name, 30.0, "calibration.toml", tuple(entries), dict(spec.markers), spec.detection)

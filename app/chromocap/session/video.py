@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 import cv2
@@ -30,7 +30,13 @@ class VideoSource:
             self._capture.release()
             raise VideoError("no decodable frame in this video", self.path)
         self.height, self.width = frame.shape[:2]
-        self.frame_count = max(int(self._capture.get(cv2.CAP_PROP_FRAME_COUNT)), 1)
+        count = int(self._capture.get(cv2.CAP_PROP_FRAME_COUNT))
+        if count <= 0:  # some containers do not say: count by grabbing
+            count = 1
+            while self._capture.grab():
+                count += 1
+            self._capture.set(cv2.CAP_PROP_POS_FRAMES, 1)
+        self.frame_count = count
         self.fps = float(self._capture.get(cv2.CAP_PROP_FPS) or 0.0)
         self._next_index = 1
 
@@ -103,3 +109,42 @@ def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float, qual
     if count:
         tmp.replace(path)
     return count
+
+
+class SessionVideos:
+    """Every camera's video of a session, read at session frames through the offsets.
+
+    Session frame f of camera c is video frame ``f + offsets[c]``; where that
+    falls outside the video there is no image (None).
+    """
+
+    def __init__(self, paths: Sequence[str | Path], offsets: Sequence[int]) -> None:
+        if len(paths) != len(offsets):
+            raise ValueError("one offset per video")
+        self.offsets = list(offsets)
+        self.sources: list[VideoSource] = []
+        try:
+            for path in paths:
+                self.sources.append(VideoSource(path))
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def frame_count(self) -> int:
+        """Session frames up to the last one any camera has an image for."""
+        return max(0, max(s.frame_count - o for s, o in zip(self.sources, self.offsets, strict=True)))
+
+    def frame(self, session_frame: int) -> list[np.ndarray | None]:
+        """(H, W, 3) BGR image of each camera at `session_frame`, None where it has none."""
+        return [s.read(session_frame + o) for s, o in zip(self.sources, self.offsets, strict=True)]
+
+    def close(self) -> None:
+        for source in self.sources:
+            source.close()
+
+    def __enter__(self) -> SessionVideos:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
