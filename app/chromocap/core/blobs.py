@@ -58,13 +58,6 @@ class Blobs:
             np.empty(0, np.uint8), np.empty((0, 4), np.int32), np.empty(0),
         )
 
-    def select(self, index: np.ndarray) -> Blobs:
-        """The blobs at `index` (an integer or boolean array)."""
-        return Blobs(
-            self.centres[index], self.centroids[index], self.areas[index],
-            self.colours[index], self.bboxes[index], self.radii[index],
-        )
-
 
 def _neighbour_index(keys: np.ndarray, wanted: np.ndarray) -> np.ndarray:
     """Position of each `wanted` key in the sorted `keys`, or -1 where absent."""

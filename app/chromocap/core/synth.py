@@ -10,7 +10,6 @@ sensor noise and small coloured specks.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -388,11 +387,3 @@ class Renderer:
             x, y = int(rng.integers(0, w - size)), int(rng.integers(0, h - size))
             hue = np.asarray(self.style.ball_colours[int(rng.integers(0, len(self.style.ball_colours)))])
             image[y:y + size, x:x + size] = hue * rng.uniform(0.6, 1.0)
-
-
-def render_views(
-    actor: Actor, cameras: Sequence[Camera], frame: int, rng: np.random.Generator,
-    style: RenderStyle | None = None,
-) -> list[RenderedFrame]:
-    """Render one frame through every camera (convenience for tests)."""
-    return [Renderer(cam, style).render(actor, frame, rng) for cam in cameras]

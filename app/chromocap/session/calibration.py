@@ -8,7 +8,6 @@ order the tables are written in, so `cam_10` follows `cam_9`.
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -17,7 +16,7 @@ import numpy as np
 
 from chromocap.core.camera import Camera
 from chromocap.errors import CalibrationError
-from chromocap.session.files import dumps_toml, write_text_atomic
+from chromocap.session.files import dumps_toml, read_toml, write_text_atomic
 
 
 def _array(table: dict[str, Any], key: str, shape: tuple[int, ...], where: str, path: Path) -> np.ndarray:
@@ -68,17 +67,7 @@ def cameras_from_toml(data: dict[str, Any], path: Path) -> list[Camera]:
 def load_calibration(path: str | Path) -> list[Camera]:
     """Read calibration.toml; CalibrationError names the file and the problem."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise CalibrationError("file not found", path) from None
-    except OSError as exc:
-        raise CalibrationError(f"cannot read ({exc.strerror})", path) from None
-    except UnicodeDecodeError:
-        raise CalibrationError("not a text file", path) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CalibrationError(f"malformed TOML ({exc})", path) from None
-    return cameras_from_toml(data, path)
+    return cameras_from_toml(read_toml(path, CalibrationError), path)
 
 
 def calibration_toml(cameras: Sequence[Camera], error: float | None = None) -> str:

@@ -11,12 +11,13 @@ import math
 import os
 import shutil
 import tempfile
+import tomllib
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
-from chromocap.errors import OutputError
+from chromocap.errors import ChromocapError, OutputError
 
 
 def _current_umask() -> int:
@@ -146,3 +147,17 @@ def check_writable(folder: str | Path) -> None:
             pass
     except OSError as exc:
         raise OutputError(f"cannot write into this folder ({exc.strerror})", folder) from None
+
+
+def read_toml(path: Path, error: type[ChromocapError]) -> dict[str, Any]:
+    """Parse a TOML file; any problem raises `error` naming the file."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise error("file not found", path) from None
+    except OSError as exc:
+        raise error(f"cannot read ({exc.strerror})", path) from None
+    except UnicodeDecodeError:
+        raise error("not a text file", path) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"malformed TOML ({exc})", path) from None

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -12,7 +11,7 @@ from chromocap.core.colour import DetectionSettings
 from chromocap.core.skeleton import COLOURS, JOINTS, colour_name
 from chromocap.errors import SessionError
 from chromocap.session.calibration import load_calibration
-from chromocap.session.files import backup_and_write, dumps_toml, write_text_atomic
+from chromocap.session.files import backup_and_write, dumps_toml, read_toml, write_text_atomic
 
 SESSION_FILE = "session.toml"
 
@@ -197,15 +196,7 @@ def load_session(location: str | Path) -> Session:
     if not path.exists():
         where = location if location.exists() else path
         raise SessionError("no session here (session.toml not found)", where)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SessionError(f"cannot read ({exc.strerror})", path) from None
-    except UnicodeDecodeError:
-        raise SessionError("not a text file", path) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SessionError(f"malformed TOML ({exc})", path) from None
-    return session_from_toml(data, path.parent, path)
+    return session_from_toml(read_toml(path, SessionError), path.parent, path)
 
 
 def default_markers() -> dict[str, str]:

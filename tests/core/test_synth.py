@@ -1,0 +1,71 @@
+"""The synthetic actor and renderer that the accuracy tests rely on."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chromocap.core.camera import ring_layout
+from chromocap.core.csm import read_csm
+from chromocap.core.skeleton import JOINTS
+from chromocap.core.synth import (
+    Renderer,
+    actor_from_markers,
+    drop_reference_pose,
+    ping_pong,
+    place_in_volume,
+    tip_over,
+)
+from chromocap.paths import demo_motion_path
+
+
+def motion():
+    return place_in_volume(drop_reference_pose(read_csm(demo_motion_path())))
+
+
+def test_motion_is_centred_and_faces_x():
+    m = motion()
+    left = m.marker("LSHO") - m.marker("RSHO")
+    assert np.mean(left[:, 1]) > 5 * abs(np.mean(left[:, 0]))  # left shoulder towards +Y: facing +X
+    pelvis = np.mean([m.marker(n) for n in ("LFWT", "LBWT", "RFWT", "RBWT")], axis=0)
+    assert np.all(np.abs(pelvis[:, :2].mean(0)) < 50)
+    assert np.abs(pelvis[:, :2]).max() < 600  # the jog stays on the spot
+
+
+def test_reference_pose_is_dropped_and_ping_pong_is_continuous():
+    raw = read_csm(demo_motion_path())
+    m = drop_reference_pose(raw)
+    assert len(m.frames) == len(raw.frames) - 1
+    long = ping_pong(m, 3 * len(m.frames))
+    def fastest(points):
+        return np.linalg.norm(np.diff(points, axis=0), axis=-1).max()
+
+    assert fastest(long.points) <= fastest(m.points) + 1e-9  # no jump where it turns back
+    assert fastest(m.points) < 0.5 * fastest(raw.points)  # the reference pose's jump is gone
+
+
+def test_tip_over_lays_the_actor_on_the_floor():
+    m = tip_over(motion(), start=10, duration=20)
+    head = np.mean([m.marker(n) for n in ("LFHD", "RFHD", "LBHD", "RBHD")], axis=0)
+    assert head[0, 2] > 1400 and head[-1, 2] < 400
+    assert np.nanmin(m.points[..., 2]) >= 29.0
+
+
+def test_render_hides_balls_behind_the_body_and_reports_it():
+    actor = actor_from_markers(motion())
+    cams = ring_layout(560, aim_height_mm=950)
+    rng = np.random.default_rng(0)
+    shots = [Renderer(c).render(actor, 5, rng) for c in cams]
+    for shot, cam in zip(shots, cams, strict=True):
+        assert shot.image.shape == (480, 640, 3) and shot.image.dtype == np.uint8
+        assert np.allclose(shot.ball_centres, cam.project(actor.balls[5]))
+    visible = np.stack([s.visible_fraction for s in shots])
+    assert visible.max() <= 1.0 and (visible > 0.9).any()
+    # Three cameras around the actor: some ball is hidden from one camera but seen by another.
+    assert ((visible < 0.1) & (visible.max(axis=0) > 0.9)).any()
+    # The balls are the brightest coloured things where they are visible.
+    shot = shots[0]
+    j = int(np.argmax(visible[0]))
+    x, y = np.round(shot.ball_centres[j]).astype(int)
+    pixel = shot.image[y, x].astype(int)
+    assert pixel.max() > 60 and pixel.max() - pixel.min() > 40
+    assert len(JOINTS) == actor.balls.shape[1]
