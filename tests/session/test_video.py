@@ -61,3 +61,21 @@ def test_session_videos_report_the_bad_file(tmp_path):
     write_video(good, numbered_frames(3), 30.0)
     with pytest.raises(VideoError, match="missing.avi"):
         SessionVideos([good, tmp_path / "missing.avi"], [0, 0])
+
+
+def test_image_folder_is_a_recording(tmp_path):
+    import cv2
+
+    folder = tmp_path / "cam"
+    folder.mkdir()
+    for i, frame in enumerate(numbered_frames(12)):
+        cv2.imwrite(str(folder / f"frame_{i}.png"), frame)  # frame_10 must follow frame_9
+    (folder / "notes.txt").write_text("not a frame")
+    with VideoSource(folder) as video:
+        assert video.frame_count == 12 and video.size == (64, 48)
+        assert [band(video.read(i)) for i in (10, 2, 11)] == [10, 2, 11]
+        assert [i for i, _ in video.frames(9)] == [9, 10, 11]
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(VideoError, match="no images"):
+        VideoSource(empty)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from chromocap.core.colour import ColourPixels
+from chromocap.core.colour import ColourPixels, DetectionSettings, coloured_pixels
 
 _FIT_ITERATIONS = 5
 _TERMINATOR_TOLERANCE_PX = 0.4
@@ -252,3 +252,9 @@ def find_blobs(pixels: ColourPixels, min_area: float, frame: np.ndarray) -> Blob
     centres = np.where(fitted[:, None], centroids + offsets, centroids)
     radii = np.where(fitted, radii, area_radius)
     return Blobs(centres, centroids, areas, colours, bboxes, radii)
+
+
+def detect_blobs(frame: np.ndarray, settings: DetectionSettings) -> Blobs:
+    """Blobs of a BGR frame with the session's detection settings (gates and noise threshold)."""
+    height, width = frame.shape[:2]
+    return find_blobs(coloured_pixels(frame, settings), settings.min_area_for(width, height), frame)

@@ -17,9 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from chromocap.core.blobs import find_blobs
+from chromocap.core.blobs import detect_blobs
 from chromocap.core.camera import Camera
-from chromocap.core.colour import coloured_pixels
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.triangulation import triangulate
@@ -116,9 +115,6 @@ def _analyse_camera(
 ) -> CameraTrack:
     session = opened.session
     entry = session.cameras[index]
-    cam = opened.cameras[index]
-    settings = session.detection
-    min_area = settings.min_area_for(*cam.size)
     colour_joints = session.colour_joints()
     points = np.full((frame_count, len(JOINTS), 2), np.nan)
     areas = np.zeros((frame_count, len(JOINTS)), np.int64)
@@ -139,7 +135,7 @@ def _analyse_camera(
             if f >= frame_count:
                 break
             has_image[f] = True
-            blobs = find_blobs(coloured_pixels(frame, settings), min_area, frame)
+            blobs = detect_blobs(frame, session.detection)
             assignment = label_blobs(blobs, colour_joints, last_known)
             labelled = assignment >= 0
             points[f, labelled] = blobs.centres[assignment[labelled]]
@@ -210,15 +206,17 @@ class _ThreadCounter:
 
 def _analyse_all_cameras(
     opened: OpenedSession, frame_count: int, total: int, progress: ProgressCallback | None,
-    stop: threading.Event, use_processes: bool,
+    stop: threading.Event, use_processes: bool, start_method: str | None,
 ) -> tuple[CameraTrack, ...]:
     """Run `_analyse_camera` for every camera in parallel, reporting progress from this thread."""
     count = len(opened.session.cameras)
     executor: Executor
     if use_processes:
-        # Forking is fastest, but unsafe once the parent runs other threads (a GUI).
-        can_fork = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
-        context = multiprocessing.get_context("fork" if can_fork else "spawn")
+        if start_method is None:
+            # Forking is fastest, but unsafe once the parent runs other threads.
+            can_fork = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
+            start_method = "fork" if can_fork else "spawn"
+        context = multiprocessing.get_context(start_method)
         counter: Any = context.Value("q", 0)
         halt: Any = context.Event()
         executor = ProcessPoolExecutor(count, mp_context=context, initializer=_init_worker, initargs=(counter, halt))
@@ -262,12 +260,13 @@ def _collect(
 
 def process_session(
     opened: OpenedSession, progress: ProgressCallback | None = None, stop: threading.Event | None = None,
-    use_processes: bool = True,
+    use_processes: bool = True, start_method: str | None = None,
 ) -> ProcessResult:
     """Detect, label and triangulate every session frame.
 
     Each camera is analysed in its own worker (a process by default, a thread
-    with `use_processes=False`). `progress(done, total)` is called from the
+    with `use_processes=False`; `start_method` picks how processes start, by
+    default "fork" where it is safe and "spawn" elsewhere, as in a GUI). `progress(done, total)` is called from the
     calling thread about twenty times a second; setting `stop` cancels
     (raises Cancelled).
     """
@@ -279,7 +278,7 @@ def process_session(
         for n, c in zip(opened.frame_counts, session.cameras, strict=True)
     ]
     total = sum(totals)
-    tracks = _analyse_all_cameras(opened, frame_count, total, progress, stop, use_processes)
+    tracks = _analyse_all_cameras(opened, frame_count, total, progress, stop, use_processes, start_method)
     if progress is not None:
         progress(total, total)
     pixels = np.stack([t.points for t in tracks])  # (C, F, 12, 2)

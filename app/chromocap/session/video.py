@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
@@ -10,34 +11,55 @@ import numpy as np
 
 from chromocap.errors import VideoError
 
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+
+
+def _natural_key(path: Path) -> list[object]:
+    """Sort frame_2.png before frame_10.png."""
+    return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", path.name)]
+
 
 class VideoSource:
-    """One video file, read frame by frame or at any frame index.
+    """One camera's recording: a video file or a folder of numbered images.
 
-    Frames are (H, W, 3) uint8 BGR. Raises VideoError naming the file when it
-    is missing, cannot be decoded, or is empty.
+    Frames are (H, W, 3) uint8 BGR, read in order or at any frame index.
+    Raises VideoError naming the file when it is missing, cannot be decoded,
+    or holds no frame.
     """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        if not self.path.is_file():
-            raise VideoError("video not found", self.path)
-        self._capture = cv2.VideoCapture(str(self.path))
-        if not self._capture.isOpened():
-            raise VideoError("cannot open as a video (unknown or corrupt format)", self.path)
-        ok, frame = self._capture.read()
-        if not ok or frame is None:
-            self._capture.release()
-            raise VideoError("no decodable frame in this video", self.path)
+        self._capture: cv2.VideoCapture | None = None
+        self._images: list[Path] = []
+        if self.path.is_dir():
+            self._images = sorted((p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES),
+                                  key=_natural_key)
+            if not self._images:
+                raise VideoError("folder holds no images (png, jpg, bmp or tif)", self.path)
+            frame = cv2.imread(str(self._images[0]), cv2.IMREAD_COLOR)
+            if frame is None:
+                raise VideoError("cannot read this image", self._images[0])
+            self.frame_count = len(self._images)
+            self.fps = 0.0
+        else:
+            if not self.path.is_file():
+                raise VideoError("video not found", self.path)
+            self._capture = cv2.VideoCapture(str(self.path))
+            if not self._capture.isOpened():
+                raise VideoError("cannot open as a video (unknown or corrupt format)", self.path)
+            ok, frame = self._capture.read()
+            if not ok or frame is None:
+                self._capture.release()
+                raise VideoError("no decodable frame in this video", self.path)
+            count = int(self._capture.get(cv2.CAP_PROP_FRAME_COUNT))
+            if count <= 0:  # some containers do not say: count by grabbing
+                count = 1
+                while self._capture.grab():
+                    count += 1
+                self._capture.set(cv2.CAP_PROP_POS_FRAMES, 1)
+            self.frame_count = count
+            self.fps = float(self._capture.get(cv2.CAP_PROP_FPS) or 0.0)
         self.height, self.width = frame.shape[:2]
-        count = int(self._capture.get(cv2.CAP_PROP_FRAME_COUNT))
-        if count <= 0:  # some containers do not say: count by grabbing
-            count = 1
-            while self._capture.grab():
-                count += 1
-            self._capture.set(cv2.CAP_PROP_POS_FRAMES, 1)
-        self.frame_count = count
-        self.fps = float(self._capture.get(cv2.CAP_PROP_FPS) or 0.0)
         self._next_index = 1
 
     @property
@@ -46,34 +68,40 @@ class VideoSource:
         return self.width, self.height
 
     def _seek(self, index: int) -> None:
-        if index != self._next_index:
+        if index != self._next_index and self._capture is not None:
             self._capture.set(cv2.CAP_PROP_POS_FRAMES, index)
-            self._next_index = index
+        self._next_index = index
+
+    def _decode(self, index: int) -> np.ndarray | None:
+        if self._capture is None:
+            frame = cv2.imread(str(self._images[index]), cv2.IMREAD_COLOR)
+            ok = frame is not None and frame.shape[:2] == (self.height, self.width)
+        else:
+            ok, frame = self._capture.read()
+        self._next_index = index + 1 if ok else -1
+        return frame if ok else None
 
     def read(self, index: int) -> np.ndarray | None:
-        """Frame `index` (0-based), or None outside the video or if it cannot be decoded."""
+        """Frame `index` (0-based), or None outside the recording or if it cannot be decoded."""
         if index < 0 or index >= self.frame_count:
             return None
         self._seek(index)
-        ok, frame = self._capture.read()
-        self._next_index = index + 1 if ok else -1
-        return frame if ok else None
+        return self._decode(index)
 
     def frames(self, start: int = 0) -> Iterator[tuple[int, np.ndarray]]:
         """(index, frame) from `start` to the end, decoded sequentially."""
         index = max(start, 0)
         self._seek(index)
-        while True:
-            ok, frame = self._capture.read()
-            if not ok:
+        while index < self.frame_count or self._capture is not None:
+            frame = self._decode(index)
+            if frame is None:
                 break
             yield index, frame
             index += 1
-            self._next_index = index
-        self._next_index = -1
 
     def close(self) -> None:
-        self._capture.release()
+        if self._capture is not None:
+            self._capture.release()
 
     def __enter__(self) -> VideoSource:
         return self

@@ -1,0 +1,120 @@
+"""One session frame analysed on its own, for the review application.
+
+While the operator scrubs, each request decodes the frame of every camera,
+finds and labels its blobs (with the detection settings being tried) and
+triangulates what two or more cameras see; a processed take, where there is
+one, supplies each camera's labels as the history to label from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from chromocap.core.blobs import Blobs, detect_blobs
+from chromocap.core.camera import Camera
+from chromocap.core.colour import DetectionSettings, coloured_pixels
+from chromocap.core.labelling import label_blobs
+from chromocap.core.skeleton import JOINTS
+from chromocap.core.triangulation import triangulate
+from chromocap.session.processing import ProcessResult
+from chromocap.session.session import Session
+from chromocap.session.video import SessionVideos
+
+
+@dataclass(frozen=True)
+class PreviewRequest:
+    """What the review application wants to see. Replies carry `request_id` back."""
+
+    request_id: int
+    frame: int
+    offsets: tuple[int, ...]
+    detection: DetectionSettings
+    segmentation: bool = False
+
+
+@dataclass(frozen=True)
+class CameraPreview:
+    """One camera at one session frame.
+
+    image : (H, W, 3) uint8 BGR, or None where the video has no frame there.
+    video_frame : the video frame shown (session frame + offset).
+    blobs : every blob found.
+    labels : (12,) blob index of each joint, -1 where unlabelled.
+    segmentation : (H, W) uint8 colour classes when asked for, else None.
+    """
+
+    image: np.ndarray | None
+    video_frame: int
+    blobs: Blobs
+    labels: np.ndarray
+    segmentation: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class FramePreview:
+    """All cameras at one session frame, and the joints in 3D.
+
+    joints : (12, 3) millimetres, NaN where fewer than two cameras see a joint;
+        from the processed take when there is one, else from this frame alone.
+    """
+
+    request_id: int
+    frame: int
+    cameras: tuple[CameraPreview, ...]
+    joints: np.ndarray
+
+
+class Previewer:
+    """Analyses single frames of a session (not thread-safe: use from one thread)."""
+
+    def __init__(self, session: Session, cameras: list[Camera]) -> None:
+        self.session = session
+        self.cameras = cameras
+        self._videos = SessionVideos([session.video_path(i) for i in range(len(session.cameras))],
+                                     session.offsets)
+        self._colour_joints = session.colour_joints()
+        self._last_known = np.full((len(cameras), len(JOINTS), 2), np.nan)
+        self.result: ProcessResult | None = None
+
+    @property
+    def frame_counts(self) -> list[int]:
+        """Frames in each camera's video."""
+        return [source.frame_count for source in self._videos.sources]
+
+    def analyse(self, request: PreviewRequest) -> FramePreview:
+        """Decode, detect, label and triangulate session frame `request.frame`."""
+        self._videos.offsets = list(request.offsets)
+        images = self._videos.frame(request.frame)
+        views = []
+        pixels = np.full((len(self.cameras), len(JOINTS), 2), np.nan)
+        for c, image in enumerate(images):
+            video_frame = request.frame + request.offsets[c]
+            if image is None:
+                views.append(CameraPreview(None, video_frame, Blobs.empty(), np.full(len(JOINTS), -1), None))
+                continue
+            blobs = detect_blobs(image, request.detection)
+            history = self._history(c, request.frame)
+            labels = label_blobs(blobs, self._colour_joints, history)
+            labelled = labels >= 0
+            pixels[c, labelled] = blobs.centres[labels[labelled]]
+            self._last_known[c, labelled] = pixels[c, labelled]
+            segmentation = coloured_pixels(image, request.detection).label_image() if request.segmentation else None
+            views.append(CameraPreview(image, video_frame, blobs, labels, segmentation))
+        if self.result is not None and 0 <= request.frame < len(self.result.track.frames):
+            joints = self.result.track.joints[request.frame]
+        else:
+            joints = triangulate(self.cameras, pixels).points
+        return FramePreview(request.request_id, request.frame, tuple(views), joints)
+
+    def _history(self, camera: int, frame: int) -> np.ndarray:
+        """Where each joint was last seen in this camera: at this frame of the
+        processed take if there is one, else in the last frame previewed."""
+        if self.result is not None and 0 <= frame < len(self.result.track.frames):
+            known = self.result.cameras[camera].points[frame]
+            return np.where(np.isfinite(known), known, self._last_known[camera])
+        return self._last_known[camera]
+
+    def close(self) -> None:
+        self._videos.close()

@@ -1,0 +1,97 @@
+"""Analyses the frame the operator is looking at, off the GUI thread; latest request wins."""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+from PySide6.QtCore import QObject, Qt, QThread, QTimer, Signal, Slot
+
+from chromocap.core.camera import Camera
+from chromocap.errors import ChromocapError
+from chromocap.session.preview import Previewer, PreviewRequest
+from chromocap.session.processing import ProcessResult
+from chromocap.session.session import Session
+
+log = logging.getLogger(__name__)
+
+
+class FrameWorker(QObject):
+    """Lives on its own thread; `request` may be called from any thread.
+
+    Requests are coalesced: while one frame is being analysed, newer requests
+    replace each other, so only the latest is worked on next and the queue
+    never grows. Emits `frame_analysed(FramePreview)` or `errored(str)`.
+    """
+
+    frame_analysed = Signal(object)
+    errored = Signal(str)
+    _wake = Signal()
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._lock = threading.Lock()
+        self._pending: PreviewRequest | None = None
+        self._previewer: Previewer | None = None
+        self._wake.connect(self._run, Qt.ConnectionType.QueuedConnection)
+
+    def request(self, request: PreviewRequest) -> None:
+        """Ask for a frame; replaces any request not yet started."""
+        with self._lock:
+            idle = self._pending is None
+            self._pending = request
+        if idle:
+            self._wake.emit()
+
+    @Slot(object, object)
+    def open_session(self, session: Session, cameras: list[Camera]) -> None:
+        """Switch to another session (call through a queued connection)."""
+        self.close()
+        try:
+            self._previewer = Previewer(session, cameras)
+        except ChromocapError as exc:
+            self.errored.emit(str(exc))
+
+    @Slot(object)
+    def set_result(self, result: ProcessResult | None) -> None:
+        if self._previewer is not None:
+            self._previewer.result = result
+
+    @Slot()
+    def close(self) -> None:
+        if self._previewer is not None:
+            self._previewer.close()
+            self._previewer = None
+
+    @Slot()
+    def _run(self) -> None:
+        with self._lock:
+            request, self._pending = self._pending, None
+        if request is None or self._previewer is None:
+            return
+        try:
+            preview = self._previewer.analyse(request)
+        except ChromocapError as exc:
+            self.errored.emit(str(exc))
+            return
+        self.frame_analysed.emit(preview)
+
+
+class WorkerThread:
+    """A parentless worker QObject moved to its own QThread, stopped and joined on demand."""
+
+    def __init__(self, worker: QObject, name: str) -> None:
+        self.worker = worker
+        self.thread = QThread()
+        self.thread.setObjectName(name)
+        worker.moveToThread(self.thread)
+        self.thread.start()
+
+    def call(self, method_name: str, *args: object) -> None:
+        """Run a slot of the worker on its thread (queued)."""
+        QTimer.singleShot(0, self.worker, lambda: getattr(self.worker, method_name)(*args))
+
+    def stop(self, timeout_ms: int = 5000) -> None:
+        self.thread.quit()
+        if not self.thread.wait(timeout_ms):
+            log.warning("worker thread %s did not stop in time", self.thread.objectName())
