@@ -63,6 +63,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_gui(args: argparse.Namespace) -> int:
+    from chromocap.gui.app import run_gui
+
+    return run_gui(args.session)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="chromocap", description="Low-cost optical motion capture from coloured balls and ordinary cameras.",
@@ -70,6 +76,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"chromocap {__version__}")
     parser.add_argument("--verbose", action="store_true", help="log details to the terminal")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("gui", help="open the review application (on the demo session without SESSION)")
+    p.add_argument("session", nargs="?", help="session folder (or its session.toml)")
+    p.set_defaults(run=_cmd_gui)
 
     p = sub.add_parser("process", help="detect, label and triangulate a session (headless)")
     p.add_argument("session", help="session folder (or its session.toml)")
@@ -102,8 +112,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     if args.command is None:
-        parser.print_help()
-        return 0
+        args = parser.parse_args(["gui"])
     try:
         return args.run(args)
     except ChromocapError as exc:

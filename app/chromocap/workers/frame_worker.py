@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import threading
 
-from PySide6.QtCore import QObject, Qt, QThread, QTimer, Signal, Slot
+from PySide6.QtCore import QObject, Qt, QThread, Signal, Slot
 
 from chromocap.core.camera import Camera
 from chromocap.errors import ChromocapError
@@ -86,10 +86,6 @@ class WorkerThread:
         self.thread.setObjectName(name)
         worker.moveToThread(self.thread)
         self.thread.start()
-
-    def call(self, method_name: str, *args: object) -> None:
-        """Run a slot of the worker on its thread (queued)."""
-        QTimer.singleShot(0, self.worker, lambda: getattr(self.worker, method_name)(*args))
 
     def stop(self, timeout_ms: int = 5000) -> None:
         self.thread.quit()

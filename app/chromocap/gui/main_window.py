@@ -1,0 +1,444 @@
+"""The main window: three synced video panes, skeleton views, timeline, processing and export."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import QSettings, Qt, Signal
+from PySide6.QtGui import QAction, QKeySequence, QShortcut
+from PySide6.QtWidgets import (
+    QApplication,
+    QDockWidget,
+    QFileDialog,
+    QHBoxLayout,
+    QLabel,
+    QMainWindow,
+    QMessageBox,
+    QProgressBar,
+    QPushButton,
+    QSplitter,
+    QVBoxLayout,
+    QWidget,
+)
+
+from chromocap.core.csm import DERIVATIONS
+from chromocap.core.skeleton import COLOURS, JOINTS
+from chromocap.errors import ChromocapError
+from chromocap.gui.detection_panel import DetectionPanel
+from chromocap.gui.session_model import SessionModel
+from chromocap.gui.skeleton_view import SkeletonViews
+from chromocap.gui.timeline import Timeline
+from chromocap.gui.video_pane import VideoPane
+from chromocap.session.files import write_text_atomic
+from chromocap.session.outputs import csm_text
+from chromocap.session.preview import FramePreview, PreviewRequest
+from chromocap.session.processing import OpenedSession, ProcessResult, open_session
+from chromocap.session.session import load_session
+from chromocap.workers.frame_worker import FrameWorker, WorkerThread
+from chromocap.workers.process_worker import ProcessWorker
+
+log = logging.getLogger(__name__)
+
+# Before any pyqtgraph item exists: images are (rows, columns) like numpy and OpenCV.
+pg.setConfigOptions(imageAxisOrder="row-major", antialias=True)
+
+RECENT_KEY = "recent_sessions"
+MAX_RECENT = 8
+EXPORT_FORMATS = {"CSM — 3ds Max Character Studio markers (*.csm)": ".csm"}
+
+
+class MainWindow(QMainWindow):
+    """The review application's window. `frame_shown(FramePreview)` after every repaint."""
+
+    frame_shown = Signal(object)
+    processing_done = Signal(object)  # ProcessResult, or None when cancelled or failed
+    _open_in_worker = Signal(object, object)
+    _result_to_worker = Signal(object)
+    _process_in_worker = Signal(object)
+
+    def __init__(self, settings: QSettings | None = None) -> None:
+        super().__init__()
+        self.setWindowTitle("Chromocap")
+        self.settings = settings or QSettings()
+        self.model = SessionModel()
+        self.panes: list[VideoPane] = []
+        self.dialogs: list[QMessageBox] = []
+        self.last_message = ""
+        self._request_id = 0
+        self._shown_id = -1
+        self._preview: FramePreview | None = None
+
+        self.frame_worker = FrameWorker()
+        self.frame_thread = WorkerThread(self.frame_worker, "frame-worker")
+        self.frame_worker.frame_analysed.connect(self._on_frame_analysed)
+        self.frame_worker.errored.connect(self.show_error)
+        self._open_in_worker.connect(self.frame_worker.open_session)
+        self._result_to_worker.connect(self.frame_worker.set_result)
+        self.process_worker = ProcessWorker()
+        self.process_thread = WorkerThread(self.process_worker, "process-worker")
+        self.process_worker.progressed.connect(self._on_progress)
+        self.process_worker.finished.connect(self._on_processed)
+        self.process_worker.cancelled.connect(self._on_process_cancelled)
+        self.process_worker.errored.connect(self._on_process_failed)
+        self._process_in_worker.connect(self.process_worker.run)
+
+        self._build_ui()
+        self.model.frame_changed.connect(self._request_preview)
+        self.model.offsets_changed.connect(self._on_offsets)
+        self.model.detection_changed.connect(self._request_preview)
+        self.model.dirty_changed.connect(self._on_dirty)
+        self.model.result_changed.connect(self._on_result)
+        self.detection_panel.options_changed.connect(self._on_options)
+        self._restore_layout()
+        self._stopped = False
+        app = QApplication.instance()
+        if app is not None:
+            app.aboutToQuit.connect(self.shutdown)
+
+    # ----- building -------------------------------------------------------------------------
+
+    def _build_ui(self) -> None:
+        self.panes_box = QWidget()
+        self.panes_layout = QHBoxLayout(self.panes_box)
+        self.panes_layout.setContentsMargins(0, 0, 0, 0)
+        self.skeleton = SkeletonViews()
+        splitter = QSplitter(Qt.Orientation.Vertical)
+        splitter.setObjectName("main-splitter")
+        splitter.addWidget(self.panes_box)
+        splitter.addWidget(self.skeleton)
+        splitter.setStretchFactor(0, 3)
+        splitter.setStretchFactor(1, 2)
+        self.splitter = splitter
+        self.timeline = Timeline(self.model)
+        self.sync_button = QPushButton("Sync here")
+        self.sync_button.setToolTip("the panes show the same instant now: keep these offsets (saved to session.toml)")
+        self.sync_button.clicked.connect(self.sync_here)
+        bottom = QHBoxLayout()
+        bottom.addWidget(self.timeline, 1)
+        bottom.addWidget(self.sync_button)
+        central = QWidget()
+        column = QVBoxLayout(central)
+        column.setContentsMargins(4, 4, 4, 4)
+        column.addWidget(splitter, 1)
+        column.addLayout(bottom)
+        self.setCentralWidget(central)
+
+        self.detection_panel = DetectionPanel(self.model)
+        dock = QDockWidget("Detection", self)
+        dock.setObjectName("detection-dock")
+        dock.setWidget(self.detection_panel)
+        self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, dock)
+
+        self.progress = QProgressBar()
+        self.progress.setMaximumWidth(260)
+        self.progress.hide()
+        self.status_label = QLabel("")
+        self.statusBar().addWidget(self.status_label, 1)
+        self.statusBar().addPermanentWidget(self.progress)
+
+        def action(text: str, slot, shortcut: str | None = None, tip: str = "") -> QAction:
+            a = QAction(text, self)
+            a.triggered.connect(slot)
+            if shortcut:
+                a.setShortcut(QKeySequence(shortcut))
+            a.setToolTip(tip or text)
+            return a
+
+        self.new_action = action("New…", self.new_session, "Ctrl+N", "new session from videos")
+        self.open_action = action("Open…", self.choose_session, "Ctrl+O", "open a session folder")
+        self.save_action = action("Save", self.save_session, "Ctrl+S", "save offsets and detection settings")
+        self.process_action = action("Process", self.start_processing, "Ctrl+P",
+                                     "detect, label and triangulate every frame")
+        self.cancel_action = action("Cancel", self.cancel_processing, None, "stop processing")
+        self.export_action = action("Export…", self.export, "Ctrl+E", "export the processed take")
+        self.quit_action = action("Quit", self.close, "Ctrl+Q")
+        self.cancel_action.setEnabled(False)
+        self.recent_menu = self.menuBar().addMenu("&File")
+        file_menu = self.recent_menu
+        for a in (self.new_action, self.open_action, self.save_action):
+            file_menu.addAction(a)
+        self.recent = file_menu.addMenu("Open recent")
+        file_menu.addSeparator()
+        file_menu.addAction(self.export_action)
+        file_menu.addSeparator()
+        file_menu.addAction(self.quit_action)
+        process_menu = self.menuBar().addMenu("&Process")
+        process_menu.addAction(self.process_action)
+        process_menu.addAction(self.cancel_action)
+        toolbar = self.addToolBar("Main")
+        toolbar.setObjectName("main-toolbar")
+        for a in (self.open_action, self.save_action, self.process_action, self.cancel_action, self.export_action):
+            toolbar.addAction(a)
+        self._update_recent_menu()
+
+        for key, slot in (
+            ("Space", self.timeline.toggle_play),
+            ("Left", lambda: self.timeline.step(-1)),
+            ("Right", lambda: self.timeline.step(1)),
+            ("Home", self.timeline.go_first),
+            ("End", self.timeline.go_last),
+        ):
+            QShortcut(QKeySequence(key), self, activated=slot, context=Qt.ShortcutContext.WindowShortcut)
+        self._enable_session_actions(False)
+
+    def _enable_session_actions(self, enabled: bool) -> None:
+        for a in (self.save_action, self.process_action, self.export_action):
+            a.setEnabled(enabled)
+        self.sync_button.setEnabled(enabled)
+
+    def _make_panes(self, opened: OpenedSession) -> None:
+        for pane in self.panes:
+            pane.setParent(None)
+            pane.deleteLater()
+        self.panes = []
+        for i, entry in enumerate(opened.session.cameras):
+            pane = VideoPane(i, entry.name)
+            pane.set_video(opened.frame_counts[i], opened.cameras[i].size)
+            pane.offset_edited.connect(self.model.set_offset)
+            self.panes_layout.addWidget(pane)
+            self.panes.append(pane)
+
+    # ----- sessions -------------------------------------------------------------------------
+
+    def open_session(self, location: str | Path) -> bool:
+        """Open a session folder (or its session.toml); a problem is shown as a dialog."""
+        try:
+            session = load_session(location)
+            opened = open_session(session)
+        except ChromocapError as exc:
+            self.show_error(str(exc), "Cannot open the session")
+            return False
+        self._make_panes(opened)
+        self.skeleton.set_colours([COLOURS.index(session.markers[j]) + 1 for j in JOINTS])
+        self._open_in_worker.emit(session, opened.cameras)
+        self.model.load(session, opened.cameras, opened.frame_counts)
+        self._remember_recent(session.folder)
+        self._enable_session_actions(True)
+        self.setWindowTitle(f"Chromocap — {session.name}")
+        self.status(f"opened {session.folder}")
+        return True
+
+    def choose_session(self) -> None:
+        folder = QFileDialog.getExistingDirectory(self, "Open a session folder", str(self.model.folder or Path.home()))
+        if folder:
+            self.open_session(folder)
+
+    def new_session(self) -> None:
+        from chromocap.gui.new_session import NewSessionDialog
+
+        dialog = NewSessionDialog(self)
+        dialog.created.connect(self.open_session)
+        dialog.open()
+
+    def save_session(self) -> bool:
+        try:
+            self.model.save()
+        except ChromocapError as exc:
+            self.show_error(str(exc), "Cannot save the session")
+            return False
+        self.status(f"saved {self.model.session.path}")
+        return True
+
+    def sync_here(self) -> None:
+        """The operator has brought every pane to the same instant: keep these offsets."""
+        if self.model.session is None:
+            return
+        try:
+            backup = self.model.save(backup=True)
+        except ChromocapError as exc:
+            self.show_error(str(exc), "Cannot save the offsets")
+            return
+        offsets = ", ".join(str(o) for o in self.model.offsets)
+        kept = f" (previous file kept as {backup.name})" if backup else ""
+        self.status(f"synced: offsets {offsets} saved to session.toml{kept}")
+
+    def _remember_recent(self, folder: Path) -> None:
+        recent = [str(folder)] + [p for p in self._recent() if p != str(folder)]
+        self.settings.setValue(RECENT_KEY, recent[:MAX_RECENT])
+        self._update_recent_menu()
+
+    def _recent(self) -> list[str]:
+        value = self.settings.value(RECENT_KEY, [])
+        if isinstance(value, str):
+            value = [value]
+        return [str(v) for v in value or []]
+
+    def _update_recent_menu(self) -> None:
+        self.recent.clear()
+        for path in self._recent():
+            self.recent.addAction(path, lambda p=path: self.open_session(p))
+        self.recent.setEnabled(bool(self._recent()))
+
+    # ----- frames ---------------------------------------------------------------------------
+
+    def _request_preview(self) -> None:
+        if self.model.session is None:
+            return
+        self._request_id += 1
+        self.frame_worker.request(PreviewRequest(
+            self._request_id, self.model.frame, self.model.offsets, self.model.detection,
+            segmentation=self.detection_panel.segmentation.isChecked(),
+        ))
+        for pane, offset in zip(self.panes, self.model.offsets, strict=True):
+            pane.set_position(self.model.frame, offset)
+
+    def _on_offsets(self) -> None:
+        self._request_preview()
+
+    def _on_options(self) -> None:
+        if self._preview is not None and self.detection_panel.segmentation.isChecked() \
+                and self._preview.cameras and self._preview.cameras[0].segmentation is None:
+            self._request_preview()  # the segmentation has to be computed
+        elif self._preview is not None:
+            self._show(self._preview)
+
+    def _on_frame_analysed(self, preview: FramePreview) -> None:
+        if preview.request_id <= self._shown_id:
+            return  # a reply to an older request, overtaken
+        self._shown_id = preview.request_id
+        self._preview = preview
+        self._show(preview)
+
+    def _show(self, preview: FramePreview) -> None:
+        panel = self.detection_panel
+        for pane, view, camera in zip(self.panes, preview.cameras, self.model.cameras, strict=True):
+            pane.show_preview(view, camera, preview.joints, panel.show_blobs.isChecked(),
+                              panel.segmentation.isChecked(), panel.skeleton.isChecked())
+        self.skeleton.show_joints(preview.joints)
+        self.frame_shown.emit(preview)
+
+    # ----- processing -----------------------------------------------------------------------
+
+    def start_processing(self) -> None:
+        if self.model.session is None or self.cancel_action.isEnabled():
+            return
+        if self.model.dirty and not self.save_session():
+            return
+        self.process_action.setEnabled(False)
+        self.cancel_action.setEnabled(True)
+        self.progress.setRange(0, 0)
+        self.progress.show()
+        self.status("processing…")
+        self.process_worker.reset()
+        self._process_in_worker.emit(self.model.edited_session())
+
+    def cancel_processing(self) -> None:
+        self.process_worker.cancel()
+        self.status("cancelling…")
+
+    def _on_progress(self, done: int, total: int) -> None:
+        self.progress.setRange(0, max(total, 1))
+        self.progress.setValue(done)
+
+    def _finish_processing(self, message: str) -> None:
+        self.progress.hide()
+        self.cancel_action.setEnabled(False)
+        self.process_action.setEnabled(True)
+        self.status(message)
+
+    def _on_processed(self, result: ProcessResult, written: list[Path]) -> None:
+        done = int(np.isfinite(result.track.joints[..., 0]).sum())
+        total = result.track.joints.shape[0] * result.track.joints.shape[1]
+        self._finish_processing(f"processed: {done} of {total} joint-frames triangulated; wrote {written[0].parent}")
+        self.model.set_result(result)
+        self.processing_done.emit(result)
+
+    def _on_process_cancelled(self) -> None:
+        self._finish_processing("processing cancelled; nothing was written")
+        self.processing_done.emit(None)
+
+    def _on_process_failed(self, message: str) -> None:
+        self._finish_processing("processing failed")
+        self.show_error(message, "Processing failed")
+        self.processing_done.emit(None)
+
+    def _on_result(self) -> None:
+        self._result_to_worker.emit(self.model.result)
+        self.export_action.setEnabled(self.model.session is not None)
+        self._request_preview()
+
+    # ----- export ---------------------------------------------------------------------------
+
+    def export(self, derivation: str = "body") -> Path | None:
+        """Ask for a file and write the processed take there; returns the path written."""
+        if self.model.result is None:
+            self.show_error("Process the session first: there is no take to export yet.", "Nothing to export")
+            return None
+        start = str((self.model.folder or Path.home()) / "out" / "capture.csm")
+        path, chosen = QFileDialog.getSaveFileName(self, "Export the take", start, ";;".join(EXPORT_FORMATS))
+        if not path:
+            return None
+        target = Path(path)
+        suffix = EXPORT_FORMATS.get(chosen, target.suffix.lower() or ".csm")
+        if target.suffix.lower() != suffix:
+            target = target.with_suffix(suffix)
+        if derivation not in DERIVATIONS:
+            raise ValueError(derivation)
+        try:
+            write_text_atomic(target, csm_text(self.model.result.track, derivation, target.name))
+        except ChromocapError as exc:
+            self.show_error(str(exc), "Export failed")
+            return None
+        self.show_message(f"Wrote {target}", "Exported")
+        return target
+
+    # ----- messages -------------------------------------------------------------------------
+
+    def status(self, text: str) -> None:
+        self.status_label.setText(text)
+        log.info(text)
+
+    def show_error(self, text: str, title: str = "Chromocap") -> None:
+        """A non-blocking error dialog; the application stays usable."""
+        self._message(QMessageBox.Icon.Critical, title, text)
+
+    def show_message(self, text: str, title: str = "Chromocap") -> None:
+        self._message(QMessageBox.Icon.Information, title, text)
+
+    def _message(self, icon: QMessageBox.Icon, title: str, text: str) -> None:
+        self.last_message = text
+        box = QMessageBox(icon, title, text, QMessageBox.StandardButton.Ok, self)
+        box.setWindowModality(Qt.WindowModality.WindowModal)
+        box.finished.connect(lambda _=0, b=box: self.dialogs.remove(b) if b in self.dialogs else None)
+        self.dialogs.append(box)
+        box.open()
+
+    def _on_dirty(self, dirty: bool) -> None:
+        name = self.model.session.name if self.model.session is not None else ""
+        self.setWindowTitle(f"Chromocap — {name}{' *' if dirty else ''}")
+
+    # ----- layout and shutdown --------------------------------------------------------------
+
+    def _restore_layout(self) -> None:
+        geometry = self.settings.value("window/geometry")
+        state = self.settings.value("window/state")
+        splitter = self.settings.value("window/splitter")
+        if geometry is not None:
+            self.restoreGeometry(geometry)
+        else:
+            self.resize(1500, 950)
+        if state is not None:
+            self.restoreState(state)
+        if splitter is not None:
+            self.splitter.restoreState(splitter)
+        else:
+            self.splitter.setSizes([600, 330])
+
+    def closeEvent(self, event) -> None:  # noqa: N802 (Qt override)
+        self.settings.setValue("window/geometry", self.saveGeometry())
+        self.settings.setValue("window/state", self.saveState())
+        self.settings.setValue("window/splitter", self.splitter.saveState())
+        self.shutdown()
+        super().closeEvent(event)
+
+    def shutdown(self) -> None:
+        """Stop the workers and join their threads (also on aboutToQuit); safe to call twice."""
+        if self._stopped:
+            return
+        self._stopped = True
+        self.process_worker.cancel()
+        self.frame_thread.stop()
+        self.process_thread.stop()

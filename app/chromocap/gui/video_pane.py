@@ -1,0 +1,150 @@
+"""One camera's pane: the frame, its blobs and joint labels, the reprojected skeleton, its sync controls."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtGui import QFont
+from PySide6.QtWidgets import QHBoxLayout, QLabel, QSlider, QSpinBox, QVBoxLayout, QWidget
+
+from chromocap.core.camera import Camera
+from chromocap.core.skeleton import BONES, JOINT_INDEX, JOINTS
+from chromocap.gui.colours import SEGMENTATION_LUT, class_rgb
+from chromocap.session.preview import CameraPreview
+
+_BONE_INDEX = np.array([(JOINT_INDEX[a], JOINT_INDEX[b]) for a, b in BONES])
+
+
+class VideoPane(QWidget):
+    """Shows one camera at the current session frame.
+
+    Emits `offset_edited(camera, offset)` when the operator moves this pane
+    alone, by its offset box or by scrubbing its own video-frame slider.
+    """
+
+    offset_edited = Signal(int, int)
+
+    def __init__(self, index: int, name: str, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.index = index
+        self.name = name
+        self._session_frame = 0
+        self._pens = {k: pg.mkPen(class_rgb(k), width=2) for k in range(7)}
+
+        self.header = QLabel(name)
+        self.header.setObjectName(f"pane-header-{index}")
+        self.graphics = pg.GraphicsLayoutWidget()
+        self.graphics.setBackground((0, 0, 0))
+        self.view = self.graphics.addViewBox(lockAspect=True, invertY=True, enableMenu=False)
+        self.image = pg.ImageItem()
+        self.image.setPos(-0.5, -0.5)  # pixel centres at whole coordinates, as in detections.csv
+        self.view.addItem(self.image)
+        self.bones = pg.PlotDataItem(connect="pairs", pen=pg.mkPen(255, 255, 255, 170, width=1.5))
+        self.bones.setZValue(5)
+        self.view.addItem(self.bones)
+        self.blobs = pg.ScatterPlotItem(pxMode=False, brush=None, symbol="o")
+        self.blobs.setZValue(10)
+        self.view.addItem(self.blobs)
+        self.labels = []
+        font = QFont()
+        font.setPointSize(8)
+        for _ in JOINTS:
+            text = pg.TextItem(anchor=(0, 1))
+            text.setFont(font)
+            text.setZValue(20)
+            text.hide()
+            self.view.addItem(text)
+            self.labels.append(text)
+        self.no_image = pg.TextItem("no image at this session frame", color=(200, 200, 200), anchor=(0.5, 0.5))
+        self.no_image.hide()
+        self.view.addItem(self.no_image)
+
+        self.offset = QSpinBox()
+        self.offset.setRange(-100000, 100000)
+        self.offset.setToolTip("video frame shown at session frame 0")
+        self.offset.setObjectName(f"offset-{index}")
+        self.scrub = QSlider(Qt.Orientation.Horizontal)
+        self.scrub.setToolTip("scrub this camera alone (changes its offset)")
+        self.scrub.setObjectName(f"scrub-{index}")
+        controls = QHBoxLayout()
+        controls.addWidget(QLabel("offset"))
+        controls.addWidget(self.offset)
+        controls.addWidget(self.scrub, 1)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(2, 2, 2, 2)
+        layout.addWidget(self.header)
+        layout.addWidget(self.graphics, 1)
+        layout.addLayout(controls)
+        self.offset.valueChanged.connect(self._on_offset_box)
+        self.scrub.valueChanged.connect(self._on_scrub)
+
+    def set_video(self, frame_count: int, size: tuple[int, int]) -> None:
+        """A new recording: frame range of the scrub slider and the view's extent."""
+        self.scrub.blockSignals(True)
+        self.scrub.setRange(0, max(frame_count - 1, 0))
+        self.scrub.blockSignals(False)
+        self._frame_count = frame_count
+        self.view.setRange(xRange=(-0.5, size[0] - 0.5), yRange=(-0.5, size[1] - 0.5), padding=0)
+        self.no_image.setPos(size[0] / 2, size[1] / 2)
+
+    def set_position(self, session_frame: int, offset: int) -> None:
+        """Follow the session: show its frame number and this camera's offset in the controls."""
+        self._session_frame = session_frame
+        for widget, value in ((self.offset, offset), (self.scrub, session_frame + offset)):
+            widget.blockSignals(True)
+            widget.setValue(value)
+            widget.blockSignals(False)
+        video_frame = session_frame + offset
+        total = getattr(self, "_frame_count", 0)
+        self.header.setText(f"<b>{self.name}</b> &nbsp; video frame {video_frame} / {max(total - 1, 0)}")
+
+    def show_preview(
+        self, preview: CameraPreview, camera: Camera, joints: np.ndarray,
+        show_blobs: bool, segmentation: bool, skeleton: bool,
+    ) -> None:
+        """Draw a camera's analysed frame with the chosen overlays."""
+        if preview.image is None:
+            self.image.clear()
+            self.no_image.show()
+        else:
+            self.no_image.hide()
+            if segmentation and preview.segmentation is not None:
+                rgb = SEGMENTATION_LUT[preview.segmentation]
+            else:
+                rgb = cv2.cvtColor(preview.image, cv2.COLOR_BGR2RGB)
+            self.image.setImage(rgb, autoLevels=False, levels=(0, 255))
+        blobs = preview.blobs
+        if show_blobs and len(blobs):
+            self.blobs.setData(
+                x=blobs.centres[:, 0], y=blobs.centres[:, 1], size=2 * blobs.radii + 6,
+                pen=[self._pens[int(c)] for c in blobs.colours],
+            )
+        else:
+            self.blobs.setData(x=[], y=[])
+        for j, text in enumerate(self.labels):
+            b = preview.labels[j]
+            if show_blobs and b >= 0:
+                text.setText(JOINTS[j], color=class_rgb(int(blobs.colours[b])))
+                text.setPos(blobs.centres[b, 0] + blobs.radii[b] + 2, blobs.centres[b, 1] - blobs.radii[b])
+                text.show()
+            else:
+                text.hide()
+        if skeleton and preview.image is not None:
+            known = np.all(np.isfinite(joints), axis=1)
+            pixels = np.full((len(joints), 2), np.nan)
+            if known.any():
+                pixels[known] = camera.project(joints[known])
+            ends = pixels[_BONE_INDEX]  # (B, 2, 2)
+            ok = np.all(np.isfinite(ends), axis=(1, 2))
+            xy = ends[ok].reshape(-1, 2)
+            self.bones.setData(x=xy[:, 0], y=xy[:, 1])
+        else:
+            self.bones.setData(x=[], y=[])
+
+    def _on_offset_box(self, value: int) -> None:
+        self.offset_edited.emit(self.index, value)
+
+    def _on_scrub(self, video_frame: int) -> None:
+        self.offset_edited.emit(self.index, video_frame - self._session_frame)

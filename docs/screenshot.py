@@ -1,0 +1,43 @@
+"""Take the README's screenshot of the real window (run under Xvfb, see docs/README.md).
+
+    xvfb-run -s "-screen 0 1600x1000x24" python docs/screenshot.py SESSION docs/screenshot.png
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from PySide6.QtCore import QSettings, QTimer
+from PySide6.QtWidgets import QApplication
+
+from chromocap.gui.main_window import MainWindow
+
+
+def main() -> None:
+    session, output = Path(sys.argv[1]), Path(sys.argv[2])
+    app = QApplication(sys.argv[:1])
+    settings = QSettings(str(output.with_suffix(".ini")), QSettings.Format.IniFormat)
+    window = MainWindow(settings)
+    window.setGeometry(0, 0, 1600, 1000)
+    window.show()
+    window.open_session(session)
+
+    def shoot() -> None:
+        subprocess.run(["import", "-window", "root", str(output)], check=True)
+        output.with_suffix(".ini").unlink(missing_ok=True)
+        app.quit()
+
+    def processed(result) -> None:
+        window.model.set_frame(47)
+        QTimer.singleShot(2500, shoot)
+
+    window.processing_done.connect(processed)
+    QTimer.singleShot(1500, window.start_processing)
+    app.exec()
+    window.shutdown()
+
+
+if __name__ == "__main__":
+    main()
