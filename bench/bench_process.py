@@ -4,8 +4,8 @@ Makes (or reuses) a 300-frame, three-camera 640x480 MJPG demo session, then
 times, each as a fresh process from start to exit (best of several runs):
 
 - `chromocap process SESSION` (detection, labelling, triangulation, outputs);
-- decoding the same three videos alone, one thread per video, with nothing done
-  to the frames.
+- decoding the same three videos alone (with the decoder processing uses), one
+  thread per video, with nothing done to the frames.
 
 Prints the figures; asserts nothing about time.
 
@@ -22,9 +22,11 @@ import time
 from pathlib import Path
 
 DECODE_ONLY = r"""
-import sys, threading, cv2
+import sys, threading
+from pathlib import Path
+from chromocap.session.video import open_capture  # the same decoder processing uses
 def decode(path):
-    capture = cv2.VideoCapture(path)
+    capture = open_capture(Path(path))
     while capture.read()[0]:
         pass
 threads = [threading.Thread(target=decode, args=(p,)) for p in sys.argv[1:]]

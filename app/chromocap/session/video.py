@@ -11,12 +11,31 @@ import numpy as np
 
 from chromocap.errors import VideoError
 
+# OpenCV's own warnings (a backend declining a file, FFmpeg's complaints about a
+# corrupt one) would clutter the one clear line a user gets; errors are ours to report.
+cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 
 
 def _natural_key(path: Path) -> list[object]:
     """Sort frame_2.png before frame_10.png."""
     return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", path.name)]
+
+
+def open_capture(path: Path) -> cv2.VideoCapture:
+    """An OpenCV capture for a video file.
+
+    MJPG AVIs (the usual webcam recording) open with OpenCV's own MJPEG
+    reader, which seeks to any frame at once; everything else, or an AVI it
+    cannot read, goes through FFmpeg.
+    """
+    if path.suffix.lower() == ".avi":
+        capture = cv2.VideoCapture(str(path), cv2.CAP_OPENCV_MJPEG)
+        if capture.isOpened() and capture.get(cv2.CAP_PROP_FRAME_COUNT) > 0:
+            return capture
+        capture.release()
+    return cv2.VideoCapture(str(path))
 
 
 class VideoSource:
@@ -44,7 +63,7 @@ class VideoSource:
         else:
             if not self.path.is_file():
                 raise VideoError("video not found", self.path)
-            self._capture = cv2.VideoCapture(str(self.path))
+            self._capture = open_capture(self.path)
             if not self._capture.isOpened():
                 raise VideoError("cannot open as a video (unknown or corrupt format)", self.path)
             ok, frame = self._capture.read()

@@ -1,0 +1,76 @@
+"""Benchmark: how fast scrubbing updates all three panes with overlays.
+
+Opens the real main window (offscreen unless a display is set) on a demo
+session, then moves the timeline frame by frame as fast as replies come back:
+each step is a request to the frame worker (decode three frames, detect,
+label, triangulate) and a repaint of the three panes with blobs, labels and
+the reprojected skeleton, plus the skeleton views. Also times random jumps.
+Prints frames per second; asserts nothing about time.
+
+    python bench/bench_scrub.py [--session DIR] [--steps 120]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--session", type=Path)
+    parser.add_argument("--steps", type=int, default=120)
+    args = parser.parse_args()
+    if not os.environ.get("DISPLAY"):
+        os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+
+    import numpy as np
+    from PySide6.QtCore import QSettings
+    from PySide6.QtWidgets import QApplication
+
+    from chromocap.gui.main_window import MainWindow
+    from chromocap.session.demo import DemoSpec, write_demo_session
+
+    folder = args.session or Path(tempfile.gettempdir()) / "chromocap-bench-scrub"
+    if not (folder / "session.toml").exists():
+        print(f"rendering a demo session into {folder} ...", flush=True)
+        write_demo_session(folder, DemoSpec(frames=150))
+    app = QApplication(sys.argv[:1])
+    with tempfile.TemporaryDirectory() as scratch:
+        window = MainWindow(QSettings(str(Path(scratch) / "s.ini"), QSettings.Format.IniFormat))
+        window.resize(1500, 950)
+        window.show()
+        shown: list[int] = []
+        window.frame_shown.connect(lambda preview: shown.append(preview.frame))
+        window.open_session(folder)
+
+        def show(frame: int) -> None:
+            shown.clear()
+            window.model.set_frame(frame)
+            while frame not in shown:
+                app.processEvents()
+
+        show(1)
+        count = min(args.steps, window.model.frame_count - 2)
+        start = time.perf_counter()
+        for frame in range(2, 2 + count):
+            show(frame)
+        step_fps = count / (time.perf_counter() - start)
+        jumps = np.random.default_rng(0).integers(0, window.model.frame_count, count)
+        start = time.perf_counter()
+        for frame in jumps:
+            if int(frame) != window.model.frame:
+                show(int(frame))
+        jump_fps = count / (time.perf_counter() - start)
+        window.shutdown()
+    print(f"session: {folder} ({len(window.panes)} cameras, overlays on)")
+    print(f"scrubbing frame by frame : {step_fps:6.1f} frames/s (all panes updated)")
+    print(f"random jumps             : {jump_fps:6.1f} frames/s")
+
+
+if __name__ == "__main__":
+    main()
