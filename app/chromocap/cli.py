@@ -10,6 +10,8 @@ from pathlib import Path
 
 from chromocap import __version__
 from chromocap.core.csm import DERIVATIONS
+
+LABELLINGS = ("tracking", "paper")
 from chromocap.errors import ChromocapError, OutputError
 
 log = logging.getLogger(__name__)
@@ -26,7 +28,7 @@ def _cmd_process(args: argparse.Namespace) -> int:
     opened = open_session(session)
     check_writable(out_dir)
     bar = ProgressBar(f"processing {session.name}")
-    result = process_session(opened, progress=bar)
+    result = process_session(opened, progress=bar, labelling=args.labelling)
     bar.finish()
     written = write_outputs(result, session, out_dir, args.csm_derivation)
     joints = result.track.joints
@@ -87,6 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csm-derivation", choices=DERIVATIONS, default="body",
                    help="CSM marker offsets along the actor's own axes (body) "
                    "or along the world axes as in the thesis (paper)")
+    p.add_argument("--labelling", choices=LABELLINGS, default="tracking",
+                   help="name joints by following them in 3D across views and time (tracking), "
+                   "or camera by camera with the thesis rule (paper: upright poses only)")
     p.set_defaults(run=_cmd_process)
 
     p = sub.add_parser("export", help="write a joints.csv as CSM")

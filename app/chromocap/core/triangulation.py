@@ -173,3 +173,22 @@ def triangulate(
         views[:, solvable] = sub_views
     views[:, ~solvable] = False
     return Triangulation(points, errors, views.T.copy())
+
+
+def triangulate_linear(cameras: Sequence[Camera], pixels: np.ndarray) -> np.ndarray:
+    """Fast linear (DLT) triangulation, no refinement.
+
+    pixels : (C, N, 2) raw pixels, NaN where a camera has no point.
+    Returns (N, 3) millimetres, NaN where fewer than two cameras have the point.
+    """
+    pixels = np.asarray(pixels, float)
+    views = np.all(np.isfinite(pixels), axis=-1)
+    normalized = np.stack([cam.undistort_points(pixels[c]) for c, cam in enumerate(cameras)])
+    points = _dlt(cameras, normalized, views.astype(float))
+    points[views.sum(0) < 2] = np.nan
+    return points
+
+
+def reprojection_errors(cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(C, N) distance in pixels between each view and the projected point (NaN where no view)."""
+    return _view_errors(cameras, np.asarray(pixels, float), points)

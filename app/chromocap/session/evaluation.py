@@ -22,6 +22,7 @@ class Score:
     label_accuracy : share of labelled 2D detections that sit on the ball they are named for.
     detections : number of labelled detections.
     worst_mm : largest 3D error among the scored joint-frames.
+    longest_swap : most consecutive frames one camera named a joint wrongly.
     """
 
     rms_mm: float
@@ -29,11 +30,13 @@ class Score:
     label_accuracy: float
     detections: int
     worst_mm: float
+    longest_swap: int
 
     def summary(self) -> str:
         return (f"RMS {self.rms_mm:.2f} mm (worst {self.worst_mm:.1f}), "
                 f"{100 * self.completeness:.2f} % triangulated, "
-                f"{100 * self.label_accuracy:.2f} % of {self.detections} detections labelled right")
+                f"{100 * self.label_accuracy:.2f} % of {self.detections} detections labelled right, "
+                f"longest swap {self.longest_swap} frames")
 
 
 def score(result: ProcessResult, truth: GroundTruth, colour_of_joint: np.ndarray, tolerance_px: float = 6.0) -> Score:
@@ -63,4 +66,16 @@ def score(result: ProcessResult, truth: GroundTruth, colour_of_joint: np.ndarray
     dist = np.where(same_colour & np.isfinite(dist), dist, np.inf)
     right = (np.argmin(dist, axis=1) == j_idx) & (dist[np.arange(len(j_idx)), j_idx] <= tolerance_px)
     accuracy = float(right.mean()) if len(right) else float("nan")
-    return Score(rms, completeness, accuracy, int(len(right)), worst)
+    wrong = np.zeros(labelled.shape, bool)
+    wrong[c_idx[~right], f_idx[~right], j_idx[~right]] = True
+    return Score(rms, completeness, accuracy, int(len(right)), worst, _longest_run(wrong))
+
+
+def _longest_run(flags: np.ndarray) -> int:
+    """Longest run of True along axis 1 of a (C, F, J) array."""
+    longest = 0
+    run = np.zeros((flags.shape[0], flags.shape[2]), int)
+    for f in range(flags.shape[1]):
+        run = np.where(flags[:, f], run + 1, 0)
+        longest = max(longest, int(run.max(initial=0)))
+    return longest

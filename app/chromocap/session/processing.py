@@ -1,8 +1,8 @@
 """Headless processing of a session: videos in, labelled 2D points and 3D joints out.
 
-Each camera's video is decoded and analysed in its own worker process, in
-time order so that labelling can use the camera's own history; the labelled
-points of all cameras are then triangulated in one vectorised pass.
+Each camera's video is decoded and its blobs found in its own worker
+process; the joints are then named across all cameras and frames, and the
+labelled points triangulated in one vectorised pass.
 """
 
 from __future__ import annotations
@@ -17,10 +17,11 @@ from typing import Any
 
 import numpy as np
 
-from chromocap.core.blobs import detect_blobs
+from chromocap.core.blobs import Blobs, detect_blobs
 from chromocap.core.camera import Camera
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views
 from chromocap.core.skeleton import JOINTS
+from chromocap.core.tracking import track_labels
 from chromocap.core.triangulation import triangulate
 from chromocap.errors import ChromocapError, VideoError
 from chromocap.session.files import write_text_atomic
@@ -40,6 +41,9 @@ ProgressCallback = Callable[[int, int], None]
 """Called with (frames done, frames in all) as camera frames are analysed."""
 
 
+LABELLINGS = ("tracking", "paper")
+
+
 class Cancelled(ChromocapError):
     """Processing was stopped on request."""
 
@@ -51,6 +55,7 @@ class CameraTrack:
     points : (F, 12, 2) blob centres, raw pixels, NaN where a joint is unlabelled.
     areas : (F, 12) blob areas in pixels (0 where unlabelled).
     radii : (F, 12) fitted ball radius in pixels, 0 where unlabelled.
+    flags : (F, 12) uint8 `core.tracking` flags (merged blobs, ambiguous views).
     has_image : (F,) whether the video has a frame at each session frame.
     spare : the blobs no joint was given in this camera's own pass.
     """
@@ -60,6 +65,7 @@ class CameraTrack:
     radii: np.ndarray
     has_image: np.ndarray
     spare: SpareBlobs
+    flags: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -110,49 +116,64 @@ def open_session(session: Session) -> OpenedSession:
     return OpenedSession(session, cameras, counts)
 
 
-def _analyse_camera(
+def _detect_camera(
     opened: OpenedSession, index: int, frame_count: int, tick: Callable[[], None], stop: threading.Event,
-) -> CameraTrack:
+) -> list[Blobs | None]:
+    """The blobs of one camera at every session frame (None where its video has no frame)."""
     session = opened.session
     entry = session.cameras[index]
-    colour_joints = session.colour_joints()
-    points = np.full((frame_count, len(JOINTS), 2), np.nan)
-    areas = np.zeros((frame_count, len(JOINTS)), np.int64)
-    radii = np.zeros((frame_count, len(JOINTS)))
-    has_image = np.zeros(frame_count, bool)
-    last_known = np.full((len(JOINTS), 2), np.nan)
-    spare_frames: list[int] = []
-    spare_colours: list[np.ndarray] = []
-    spare_centres: list[np.ndarray] = []
-    spare_areas: list[np.ndarray] = []
-    spare_radii: list[np.ndarray] = []
-    first_video = max(0, entry.offset)
+    found: list[Blobs | None] = [None] * frame_count
     with VideoSource(session.video_path(index)) as video:
-        for video_index, frame in video.frames(first_video):
+        for video_index, frame in video.frames(max(0, entry.offset)):
             if stop.is_set():
                 raise Cancelled("processing cancelled")
             f = video_index - entry.offset
             if f >= frame_count:
                 break
-            has_image[f] = True
-            blobs = detect_blobs(frame, session.detection)
-            assignment = label_blobs(blobs, colour_joints, last_known)
-            labelled = assignment >= 0
-            points[f, labelled] = blobs.centres[assignment[labelled]]
-            areas[f, labelled] = blobs.areas[assignment[labelled]]
-            radii[f, labelled] = blobs.radii[assignment[labelled]]
-            last_known[labelled] = points[f, labelled]
-            unused = np.ones(len(blobs), bool)
-            unused[assignment[labelled]] = False
-            if unused.any():
-                spare_frames.append(f)
-                spare_colours.append(blobs.colours[unused])
-                spare_centres.append(blobs.centres[unused])
-                spare_areas.append(blobs.areas[unused])
-                spare_radii.append(blobs.radii[unused])
+            found[f] = detect_blobs(frame, session.detection)
             tick()
+    return found
+
+
+def label_paper(blobs: list[Blobs | None], colour_joints: dict[int, tuple[int, ...]]) -> np.ndarray:
+    """The thesis' labelling in one camera: the higher of two blobs is the upper joint,
+    a lone blob the nearest last-seen joint. Returns (F, 12) blob indices, -1 where none."""
+    assignment = np.full((len(blobs), len(JOINTS)), -1)
+    last_known = np.full((len(JOINTS), 2), np.nan)
+    for f, found in enumerate(blobs):
+        if found is None:
+            continue
+        assignment[f] = label_blobs(found, colour_joints, last_known)
+        named = assignment[f] >= 0
+        last_known[named] = found.centres[assignment[f, named]]
+    return assignment
+
+
+def _camera_track(blobs: list[Blobs | None], assignment: np.ndarray, flags: np.ndarray) -> CameraTrack:
+    """Points, areas and radii of the named blobs, and the blobs left unnamed."""
+    frame_count = len(blobs)
+    points = np.full((frame_count, len(JOINTS), 2), np.nan)
+    areas = np.zeros((frame_count, len(JOINTS)), np.int64)
+    radii = np.zeros((frame_count, len(JOINTS)))
+    has_image = np.array([b is not None for b in blobs], bool)
+    spare_frames, spare_colours, spare_centres, spare_areas, spare_radii = [], [], [], [], []
+    for f, found in enumerate(blobs):
+        if found is None:
+            continue
+        named = assignment[f] >= 0
+        points[f, named] = found.centres[assignment[f, named]]
+        areas[f, named] = found.areas[assignment[f, named]]
+        radii[f, named] = found.radii[assignment[f, named]]
+        unused = np.ones(len(found), bool)
+        unused[assignment[f, named]] = False
+        if unused.any():
+            spare_frames.append(f)
+            spare_colours.append(found.colours[unused])
+            spare_centres.append(found.centres[unused])
+            spare_areas.append(found.areas[unused])
+            spare_radii.append(found.radii[unused])
     spare = SpareBlobs.collect(spare_frames, spare_colours, spare_centres, spare_areas, spare_radii)
-    return CameraTrack(points, areas, radii, has_image, spare)
+    return CameraTrack(points, areas, radii, has_image, spare, flags)
 
 
 def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, radii: np.ndarray) -> np.ndarray:
@@ -189,8 +210,8 @@ def _count_frame() -> None:
         _worker_counter.value += 1
 
 
-def _camera_in_worker(opened: OpenedSession, index: int, frame_count: int) -> CameraTrack:
-    return _analyse_camera(opened, index, frame_count, _count_frame, _worker_halt)
+def _camera_in_worker(opened: OpenedSession, index: int, frame_count: int) -> list[Blobs | None]:
+    return _detect_camera(opened, index, frame_count, _count_frame, _worker_halt)
 
 
 class _ThreadCounter:
@@ -207,8 +228,8 @@ class _ThreadCounter:
 def _analyse_all_cameras(
     opened: OpenedSession, frame_count: int, total: int, progress: ProgressCallback | None,
     stop: threading.Event, use_processes: bool, start_method: str | None,
-) -> tuple[CameraTrack, ...]:
-    """Run `_analyse_camera` for every camera in parallel, reporting progress from this thread."""
+) -> tuple[list[Blobs | None], ...]:
+    """Run `_detect_camera` for every camera in parallel, reporting progress from this thread."""
     count = len(opened.session.cameras)
     executor: Executor
     if use_processes:
@@ -231,14 +252,14 @@ def _analyse_all_cameras(
 
     executor = ThreadPoolExecutor(count, thread_name_prefix="camera")
     with executor:
-        futures = [executor.submit(_analyse_camera, opened, i, frame_count, tick, stop) for i in range(count)]
+        futures = [executor.submit(_detect_camera, opened, i, frame_count, tick, stop) for i in range(count)]
         return _collect(futures, counter, stop, total, progress, stop)
 
 
 def _collect(
-    futures: list[Future[CameraTrack]], counter: Any, halt: Any, total: int,
+    futures: list[Future], counter: Any, halt: Any, total: int,
     progress: ProgressCallback | None, stop: threading.Event,
-) -> tuple[CameraTrack, ...]:
+) -> tuple[list[Blobs | None], ...]:
     pending = set(futures)
     try:
         while pending:
@@ -260,13 +281,15 @@ def _collect(
 
 def process_session(
     opened: OpenedSession, progress: ProgressCallback | None = None, stop: threading.Event | None = None,
-    use_processes: bool = True, start_method: str | None = None,
+    use_processes: bool = True, start_method: str | None = None, labelling: str = "tracking",
 ) -> ProcessResult:
     """Detect, label and triangulate every session frame.
 
     Each camera is analysed in its own worker (a process by default, a thread
     with `use_processes=False`; `start_method` picks how processes start, by
-    default "fork" where it is safe and "spawn" elsewhere, as in a GUI). `progress(done, total)` is called from the
+    default "fork" where it is safe and "spawn" elsewhere, as in a GUI).
+    `labelling` is "tracking" (joints followed in 3D across views and time,
+    see `core.tracking`) or "paper" (the thesis rule, camera by camera). `progress(done, total)` is called from the
     calling thread about twenty times a second; setting `stop` cancels
     (raises Cancelled).
     """
@@ -278,17 +301,29 @@ def process_session(
         for n, c in zip(opened.frame_counts, session.cameras, strict=True)
     ]
     total = sum(totals)
-    tracks = _analyse_all_cameras(opened, frame_count, total, progress, stop, use_processes, start_method)
+    if labelling not in LABELLINGS:
+        raise ValueError(f"labelling must be one of {LABELLINGS}")
+    detected = _analyse_all_cameras(opened, frame_count, total, progress, stop, use_processes, start_method)
     if progress is not None:
         progress(total, total)
+    colour_joints = session.colour_joints()
+    count_c = len(detected)
+    if labelling == "paper":
+        assignment = np.stack([label_paper(blobs, colour_joints) for blobs in detected], axis=1)
+        flags = np.zeros(assignment.shape, np.uint8)
+    else:
+        by_frame = [[detected[c][f] for c in range(count_c)] for f in range(frame_count)]
+        tracked = track_labels(opened.cameras, by_frame, colour_joints)
+        assignment, flags = tracked.assignment, tracked.flags
+    tracks = [_camera_track(detected[c], assignment[:, c], flags[:, c]) for c in range(count_c)]
     pixels = np.stack([t.points for t in tracks])  # (C, F, 12, 2)
     blob_areas = np.stack([t.areas for t in tracks])
     blob_radii = np.stack([t.radii for t in tracks])
-    label_by_other_views(
-        opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], session.colour_joints(),
-    )
+    if labelling != "paper":
+        label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints)
     tracks = tuple(
-        CameraTrack(pixels[c], blob_areas[c], blob_radii[c], t.has_image, t.spare) for c, t in enumerate(tracks)
+        CameraTrack(pixels[c], blob_areas[c], blob_radii[c], t.has_image, t.spare, t.flags)
+        for c, t in enumerate(tracks)
     )
     flat_pixels = pixels.reshape(len(tracks), -1, 2)
     first = triangulate(opened.cameras, flat_pixels)
