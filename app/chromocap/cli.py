@@ -10,8 +10,7 @@ from pathlib import Path
 
 from chromocap import __version__
 from chromocap.core.csm import DERIVATIONS
-
-LABELLINGS = ("tracking", "paper")
+from chromocap.core.tracking import LABELLINGS
 from chromocap.errors import ChromocapError, OutputError
 
 log = logging.getLogger(__name__)

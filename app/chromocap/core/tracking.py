@@ -27,6 +27,9 @@ from chromocap.core.camera import Camera
 from chromocap.core.skeleton import JOINTS, upright_rank
 from chromocap.core.triangulation import reprojection_errors, triangulate_linear
 
+LABELLINGS = ("tracking", "paper")
+"""How joints are named: followed in 3D across views and time, or the thesis rule per camera."""
+
 MERGED = 1
 """Flag: two joints' balls merged into one blob in this camera; neither is named."""
 AMBIGUOUS = 2

@@ -21,7 +21,7 @@ from chromocap.core.blobs import Blobs, detect_blobs
 from chromocap.core.camera import Camera
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views
 from chromocap.core.skeleton import JOINTS
-from chromocap.core.tracking import track_labels
+from chromocap.core.tracking import LABELLINGS, track_labels
 from chromocap.core.triangulation import triangulate
 from chromocap.errors import ChromocapError, VideoError
 from chromocap.session.files import write_text_atomic
@@ -39,9 +39,6 @@ from chromocap.session.video import VideoSource
 
 ProgressCallback = Callable[[int, int], None]
 """Called with (frames done, frames in all) as camera frames are analysed."""
-
-
-LABELLINGS = ("tracking", "paper")
 
 
 class Cancelled(ChromocapError):
