@@ -32,8 +32,8 @@ def processed(demo_session, tmp_path, capsys):
     return out
 
 
-def test_process_writes_the_three_outputs(processed, demo_session):
-    assert sorted(p.name for p in processed.iterdir()) == ["capture.csm", "detections.csv", "joints.csv"]
+def test_process_writes_the_outputs(processed, demo_session):
+    assert sorted(p.name for p in processed.iterdir()) == ["capture.csm", "detections.csv", "joints.csv", "quality.csv"]
     with open(processed / "joints.csv") as handle:
         rows = list(csv.reader(handle))
     assert rows[0] == ["frame", "time"] + [f"{j}_{a}" for j in JOINTS for a in "xyz"]
@@ -45,6 +45,24 @@ def test_process_writes_the_three_outputs(processed, demo_session):
     assert all(0 <= float(d["x"]) < 640 and 0 <= float(d["y"]) < 480 for d in detections)
     csm = read_csm(processed / "capture.csm")
     assert len(csm.markers) == 30 and len(csm.frames) == 90
+    with open(processed / "quality.csv") as handle:
+        quality = list(csv.DictReader(handle))
+    assert len(quality) == 90 * 12
+    assert {q["status"] for q in quality} <= {"measured", "filled", "missing"}
+    measured = [q for q in quality if q["status"] == "measured"]
+    assert len(measured) > 0.95 * len(quality)
+    assert all(int(q["views"]) >= 2 and float(q["reprojection_px"]) < 5 for q in measured)
+    assert {q["bone_check"] for q in quality} <= {"ok", "jump"}
+
+
+def test_smoothing_and_filling_are_options(demo_session, tmp_path, capsys):
+    out = tmp_path / "smooth"
+    code, _, err = run(capsys, "process", demo_session.folder, "--out", out, "--smooth-hz", "6", "--fill-gaps", "0",
+                       "--labelling", "paper")
+    assert code == 0, err
+    with open(out / "quality.csv") as handle:
+        statuses = {q["status"] for q in csv.DictReader(handle)}
+    assert "measured+smoothed" in statuses and "filled" not in statuses
 
 
 def test_default_output_folder_is_session_out(demo_session, capsys, tmp_path):

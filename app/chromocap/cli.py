@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from chromocap import __version__
+from chromocap.core.cleanup import CleanupSettings
 from chromocap.core.csm import DERIVATIONS
 from chromocap.core.tracking import LABELLINGS
 from chromocap.errors import ChromocapError, OutputError
@@ -27,13 +28,15 @@ def _cmd_process(args: argparse.Namespace) -> int:
     opened = open_session(session)
     check_writable(out_dir)
     bar = ProgressBar(f"processing {session.name}")
-    result = process_session(opened, progress=bar, labelling=args.labelling)
+    cleanup = CleanupSettings(max_gap=args.fill_gaps, smooth_hz=args.smooth_hz)
+    result = process_session(opened, progress=bar, labelling=args.labelling, cleanup=cleanup)
     bar.finish()
     written = write_outputs(result, session, out_dir, args.csm_derivation)
     joints = result.track.joints
-    seen = int((~(joints[..., 0] != joints[..., 0])).sum())
+    seen = int(result.measured.sum())
+    filled = int(((result.status > 0) & ~result.measured).sum())
     print(f"{opened.session_frames} frames, {seen} of {joints.shape[0] * joints.shape[1]} joint-frames "
-          f"triangulated; wrote {', '.join(str(p) for p in written)}")
+          f"triangulated, {filled} filled; wrote {', '.join(str(p) for p in written)}")
     return 0
 
 
@@ -91,6 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--labelling", choices=LABELLINGS, default="tracking",
                    help="name joints by following them in 3D across views and time (tracking), "
                    "or camera by camera with the thesis rule (paper: upright poses only)")
+    p.add_argument("--fill-gaps", type=int, default=CleanupSettings.max_gap, metavar="FRAMES",
+                   help="fill gaps up to this many frames with a shape-preserving spline (0 = off; default 10)")
+    p.add_argument("--smooth-hz", type=float, default=CleanupSettings.smooth_hz, metavar="HZ",
+                   help="zero-phase low-pass cut-off in Hz (0 = off, the default)")
     p.set_defaults(run=_cmd_process)
 
     p = sub.add_parser("export", help="write a joints.csv as CSM")

@@ -49,7 +49,7 @@ def score(result: ProcessResult, truth: GroundTruth, colour_of_joint: np.ndarray
     visible = truth.visible >= VISIBLE_SHARE  # (C, F, 12)
     seen_twice = visible.sum(0) >= 2  # (F, 12)
     joints = result.track.joints
-    done = np.isfinite(joints[..., 0])
+    done = result.measured
     scored = seen_twice & done
     err = np.linalg.norm(joints - truth.balls, axis=-1)
     rms = float(np.sqrt(np.mean(err[scored] ** 2))) if scored.any() else float("nan")

@@ -18,6 +18,7 @@ from chromocap.session.files import write_text_atomic
 JOINTS_CSV = "joints.csv"
 DETECTIONS_CSV = "detections.csv"
 CAPTURE_CSM = "capture.csm"
+QUALITY_CSV = "quality.csv"
 
 
 @dataclass(frozen=True)
@@ -121,3 +122,34 @@ def csm_text(track: JointTrack, derivation: str = "body", name: str = CAPTURE_CS
     first = int(track.frames[0]) + 1 if len(track.frames) else 1
     return format_csm(CSM_MARKERS, markers, track.fps, first_frame=first, filename=name,
                       comments=f"Chromocap capture, {derivation} marker derivation")
+
+
+def quality_csv_text(
+    camera_names: list[str] | tuple[str, ...], views: np.ndarray, errors: np.ndarray, status: np.ndarray,
+    suspect: np.ndarray, flags: np.ndarray,
+) -> str:
+    """quality.csv: frame,joint,cameras,views,reprojection_px,status,bone_check,notes.
+
+    views : (F, 12, C) bool; errors : (F, 12) px; status : (F, 12) cleanup bits;
+    suspect : (F, 12) bool; flags : (C, F, 12) tracking flags.
+    """
+    from chromocap.core.cleanup import status_name
+    from chromocap.core.tracking import AMBIGUOUS, MERGED
+
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["frame", "joint", "cameras", "views", "reprojection_px", "status", "bone_check", "notes"])
+    for f in range(status.shape[0]):
+        for j, joint in enumerate(JOINTS):
+            used = [camera_names[c] for c in np.nonzero(views[f, j])[0]]
+            notes = []
+            for c, name in enumerate(camera_names):
+                if flags[c, f, j] & MERGED:
+                    notes.append(f"merged in {name}")
+                if flags[c, f, j] & AMBIGUOUS:
+                    notes.append(f"ambiguous in {name}")
+            writer.writerow([
+                f, joint, "+".join(used), len(used), _cell(errors[f, j]) if used else "",
+                status_name(int(status[f, j])), "jump" if suspect[f, j] else "ok", "; ".join(notes),
+            ])
+    return out.getvalue()

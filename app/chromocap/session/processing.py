@@ -19,6 +19,7 @@ import numpy as np
 
 from chromocap.core.blobs import Blobs, detect_blobs
 from chromocap.core.camera import Camera
+from chromocap.core.cleanup import MEASURED, CleanupSettings, clean
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.tracking import LABELLINGS, track_labels
@@ -29,13 +30,17 @@ from chromocap.session.outputs import (
     CAPTURE_CSM,
     DETECTIONS_CSV,
     JOINTS_CSV,
+    QUALITY_CSV,
     JointTrack,
     csm_text,
     detections_csv_text,
     joints_csv_text,
+    quality_csv_text,
 )
 from chromocap.session.session import Session
 from chromocap.session.video import VideoSource
+
+DEFAULT_CLEANUP = CleanupSettings()
 
 ProgressCallback = Callable[[int, int], None]
 """Called with (frames done, frames in all) as camera frames are analysed."""
@@ -69,16 +74,25 @@ class CameraTrack:
 class ProcessResult:
     """Everything processing found.
 
-    track : the 3D joints.
+    track : the 3D joints, after gap filling and smoothing if asked for.
     errors : (F, 12) RMS reprojection error in pixels, NaN where not triangulated.
     views : (F, 12, C) cameras used per joint-frame.
     cameras : the C per-camera tracks, in session camera order.
+    status : (F, 12) `core.cleanup` bits: measured, filled, smoothed (0 = missing).
+    suspect : (F, 12) a segment touching the joint changed length abruptly.
     """
 
     track: JointTrack
     errors: np.ndarray
     views: np.ndarray
     cameras: tuple[CameraTrack, ...]
+    status: np.ndarray
+    suspect: np.ndarray
+
+    @property
+    def measured(self) -> np.ndarray:
+        """(F, 12) bool: the joint was triangulated (not filled in)."""
+        return (self.status & MEASURED) > 0
 
 
 @dataclass(frozen=True)
@@ -279,6 +293,7 @@ def _collect(
 def process_session(
     opened: OpenedSession, progress: ProgressCallback | None = None, stop: threading.Event | None = None,
     use_processes: bool = True, start_method: str | None = None, labelling: str = "tracking",
+    cleanup: CleanupSettings = DEFAULT_CLEANUP,
 ) -> ProcessResult:
     """Detect, label and triangulate every session frame.
 
@@ -286,7 +301,8 @@ def process_session(
     with `use_processes=False`; `start_method` picks how processes start, by
     default "fork" where it is safe and "spawn" elsewhere, as in a GUI).
     `labelling` is "tracking" (joints followed in 3D across views and time,
-    see `core.tracking`) or "paper" (the thesis rule, camera by camera). `progress(done, total)` is called from the
+    see `core.tracking`) or "paper" (the thesis rule, camera by camera).
+    `cleanup` says how long a gap to fill and whether to smooth. `progress(done, total)` is called from the
     calling thread about twenty times a second; setting `stop` cancels
     (raises Cancelled).
     """
@@ -327,18 +343,20 @@ def process_session(
     share = visible_share(opened.cameras, first.points, blob_areas.reshape(len(tracks), -1),
                           blob_radii.reshape(len(tracks), -1))
     result = triangulate(opened.cameras, flat_pixels, weights=np.clip(share, 0.05, 1.0) ** 2)
-    joints = result.points.reshape(frame_count, len(JOINTS), 3)
-    track = JointTrack(np.arange(frame_count), joints, session.fps)
+    cleaned = clean(result.points.reshape(frame_count, len(JOINTS), 3), session.fps, cleanup)
+    track = JointTrack(np.arange(frame_count), cleaned.joints, session.fps)
     return ProcessResult(
         track,
         result.errors.reshape(frame_count, len(JOINTS)),
         result.views.reshape(frame_count, len(JOINTS), len(tracks)),
         tracks,
+        cleaned.status,
+        cleaned.suspect,
     )
 
 
 def write_outputs(result: ProcessResult, session: Session, out_dir: Path, derivation: str = "body") -> list[Path]:
-    """Write joints.csv, detections.csv and capture.csm into `out_dir`, each atomically."""
+    """Write joints.csv, detections.csv, capture.csm and quality.csv into `out_dir`, each atomically."""
     names = [c.name for c in session.cameras]
     points = np.stack([t.points for t in result.cameras])
     areas = np.stack([t.areas for t in result.cameras])
@@ -346,6 +364,8 @@ def write_outputs(result: ProcessResult, session: Session, out_dir: Path, deriva
         JOINTS_CSV: joints_csv_text(result.track),
         DETECTIONS_CSV: detections_csv_text(names, points, areas),
         CAPTURE_CSM: csm_text(result.track, derivation),
+        QUALITY_CSV: quality_csv_text(names, result.views, result.errors, result.status, result.suspect,
+                                      np.stack([t.flags for t in result.cameras])),
     }
     written = []
     for name, text in files.items():

@@ -1,0 +1,132 @@
+"""Clean trajectories: short gaps filled, optional zero-phase smoothing, bone-length checks.
+
+Every value keeps a status so a user can always tell a measured joint from a
+filled or smoothed one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from chromocap.core.skeleton import BONES, JOINT_INDEX
+
+MEASURED = 1
+FILLED = 2
+SMOOTHED = 4
+
+BONE_JUMP = 0.15
+"""A segment whose length differs from its median over the take by more than this share is suspect."""
+
+
+@dataclass(frozen=True)
+class CleanupSettings:
+    """max_gap : longest run of missing frames to fill (0 = no filling).
+    smooth_hz : low-pass cut-off in Hz (0 = no smoothing)."""
+
+    max_gap: int = 10
+    smooth_hz: float = 0.0
+
+
+@dataclass(frozen=True)
+class CleanTrack:
+    """joints : (F, 12, 3) millimetres after cleaning, NaN where still missing.
+    status : (F, 12) uint8 bits MEASURED, FILLED, SMOOTHED (0 = missing).
+    suspect : (F, 12) bool, a segment touching the joint changed length abruptly."""
+
+    joints: np.ndarray
+    status: np.ndarray
+    suspect: np.ndarray
+
+
+def fill_gaps(joints: np.ndarray, max_gap: int) -> tuple[np.ndarray, np.ndarray]:
+    """Fill runs of at most `max_gap` missing frames with a shape-preserving (PCHIP) spline.
+
+    joints : (F, J, 3). Returns the filled copy and a (F, J) mask of filled values.
+    Gaps at the start or end of the take are left missing (nothing to hold them).
+    """
+    out = joints.copy()
+    filled = np.zeros(joints.shape[:2], bool)
+    if max_gap <= 0:
+        return out, filled
+    from scipy.interpolate import PchipInterpolator
+
+    frames = np.arange(len(joints))
+    for j in range(joints.shape[1]):
+        known = np.all(np.isfinite(joints[:, j]), axis=1)
+        if known.sum() < 2:
+            continue
+        missing = ~known
+        # Label each run of missing frames and keep the short, bounded ones.
+        starts = np.flatnonzero(missing & ~np.r_[False, missing[:-1]])
+        ends = np.flatnonzero(missing & ~np.r_[missing[1:], False]) + 1
+        gaps = [(s, e) for s, e in zip(starts, ends, strict=True) if s > 0 and e < len(joints) and e - s <= max_gap]
+        if not gaps:
+            continue
+        spline = PchipInterpolator(frames[known], joints[known, j], axis=0)
+        for s, e in gaps:
+            out[s:e, j] = spline(frames[s:e])
+            filled[s:e, j] = True
+    return out, filled
+
+
+def smooth(joints: np.ndarray, cutoff_hz: float, fps: float, order: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-phase Butterworth low-pass on each unbroken stretch of every joint.
+
+    Stretches too short for the filter stay as they are. Returns the smoothed
+    copy and a (F, J) mask of smoothed values.
+    """
+    out = joints.copy()
+    done = np.zeros(joints.shape[:2], bool)
+    if cutoff_hz <= 0 or cutoff_hz >= fps / 2:
+        return out, done
+    from scipy.signal import butter, filtfilt
+
+    b, a = butter(order, cutoff_hz / (fps / 2))
+    pad = 3 * max(len(a), len(b))
+    for j in range(joints.shape[1]):
+        known = np.all(np.isfinite(joints[:, j]), axis=1)
+        edges = np.flatnonzero(np.diff(np.r_[0, known.astype(int), 0]))
+        for s, e in zip(edges[::2], edges[1::2], strict=True):
+            if e - s > pad:
+                out[s:e, j] = filtfilt(b, a, joints[s:e, j], axis=0)
+                done[s:e, j] = True
+    return out, done
+
+
+def bone_jumps(joints: np.ndarray, tolerance: float = BONE_JUMP) -> np.ndarray:
+    """(F, 12) bool: joints on a segment whose length is off its median by more than `tolerance`.
+
+    A sudden change of a segment's length is the mark of a swapped or wrong label.
+    """
+    suspect = np.zeros(joints.shape[:2], bool)
+    for a, b in BONES:
+        ia, ib = JOINT_INDEX[a], JOINT_INDEX[b]
+        length = np.linalg.norm(joints[:, ia] - joints[:, ib], axis=-1)
+        if np.isfinite(length).sum() < 3:
+            continue
+        typical = np.nanmedian(length)
+        with np.errstate(invalid="ignore"):
+            off = np.abs(length - typical) > tolerance * typical
+        suspect[off, ia] = True
+        suspect[off, ib] = True
+    return suspect
+
+
+def clean(joints: np.ndarray, fps: float, settings: CleanupSettings) -> CleanTrack:
+    """Fill, smooth and check a triangulated take (see the functions above)."""
+    measured = np.all(np.isfinite(joints), axis=-1)
+    suspect = bone_jumps(joints)
+    filled_joints, filled = fill_gaps(joints, settings.max_gap)
+    smoothed_joints, smoothed = smooth(filled_joints, settings.smooth_hz, fps)
+    status = measured * MEASURED + filled * FILLED + smoothed * SMOOTHED
+    return CleanTrack(smoothed_joints, status.astype(np.uint8), suspect)
+
+
+def status_name(status: int) -> str:
+    """'measured', 'filled', 'measured+smoothed', 'filled+smoothed' or 'missing'."""
+    if not status:
+        return "missing"
+    base = "measured" if status & MEASURED else "filled"
+    return f"{base}+smoothed" if status & SMOOTHED else base

@@ -1,0 +1,64 @@
+"""Gap filling, smoothing and bone-length checks."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chromocap.core.cleanup import FILLED, MEASURED, SMOOTHED, CleanupSettings, bone_jumps, clean, fill_gaps, smooth
+from chromocap.core.skeleton import JOINT_INDEX
+
+
+def swinging(frames=120, fps=30.0):
+    t = np.arange(frames) / fps
+    joints = np.zeros((frames, 12, 3))
+    joints[:, :, 0] = 300 * np.sin(2 * np.pi * 0.8 * t)[:, None] + np.arange(12) * 10
+    joints[:, :, 1] = np.arange(12) * 40
+    joints[:, :, 2] = 1000 + 150 * np.cos(2 * np.pi * 0.5 * t)[:, None]
+    return joints
+
+
+def test_short_gaps_are_filled_smoothly_and_long_ones_left():
+    truth = swinging()
+    holed = truth.copy()
+    holed[30:38, 2] = np.nan  # 8 frames
+    holed[60:80, 5] = np.nan  # 20 frames: too long
+    holed[:4, 7] = np.nan  # at the start: nothing to hold it
+    filled, mask = fill_gaps(holed, 10)
+    assert mask[30:38, 2].all() and mask.sum() == 8
+    assert np.abs(filled[30:38, 2] - truth[30:38, 2]).max() < 15.0
+    assert np.isnan(filled[60:80, 5]).all() and np.isnan(filled[:4, 7]).all()
+
+
+def test_smoothing_removes_noise_without_delay(rng):
+    truth = swinging()
+    noisy = truth + rng.normal(0, 4, truth.shape)
+    noisy[50:53, 3] = np.nan
+    out, mask = smooth(noisy, 6.0, 30.0)
+    err_before = np.sqrt(np.nanmean((noisy - truth) ** 2))
+    err_after = np.sqrt(np.nanmean((out - truth) ** 2))
+    assert err_after < 0.7 * err_before
+    assert not mask[50:53, 3].any() and np.isnan(out[50:53, 3]).all()
+    # Zero phase: no lag between the smoothed and the true swing.
+    a = out[5:-5, 0, 0] - out[5:-5, 0, 0].mean()
+    b = truth[5:-5, 0, 0] - truth[5:-5, 0, 0].mean()
+    assert np.argmax(np.correlate(a, b, "full")) == len(a) - 1
+
+
+def test_a_swap_shows_as_a_bone_length_jump():
+    joints = swinging()
+    joints[:, JOINT_INDEX["LELB"]] = joints[:, JOINT_INDEX["LSHO"]] + [0, 0, -300]
+    joints[:, JOINT_INDEX["LWRI"]] = joints[:, JOINT_INDEX["LELB"]] + [0, 0, -250]
+    joints[40, [JOINT_INDEX["LELB"], JOINT_INDEX["LKNE"]]] = joints[40, [JOINT_INDEX["LKNE"], JOINT_INDEX["LELB"]]]
+    suspect = bone_jumps(joints)
+    assert suspect[40, JOINT_INDEX["LELB"]] and not suspect[39].any()
+
+
+def test_status_records_what_was_done():
+    joints = swinging()
+    joints[20:25, 0] = np.nan
+    result = clean(joints, 30.0, CleanupSettings(max_gap=10, smooth_hz=5.0))
+    assert result.status[22, 0] == FILLED | SMOOTHED
+    assert result.status[50, 0] == MEASURED | SMOOTHED
+    plain = clean(joints, 30.0, CleanupSettings(max_gap=0, smooth_hz=0.0))
+    assert plain.status[22, 0] == 0 and plain.status[50, 0] == MEASURED
+    assert np.array_equal(plain.joints, joints, equal_nan=True)
