@@ -134,6 +134,7 @@ def quality_csv_text(
     suspect : (F, 12) bool; flags : (C, F, 12) tracking flags.
     """
     from chromocap.core.cleanup import status_name
+    from chromocap.core.corrections import CORRECTED
     from chromocap.core.tracking import AMBIGUOUS, MERGED
 
     out = io.StringIO()
@@ -148,6 +149,8 @@ def quality_csv_text(
                     notes.append(f"merged in {name}")
                 if flags[c, f, j] & AMBIGUOUS:
                     notes.append(f"ambiguous in {name}")
+                if flags[c, f, j] & CORRECTED:
+                    notes.append(f"corrected in {name}")
             writer.writerow([
                 f, joint, "+".join(used), len(used), _cell(errors[f, j]) if used else "",
                 status_name(int(status[f, j])), "jump" if suspect[f, j] else "ok", "; ".join(notes),

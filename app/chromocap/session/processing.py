@@ -20,6 +20,7 @@ import numpy as np
 from chromocap.core.blobs import Blobs, detect_blobs
 from chromocap.core.camera import Camera
 from chromocap.core.cleanup import MEASURED, CleanupSettings, clean
+from chromocap.core.corrections import apply_corrections
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.tracking import LABELLINGS, track_labels
@@ -328,6 +329,7 @@ def process_session(
         by_frame = [[detected[c][f] for c in range(count_c)] for f in range(frame_count)]
         tracked = track_labels(opened.cameras, by_frame, colour_joints)
         assignment, flags = tracked.assignment, tracked.flags
+    apply_corrections(assignment, flags, session.corrections, [c.name for c in session.cameras])
     tracks = [_camera_track(detected[c], assignment[:, c], flags[:, c]) for c in range(count_c)]
     pixels = np.stack([t.points for t in tracks])  # (C, F, 12, 2)
     blob_areas = np.stack([t.areas for t in tracks])

@@ -8,6 +8,7 @@ from typing import Any
 
 from chromocap.core.camera import Camera
 from chromocap.core.colour import DetectionSettings
+from chromocap.core.corrections import LabelCorrection
 from chromocap.core.skeleton import COLOURS, JOINTS, colour_name
 from chromocap.errors import SessionError
 from chromocap.session.calibration import load_calibration
@@ -40,6 +41,7 @@ class Session:
     cameras: tuple[CameraEntry, ...]
     markers: dict[str, str] = field(default_factory=dict)
     detection: DetectionSettings = field(default_factory=DetectionSettings)
+    corrections: tuple[LabelCorrection, ...] = ()
 
     @property
     def path(self) -> Path:
@@ -97,9 +99,16 @@ class Session:
                 "min_area": float(self.detection.min_area),
             },
         }
+        if self.corrections:
+            data["corrections"] = [
+                {k: v for k, v in (("camera", c.camera), ("first", c.first), ("last", c.last), ("joint", c.joint),
+                                   ("action", c.action), ("with", c.other)) if v is not None}
+                for c in self.corrections
+            ]
         return dumps_toml(data, comments={
             "markers": "joint -> ball colour (red yellow green cyan blue magenta)",
             "detection": "colour gates; min_area in pixels at 640x480, scaled with image area",
+            "corrections": "label corrections made in the review application, applied in this order",
         })
 
     def save(self, backup: bool = False) -> Path | None:
@@ -178,6 +187,20 @@ def session_from_toml(data: dict[str, Any], folder: Path, path: Path) -> Session
         )
     except (TypeError, ValueError):
         raise SessionError("[detection] values must be numbers", path) from None
+    corrections = []
+    for i, table in enumerate(data.get("corrections", []), start=1):
+        where = f"[[corrections]] #{i}"
+        if not isinstance(table, dict):
+            raise SessionError(f"{where} is not a table", path)
+        try:
+            corrections.append(LabelCorrection(
+                _require(table, "camera", str, where, path), _require(table, "first", int, where, path),
+                _require(table, "last", int, where, path), _require(table, "joint", str, where, path).upper(),
+                _require(table, "action", str, where, path),
+                str(table["with"]).upper() if "with" in table else None,
+            ))
+        except ValueError as exc:
+            raise SessionError(f"{where}: {exc}", path) from None
     return Session(
         folder=folder,
         name=str(head.get("name", folder.name)),
@@ -186,6 +209,7 @@ def session_from_toml(data: dict[str, Any], folder: Path, path: Path) -> Session
         cameras=tuple(cameras),
         markers=_markers(data.get("markers"), path),
         detection=detection,
+        corrections=tuple(corrections),
     )
 
 
