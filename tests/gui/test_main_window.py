@@ -201,3 +201,33 @@ def test_new_session_from_recordings(window, demo_session, tmp_path, qtbot, kind
         dialog._create()
     assert window.open_session(tmp_path / "new")
     assert window.model.session.cameras[0].video.endswith("cam1.avi")
+
+
+def test_trajectory_view_and_a_correction_honoured_on_reprocessing(opened, qtbot, session_copy):
+    window = opened
+    panel = window.trajectory
+    with qtbot.waitSignal(window.processing_done, timeout=120000):
+        window.process_action.trigger()
+    panel.joint.setCurrentText("LELB")
+    x, y = panel.curves[2].getData()
+    assert len(x) == window.model.frame_count and np.isfinite(y).sum() > 0.9 * len(y)
+    # The operator swaps LELB and LKNE in cam1 for frames 5-9 ...
+    panel.camera.setCurrentText("cam1")
+    panel.action.setCurrentIndex(panel.action.findData("swap"))
+    panel.other.setCurrentText("LKNE")
+    panel.first.setValue(5)
+    panel.last.setValue(9)
+    qtbot.mouseClick(panel.apply, Qt.MouseButton.LeftButton)
+    assert [c.describe() for c in window.model.corrections] == ["cam1, frames 5-9: swap LELB and LKNE"]
+    assert window.model.dirty
+    # ... and processing again honours it (and saves it with the session).
+    with qtbot.waitSignal(window.processing_done, timeout=120000) as blocker:
+        window.process_action.trigger()
+    saved = tomllib.loads((session_copy / "session.toml").read_text())
+    assert saved["corrections"][0]["joint"] == "LELB" and saved["corrections"][0]["with"] == "LKNE"
+    result = blocker.args[0]
+    cam1 = result.cameras[0]
+    assert np.nanmean(cam1.points[5:10, 1, 1]) > np.nanmean(cam1.points[5:10, 7, 1])  # "elbow" now below "knee"
+    panel.listing.setCurrentRow(0)
+    panel.remove.click()
+    assert window.model.corrections == ()

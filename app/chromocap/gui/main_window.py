@@ -31,6 +31,7 @@ from chromocap.gui.detection_panel import DetectionPanel
 from chromocap.gui.session_model import SessionModel
 from chromocap.gui.skeleton_view import SkeletonViews
 from chromocap.gui.timeline import Timeline
+from chromocap.gui.trajectory_panel import TrajectoryPanel
 from chromocap.gui.video_pane import VideoPane
 from chromocap.session.files import write_text_atomic
 from chromocap.session.outputs import csm_text
@@ -131,6 +132,13 @@ class MainWindow(QMainWindow):
         dock.setObjectName("detection-dock")
         dock.setWidget(self.detection_panel)
         self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, dock)
+        self.trajectory = TrajectoryPanel(self.model)
+        trajectory_dock = QDockWidget("Trajectory and corrections", self)
+        trajectory_dock.setObjectName("trajectory-dock")
+        trajectory_dock.setWidget(self.trajectory)
+        self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, trajectory_dock)
+        self.tabifyDockWidget(dock, trajectory_dock)
+        dock.raise_()
 
         self.progress = QProgressBar()
         self.progress.setMaximumWidth(260)

@@ -9,6 +9,7 @@ from PySide6.QtCore import QObject, Signal
 
 from chromocap.core.camera import Camera
 from chromocap.core.colour import DetectionSettings
+from chromocap.core.corrections import LabelCorrection
 from chromocap.session.processing import ProcessResult
 from chromocap.session.session import Session
 
@@ -21,6 +22,7 @@ class SessionModel(QObject):
     offsets_changed = Signal()
     detection_changed = Signal()
     result_changed = Signal()
+    corrections_changed = Signal()
     dirty_changed = Signal(bool)
 
     def __init__(self) -> None:
@@ -32,6 +34,7 @@ class SessionModel(QObject):
         self.offsets: tuple[int, ...] = ()
         self.detection = DetectionSettings()
         self.result: ProcessResult | None = None
+        self.corrections: tuple[LabelCorrection, ...] = ()
         self.dirty = False
 
     def load(self, session: Session, cameras: list[Camera], frame_counts: list[int]) -> None:
@@ -41,6 +44,7 @@ class SessionModel(QObject):
         self.frame_counts = list(frame_counts)
         self.offsets = session.offsets
         self.detection = session.detection
+        self.corrections = session.corrections
         self.result = None
         self.frame = 0
         self._set_dirty(False)
@@ -84,6 +88,17 @@ class SessionModel(QObject):
             self._set_dirty(True)
             self.detection_changed.emit()
 
+    def add_correction(self, correction: LabelCorrection) -> None:
+        """Keep a label correction; it takes effect the next time the session is processed."""
+        self.corrections = (*self.corrections, correction)
+        self._set_dirty(True)
+        self.corrections_changed.emit()
+
+    def remove_correction(self, index: int) -> None:
+        self.corrections = self.corrections[:index] + self.corrections[index + 1:]
+        self._set_dirty(True)
+        self.corrections_changed.emit()
+
     def set_result(self, result: ProcessResult | None) -> None:
         self.result = result
         self.result_changed.emit()
@@ -92,7 +107,8 @@ class SessionModel(QObject):
         """The session with the offsets and detection settings as edited here."""
         if self.session is None:
             raise RuntimeError("no session is open")
-        return replace(self.session.with_offsets(self.offsets), detection=self.detection)
+        return replace(self.session.with_offsets(self.offsets), detection=self.detection,
+                       corrections=self.corrections)
 
     def save(self, backup: bool = False) -> Path | None:
         """Write session.toml; with `backup`, keep the previous file. Returns the backup path."""
