@@ -62,3 +62,15 @@ def test_status_records_what_was_done():
     plain = clean(joints, 30.0, CleanupSettings(max_gap=0, smooth_hz=0.0))
     assert plain.status[22, 0] == 0 and plain.status[50, 0] == MEASURED
     assert np.array_equal(plain.joints, joints, equal_nan=True)
+
+
+def test_pchip_matches_scipy(rng):
+    from scipy.interpolate import PchipInterpolator
+
+    from chromocap.core.cleanup import pchip
+
+    x = np.sort(rng.choice(200, 40, replace=False)).astype(float)
+    y = np.cumsum(rng.normal(0, 5, (40, 3)), axis=0)
+    y[10:14, 1] = y[9, 1]  # a flat stretch must stay flat
+    at = np.linspace(x[0], x[-1], 500)
+    assert np.allclose(pchip(x, y, at), PchipInterpolator(x, y, axis=0)(at), atol=1e-9)

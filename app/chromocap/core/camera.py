@@ -81,6 +81,7 @@ class Camera:
         object.__setattr__(self, "rotation", np.asarray(self.rotation, float).reshape(3))
         object.__setattr__(self, "translation", np.asarray(self.translation, float).reshape(3))
         object.__setattr__(self, "size", (int(self.size[0]), int(self.size[1])))
+        object.__setattr__(self, "_rotation_matrix", rodrigues_to_matrix(self.rotation))
 
     @classmethod
     def looking_at(
@@ -113,7 +114,7 @@ class Camera:
     @property
     def rotation_matrix(self) -> np.ndarray:
         """(3, 3) world-to-camera rotation."""
-        return rodrigues_to_matrix(self.rotation)
+        return self._rotation_matrix
 
     @property
     def position(self) -> np.ndarray:

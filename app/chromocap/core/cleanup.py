@@ -40,6 +40,40 @@ class CleanTrack:
     suspect: np.ndarray
 
 
+def pchip(x: np.ndarray, y: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Piecewise cubic Hermite interpolation that keeps the data's shape (Fritsch-Carlson).
+
+    x : (N,) increasing; y : (N, D); at : (M,) within x's range. Returns (M, D).
+    No overshoot between samples, so a filled gap never swings past its ends.
+    """
+    h = np.diff(x).astype(float)[:, None]
+    delta = np.diff(y, axis=0) / h
+    slope = np.zeros_like(y, dtype=float)
+    if len(x) > 2:
+        w1 = 2 * h[1:] + h[:-1]
+        w2 = h[1:] + 2 * h[:-1]
+        same_sign = delta[:-1] * delta[1:] > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            harmonic = (w1 + w2) / (w1 / delta[:-1] + w2 / delta[1:])
+        slope[1:-1] = np.where(same_sign, harmonic, 0.0)
+        ends = ((0, (delta[0], delta[1], h[0], h[1])), (-1, (delta[-1], delta[-2], h[-1], h[-2])))
+        for end, (d0, d1, h0, h1) in ends:
+            s = ((2 * h0 + h1) * d0 - h0 * d1) / (h0 + h1)
+            s = np.where(np.sign(s) != np.sign(d0), 0.0, s)
+            s = np.where((np.sign(d0) != np.sign(d1)) & (np.abs(s) > 3 * np.abs(d0)), 3 * d0, s)
+            slope[end] = s
+    else:
+        slope[:] = delta[0]
+    k = np.clip(np.searchsorted(x, at, side="right") - 1, 0, len(x) - 2)
+    t = ((at - x[k]) / h[k, 0])[:, None]
+    hk = h[k]
+    h00 = (1 + 2 * t) * (1 - t) ** 2
+    h10 = t * (1 - t) ** 2
+    h01 = t * t * (3 - 2 * t)
+    h11 = t * t * (t - 1)
+    return h00 * y[k] + h10 * hk * slope[k] + h01 * y[k + 1] + h11 * hk * slope[k + 1]
+
+
 def fill_gaps(joints: np.ndarray, max_gap: int) -> tuple[np.ndarray, np.ndarray]:
     """Fill runs of at most `max_gap` missing frames with a shape-preserving (PCHIP) spline.
 
@@ -50,8 +84,6 @@ def fill_gaps(joints: np.ndarray, max_gap: int) -> tuple[np.ndarray, np.ndarray]
     filled = np.zeros(joints.shape[:2], bool)
     if max_gap <= 0:
         return out, filled
-    from scipy.interpolate import PchipInterpolator
-
     frames = np.arange(len(joints))
     for j in range(joints.shape[1]):
         known = np.all(np.isfinite(joints[:, j]), axis=1)
@@ -64,9 +96,8 @@ def fill_gaps(joints: np.ndarray, max_gap: int) -> tuple[np.ndarray, np.ndarray]
         gaps = [(s, e) for s, e in zip(starts, ends, strict=True) if s > 0 and e < len(joints) and e - s <= max_gap]
         if not gaps:
             continue
-        spline = PchipInterpolator(frames[known], joints[known, j], axis=0)
         for s, e in gaps:
-            out[s:e, j] = spline(frames[s:e])
+            out[s:e, j] = pchip(frames[known], joints[known, j], frames[s:e])
             filled[s:e, j] = True
     return out, filled
 

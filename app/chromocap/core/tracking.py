@@ -25,7 +25,7 @@ import numpy as np
 from chromocap.core.blobs import Blobs
 from chromocap.core.camera import Camera
 from chromocap.core.skeleton import JOINTS, upright_rank
-from chromocap.core.triangulation import reprojection_errors, triangulate_linear
+from chromocap.core.triangulation import normalized_errors, triangulate_normalized
 
 LABELLINGS = ("tracking", "paper")
 """How joints are named: followed in 3D across views and time, or the thesis rule per camera."""
@@ -124,7 +124,8 @@ def _uprightness(
 
 
 def _initialise(
-    cameras: Sequence[Camera], frame_blobs: Sequence[Blobs | None], free: list[list[int]], joints: list[int],
+    cameras: Sequence[Camera], frame_blobs: Sequence[Blobs | None], frame_normalized: Sequence[np.ndarray | None],
+    free: list[list[int]], joints: list[int],
 ) -> dict[tuple[int, int], int]:
     """Name a colour's joints that have no prediction, from all views together.
 
@@ -151,9 +152,9 @@ def _initialise(
         for c, option in enumerate(hypothesis):
             for slot, b in enumerate(option):
                 if b >= 0:
-                    pixels[c, h * len(joints) + slot] = frame_blobs[c].centres[b]
-    points = triangulate_linear(cameras, pixels)
-    errors = reprojection_errors(cameras, pixels, points)
+                    pixels[c, h * len(joints) + slot] = frame_normalized[c][b]
+    points = triangulate_normalized(cameras, pixels)
+    errors = normalized_errors(cameras, pixels, points)
     worst = np.nanmax(np.where(np.isfinite(errors), errors, -1.0), axis=0).reshape(len(hypotheses), len(joints))
     views = np.isfinite(pixels[..., 0]).sum(0).reshape(len(hypotheses), len(joints))
     solved = views >= 2
@@ -177,6 +178,20 @@ def _initialise(
     return out
 
 
+def _undistort_all(cameras: Sequence[Camera], blobs: Sequence[Sequence[Blobs | None]]) -> list[list[np.ndarray | None]]:
+    """Every blob centre in ideal normalised coordinates, one undistortion call per camera."""
+    out: list[list[np.ndarray | None]] = [[None] * len(cameras) for _ in blobs]
+    for c, cam in enumerate(cameras):
+        found = [(f, b) for f, frame in enumerate(blobs) if (b := frame[c]) is not None]
+        if not found:
+            continue
+        flat = cam.undistort_points(np.concatenate([b.centres for _, b in found]).reshape(-1, 2))
+        splits = np.cumsum([len(b) for _, b in found])[:-1]
+        for (f, _), part in zip(found, np.split(flat, splits), strict=True):
+            out[f][c] = part
+    return out
+
+
 def track_labels(
     cameras: Sequence[Camera], blobs: Sequence[Sequence[Blobs | None]], colour_joints: Mapping[int, Sequence[int]],
 ) -> TrackedLabels:
@@ -192,6 +207,7 @@ def track_labels(
     velocity = np.zeros((len(JOINTS), 3))
     age = np.full(len(JOINTS), 10**6)
     gates = [GATE_FRACTION * cam.size[0] for cam in cameras]
+    normalized = _undistort_all(cameras, blobs)
     colours = {int(k): list(v) for k, v in colour_joints.items()}
     for f in range(frames):
         frame_blobs = blobs[f]
@@ -232,18 +248,18 @@ def track_labels(
                     idx = [int(i) for i in np.nonzero(b.colours == colour)[0] if int(i) not in taken]
                     idx.sort(key=lambda i: -b.areas[i])
                     free[c] = idx[: len(lost)]
-            for (c, j), blob in _initialise(cameras, frame_blobs, free, lost).items():
+            for (c, j), blob in _initialise(cameras, frame_blobs, normalized[f], free, lost).items():
                 assignment[f, c, j] = blob
         # This frame's joints in 3D, for the next prediction.
         pixels = np.full((count_c, len(JOINTS), 2), np.nan)
         for c in range(count_c):
             named = assignment[f, c] >= 0
             if named.any():
-                pixels[c, named] = frame_blobs[c].centres[assignment[f, c, named]]
-        points = triangulate_linear(cameras, pixels)
+                pixels[c, named] = normalized[f][c][assignment[f, c, named]]
+        points = triangulate_normalized(cameras, pixels)
         seen = np.all(np.isfinite(points), axis=1)
         if seen.any():
-            errors = reprojection_errors(cameras, pixels, points)
+            errors = normalized_errors(cameras, pixels, points)
             worst = np.nanmax(np.where(np.isfinite(errors), errors, -1.0), axis=0)
             seen &= worst <= 3 * AGREEMENT_PX
         step = np.where(seen[:, None] & (age < 10**6)[:, None], (points - last) / (age + 1)[:, None], velocity)

@@ -175,20 +175,27 @@ def triangulate(
     return Triangulation(points, errors, views.T.copy())
 
 
-def triangulate_linear(cameras: Sequence[Camera], pixels: np.ndarray) -> np.ndarray:
-    """Fast linear (DLT) triangulation, no refinement.
+def triangulate_normalized(cameras: Sequence[Camera], normalized: np.ndarray) -> np.ndarray:
+    """Fast linear (DLT) triangulation of already undistorted points, no refinement.
 
-    pixels : (C, N, 2) raw pixels, NaN where a camera has no point.
+    normalized : (C, N, 2) ideal normalised coordinates (see `Camera.undistort_points`),
+        NaN where a camera has no point.
     Returns (N, 3) millimetres, NaN where fewer than two cameras have the point.
     """
-    pixels = np.asarray(pixels, float)
-    views = np.all(np.isfinite(pixels), axis=-1)
-    normalized = np.stack([cam.undistort_points(pixels[c]) for c, cam in enumerate(cameras)])
+    normalized = np.asarray(normalized, float)
+    views = np.all(np.isfinite(normalized), axis=-1)
     points = _dlt(cameras, normalized, views.astype(float))
     points[views.sum(0) < 2] = np.nan
     return points
 
 
-def reprojection_errors(cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(C, N) distance in pixels between each view and the projected point (NaN where no view)."""
-    return _view_errors(cameras, np.asarray(pixels, float), points)
+def normalized_errors(cameras: Sequence[Camera], normalized: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(C, N) distance between each undistorted view and the point, in pixels of
+    that camera's focal length (NaN where no view)."""
+    out = np.empty(normalized.shape[:2])
+    for c, cam in enumerate(cameras):
+        local = cam.to_camera(points)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ideal = local[:, :2] / local[:, 2:3]
+        out[c] = np.linalg.norm(ideal - normalized[c], axis=-1) * cam.matrix[0, 0]
+    return out
