@@ -1,3 +1,5 @@
 from chromocap.cli import main
 
-raise SystemExit(main())
+# Guarded: worker processes started by "spawn" import this module again.
+if __name__ == "__main__":
+    raise SystemExit(main())

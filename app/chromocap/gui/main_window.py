@@ -20,6 +20,7 @@ from PySide6.QtWidgets import (
     QProgressBar,
     QPushButton,
     QSplitter,
+    QTabWidget,
     QVBoxLayout,
     QWidget,
 )
@@ -106,10 +107,14 @@ class MainWindow(QMainWindow):
         self.panes_layout = QHBoxLayout(self.panes_box)
         self.panes_layout.setContentsMargins(0, 0, 0, 0)
         self.skeleton = SkeletonViews()
+        self.trajectory = TrajectoryPanel(self.model)
+        self.lower_tabs = QTabWidget()
+        self.lower_tabs.addTab(self.skeleton, "Skeleton")
+        self.lower_tabs.addTab(self.trajectory, "Trajectory and corrections")
         splitter = QSplitter(Qt.Orientation.Vertical)
         splitter.setObjectName("main-splitter")
         splitter.addWidget(self.panes_box)
-        splitter.addWidget(self.skeleton)
+        splitter.addWidget(self.lower_tabs)
         splitter.setStretchFactor(0, 3)
         splitter.setStretchFactor(1, 2)
         self.splitter = splitter
@@ -132,13 +137,7 @@ class MainWindow(QMainWindow):
         dock.setObjectName("detection-dock")
         dock.setWidget(self.detection_panel)
         self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, dock)
-        self.trajectory = TrajectoryPanel(self.model)
-        trajectory_dock = QDockWidget("Trajectory and corrections", self)
-        trajectory_dock.setObjectName("trajectory-dock")
-        trajectory_dock.setWidget(self.trajectory)
-        self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, trajectory_dock)
-        self.tabifyDockWidget(dock, trajectory_dock)
-        dock.raise_()
+
 
         self.progress = QProgressBar()
         self.progress.setMaximumWidth(260)
