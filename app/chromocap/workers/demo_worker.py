@@ -3,33 +3,24 @@
 from __future__ import annotations
 
 import shutil
-import threading
 from pathlib import Path
 
-from PySide6.QtCore import QObject, Signal, Slot
+from PySide6.QtCore import Signal, Slot
 
 from chromocap.errors import ChromocapError
 from chromocap.session.demo import DemoSpec, write_demo_session
 from chromocap.session.processing import Cancelled
+from chromocap.workers.cancellable import CancellableWorker
 
 
-class DemoWorker(QObject):
+class DemoWorker(CancellableWorker):
     """Emits `progressed(done, total)` then `finished(session_folder)` or `errored(message)`.
 
     Renders into a scratch folder renamed into place when complete, so an
     interrupted first start never leaves half a demo behind.
     """
 
-    progressed = Signal(int, int)
     finished = Signal(str)
-    errored = Signal(str)
-
-    def __init__(self) -> None:
-        super().__init__()
-        self._stop = threading.Event()
-
-    def cancel(self) -> None:
-        self._stop.set()
 
     def _progress(self, done: int, total: int) -> None:
         if self._stop.is_set():

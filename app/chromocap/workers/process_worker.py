@@ -2,38 +2,23 @@
 
 from __future__ import annotations
 
-import threading
-
-from PySide6.QtCore import QObject, Signal, Slot
+from PySide6.QtCore import Signal, Slot
 
 from chromocap.errors import ChromocapError
 from chromocap.session.processing import Cancelled, open_session, process_session, write_outputs
 from chromocap.session.session import Session
+from chromocap.workers.cancellable import CancellableWorker
 
 
-class ProcessWorker(QObject):
+class ProcessWorker(CancellableWorker):
     """Processes a session and writes its outputs into SESSION/out.
 
     Emits `progressed(done, total)`, then one of `finished(ProcessResult,
     written paths)`, `cancelled()` or `errored(message)`.
     """
 
-    progressed = Signal(int, int)
     finished = Signal(object, object)
     cancelled = Signal()
-    errored = Signal(str)
-
-    def __init__(self) -> None:
-        super().__init__()
-        self._stop = threading.Event()
-
-    def cancel(self) -> None:
-        """Ask a running or queued job to stop (safe from any thread)."""
-        self._stop.set()
-
-    def reset(self) -> None:
-        """Clear an earlier cancel; call before queueing a new job."""
-        self._stop.clear()
 
     @Slot(object)
     def run(self, session: Session) -> None:
