@@ -95,8 +95,9 @@ class Previewer:
                 views.append(CameraPreview(None, video_frame, Blobs.empty(), np.full(len(JOINTS), -1), None))
                 continue
             blobs = detect_blobs(image, request.detection)
-            history = self._history(c, request.frame)
-            labels = label_blobs(blobs, self._colour_joints, history)
+            labels = self._processed_labels(c, request.frame, blobs)
+            if labels is None:
+                labels = label_blobs(blobs, self._colour_joints, self._history(c, request.frame))
             labelled = labels >= 0
             pixels[c, labelled] = blobs.centres[labels[labelled]]
             self._last_known[c, labelled] = pixels[c, labelled]
@@ -107,6 +108,24 @@ class Previewer:
         else:
             joints = triangulate(self.cameras, pixels).points
         return FramePreview(request.request_id, request.frame, tuple(views), joints)
+
+    def _processed_labels(self, camera: int, frame: int, blobs: Blobs) -> np.ndarray | None:
+        """The processed take's labels for these blobs, or None when there is no take.
+
+        A joint is given the blob sitting where processing found it (within a
+        pixel); blobs that moved, with other detection settings, get none.
+        """
+        if self.result is None or not 0 <= frame < len(self.result.track.frames):
+            return None
+        known = self.result.cameras[camera].points[frame]
+        labels = np.full(len(JOINTS), -1)
+        if not len(blobs):
+            return labels
+        dist = np.linalg.norm(blobs.centres[None, :, :] - known[:, None, :], axis=-1)  # (12, B)
+        nearest = np.argmin(np.where(np.isfinite(dist), dist, np.inf), axis=1)
+        close = np.take_along_axis(dist, nearest[:, None], axis=1)[:, 0] < 1.0
+        labels[close] = nearest[close]
+        return labels
 
     def _history(self, camera: int, frame: int) -> np.ndarray:
         """Where each joint was last seen in this camera: at this frame of the
