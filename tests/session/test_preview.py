@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from chromocap.session.preview import PreviewRequest, Previewer
+from chromocap.session.preview import Previewer, PreviewRequest
 from chromocap.session.processing import open_session, process_session
 
 
