@@ -123,14 +123,25 @@ def _uprightness(
     return out
 
 
+@dataclass(frozen=True)
+class _Naming:
+    """One way of naming a colour's joints: (camera, joint) -> blob, and the 3D points it gives."""
+
+    labels: dict[tuple[int, int], int]
+    points: dict[int, np.ndarray]
+
+
 def _initialise(
     cameras: Sequence[Camera], frame_blobs: Sequence[Blobs | None], frame_normalized: Sequence[np.ndarray | None],
     free: list[list[int]], joints: list[int],
-) -> dict[tuple[int, int], int]:
+) -> list[_Naming]:
     """Name a colour's joints that have no prediction, from all views together.
 
     free : per camera, indices of this colour's blobs not yet given to a joint.
-    Returns (camera, joint) -> blob.
+    Returns the best naming first (the upright rule breaking the mirror tie)
+    and, where it fits as well, its mirror image (the two joints swapped in
+    every camera), for the skeleton to choose between; empty when the views
+    agree on nothing.
     """
     per_camera = []
     for blobs_idx in free:
@@ -145,7 +156,7 @@ def _initialise(
         per_camera.append(sorted(set(options)))
     hypotheses = list(product(*per_camera))
     if len(hypotheses) <= 1:
-        return {}
+        return []
     count_c = len(cameras)
     pixels = np.full((count_c, len(hypotheses) * len(joints), 2), np.nan)
     for h, hypothesis in enumerate(hypotheses):
@@ -160,7 +171,7 @@ def _initialise(
     solved = views >= 2
     agree = np.all(~solved | (worst <= AGREEMENT_PX), axis=1)
     if not agree.any():
-        return {}
+        return []
     # Views that agree on a point count fully; a blob no other view confirms, a little.
     used = np.where(solved, views, 0).sum(1) + 0.5 * (views == 1).sum(1)
     err = np.where(solved, worst, 0).sum(1)
@@ -168,14 +179,92 @@ def _initialise(
     score = np.where(agree & (solved.any(axis=1)), used * 1e6 + upright * 1e3 - err, -np.inf)
     best = int(np.argmax(score))
     if not np.isfinite(score[best]):
-        return {}
-    hypothesis = hypotheses[best]
-    out = {}
-    for c, option in enumerate(hypothesis):
-        for slot, b in enumerate(option):
-            if b >= 0 and solved[best, slot]:
-                out[(c, joints[slot])] = b
+        return []
+    points = points.reshape(len(hypotheses), len(joints), 3)
+
+    def naming(h: int) -> _Naming:
+        labels = {(c, joints[slot]): b for c, option in enumerate(hypotheses[h])
+                  for slot, b in enumerate(option) if b >= 0 and solved[h, slot]}
+        return _Naming(labels, {joints[s]: points[h, s] for s in range(len(joints)) if solved[h, s]})
+
+    out = [naming(best)]
+    if len(joints) == 2:
+        index = {h: i for i, h in enumerate(hypotheses)}
+        mirror = index.get(tuple(tuple(reversed(option)) for option in hypotheses[best]))
+        if mirror is not None and np.isfinite(score[mirror]) and used[mirror] == used[best]:
+            out.append(naming(mirror))
     return out
+
+
+# Typical adult segment lengths (mm); only their proportions matter much.
+_SEGMENT_MM = {
+    ("LSHO", "RSHO"): 340, ("LHIP", "RHIP"): 250, ("LSHO", "LELB"): 290, ("LELB", "LWRI"): 260,
+    ("RSHO", "RELB"): 290, ("RELB", "RWRI"): 260, ("LSHO", "LHIP"): 500, ("RSHO", "RHIP"): 500,
+    ("LHIP", "LKNE"): 430, ("LKNE", "LANK"): 420, ("RHIP", "RKNE"): 430, ("RKNE", "RANK"): 420,
+}
+_SEGMENTS = np.array([(JOINTS.index(a), JOINTS.index(b)) for a, b in _SEGMENT_MM])
+_SEGMENT_LENGTHS = np.array(list(_SEGMENT_MM.values()), float)
+
+
+_UNKNOWN_SEGMENT = 0.05
+"""Misfit charged for a segment with an unknown end, so that hiding joints is no way to fit."""
+
+
+def skeleton_misfit(points: np.ndarray) -> float:
+    """How far a pose's segment lengths are from a human's: summed squared log ratios.
+
+    points : (12, 3) millimetres, NaN where unknown. A real pose costs about
+    0.1-0.5 over the twelve segments; a swapped pair of joints (say shoulder
+    and hip) adds a whole unit or more.
+    """
+    length = np.linalg.norm(points[_SEGMENTS[:, 0]] - points[_SEGMENTS[:, 1]], axis=-1)
+    known = np.isfinite(length) & (length > 1.0)
+    ratio = np.log(np.where(known, length, 1.0) / _SEGMENT_LENGTHS)
+    return float(np.sum(np.where(known, ratio**2, _UNKNOWN_SEGMENT)))
+
+
+def _choose_mirrors(found: list[list[_Naming]], points: np.ndarray) -> list[_Naming]:
+    """Pick, for every colour being named afresh, the naming or its mirror whose
+    skeleton looks most human; `points` holds the joints already known this frame."""
+    choices = [options[0] for options in found]
+    open_ = [i for i, options in enumerate(found) if len(options) > 1]
+    if not open_:
+        return choices
+
+    def pose(combo: tuple[int, ...]) -> np.ndarray:
+        out = points.copy()
+        for i, options in enumerate(found):
+            pick = options[combo[open_.index(i)]] if i in open_ else options[0]
+            for j, xyz in pick.points.items():
+                out[j] = xyz
+        return out
+
+    combos = list(product((0, 1), repeat=len(open_)))
+    misfit = [skeleton_misfit(pose(combo)) for combo in combos]
+    best = int(np.argmin(misfit))
+    # Keep the upright reading unless the skeleton clearly prefers another.
+    if misfit[best] < misfit[0] - 0.3:
+        for i, k in zip(open_, combos[best], strict=True):
+            choices[i] = found[i][k]
+    return choices
+
+
+def _frame_points(
+    cameras: Sequence[Camera], assignment: np.ndarray, normalized: Sequence[np.ndarray | None],
+) -> np.ndarray:
+    """(12, 3) joints triangulated from one frame's labels; NaN where fewer than
+    two views, or where the views disagree."""
+    pixels = np.full((len(cameras), len(JOINTS), 2), np.nan)
+    for c in range(len(cameras)):
+        named = assignment[c] >= 0
+        if named.any():
+            pixels[c, named] = normalized[c][assignment[c, named]]
+    points = triangulate_normalized(cameras, pixels)
+    if np.isfinite(points).any():
+        errors = normalized_errors(cameras, pixels, points)
+        worst = np.nanmax(np.where(np.isfinite(errors), errors, -1.0), axis=0)
+        points[worst > 3 * AGREEMENT_PX] = np.nan
+    return points
 
 
 def _undistort_all(cameras: Sequence[Camera], blobs: Sequence[Sequence[Blobs | None]]) -> list[list[np.ndarray | None]]:
@@ -233,6 +322,7 @@ def track_labels(
                 if flag:
                     flags[f, c, wanted] |= flag
         named_views = (assignment[f] >= 0).sum(axis=0)
+        found: list[list[_Naming]] = []
         for colour, joints in colours.items():
             # Joints with no prediction, or whose prediction no two cameras bore out.
             lost = [j for j in joints if not has_prediction[j] or named_views[j] < 2]
@@ -248,20 +338,17 @@ def track_labels(
                     idx = [int(i) for i in np.nonzero(b.colours == colour)[0] if int(i) not in taken]
                     idx.sort(key=lambda i: -b.areas[i])
                     free[c] = idx[: len(lost)]
-            for (c, j), blob in _initialise(cameras, frame_blobs, normalized[f], free, lost).items():
-                assignment[f, c, j] = blob
+            options = _initialise(cameras, frame_blobs, normalized[f], free, lost)
+            if options:
+                found.append(options)
+        if found:
+            known = _frame_points(cameras, assignment[f], normalized[f])
+            for naming in _choose_mirrors(found, known):
+                for (c, j), blob in naming.labels.items():
+                    assignment[f, c, j] = blob
         # This frame's joints in 3D, for the next prediction.
-        pixels = np.full((count_c, len(JOINTS), 2), np.nan)
-        for c in range(count_c):
-            named = assignment[f, c] >= 0
-            if named.any():
-                pixels[c, named] = normalized[f][c][assignment[f, c, named]]
-        points = triangulate_normalized(cameras, pixels)
+        points = _frame_points(cameras, assignment[f], normalized[f])
         seen = np.all(np.isfinite(points), axis=1)
-        if seen.any():
-            errors = normalized_errors(cameras, pixels, points)
-            worst = np.nanmax(np.where(np.isfinite(errors), errors, -1.0), axis=0)
-            seen &= worst <= 3 * AGREEMENT_PX
         step = np.where(seen[:, None] & (age < 10**6)[:, None], (points - last) / (age + 1)[:, None], velocity)
         velocity = np.where(seen[:, None], np.nan_to_num(step), velocity)
         last = np.where(seen[:, None], points, last)
