@@ -123,6 +123,18 @@ def _uprightness(
     return out
 
 
+def _in_volume(cameras: Sequence[Camera], points: np.ndarray) -> np.ndarray:
+    """(N,) bool: points inside the capture space, the floor to above the cameras and
+    within the ring of cameras (NaN points count as outside)."""
+    centres = np.array([cam.position for cam in cameras])
+    middle = centres[:, :2].mean(axis=0)
+    radius = np.linalg.norm(centres[:, :2] - middle, axis=1).min()
+    with np.errstate(invalid="ignore"):
+        inside = np.linalg.norm(points[:, :2] - middle, axis=1) < 0.9 * radius
+        height = (points[:, 2] > -150.0) & (points[:, 2] < centres[:, 2].max() + 1500.0)
+    return inside & height
+
+
 @dataclass(frozen=True)
 class _Naming:
     """One way of naming a colour's joints: (camera, joint) -> blob, and the 3D points it gives."""
@@ -168,8 +180,10 @@ def _initialise(
     errors = normalized_errors(cameras, pixels, points)
     worst = np.nanmax(np.where(np.isfinite(errors), errors, -1.0), axis=0).reshape(len(hypotheses), len(joints))
     views = np.isfinite(pixels[..., 0]).sum(0).reshape(len(hypotheses), len(joints))
-    solved = views >= 2
-    agree = np.all(~solved | (worst <= AGREEMENT_PX), axis=1)
+    # Two views of two different balls can meet by chance; such a meeting point
+    # usually lies outside the space the cameras look into.
+    solved = (views >= 2) & _in_volume(cameras, points).reshape(len(hypotheses), len(joints))
+    agree = np.all((views < 2) | (solved & (worst <= AGREEMENT_PX)), axis=1)
     if not agree.any():
         return []
     # Views that agree on a point count fully; a blob no other view confirms, a little.
