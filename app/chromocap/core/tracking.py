@@ -237,6 +237,26 @@ def skeleton_misfit(points: np.ndarray) -> float:
     return float(np.sum(np.where(known, ratio**2, _UNKNOWN_SEGMENT)))
 
 
+SEGMENT_TOLERANCE = np.log(1.8)
+"""A fresh naming whose segment to a known joint is this far (in log ratio) from a human's is refused."""
+
+
+def _fits_skeleton(pose: np.ndarray, joint: int) -> bool:
+    """Whether `joint` in `pose` (12, 3) makes plausible segments with the joints known beside it.
+
+    Rays of two different balls can meet by chance, above all near the floor
+    where horizontal cameras' epipolar lines run together; such a point rarely
+    sits at a limb's length from its neighbours.
+    """
+    touching = np.nonzero((_SEGMENTS[:, 0] == joint) | (_SEGMENTS[:, 1] == joint))[0]
+    for s in touching:
+        a, b = _SEGMENTS[s]
+        length = np.linalg.norm(pose[a] - pose[b])
+        if np.isfinite(length) and abs(np.log(max(length, 1.0) / _SEGMENT_LENGTHS[s])) > SEGMENT_TOLERANCE:
+            return False
+    return True
+
+
 def _choose_mirrors(found: list[list[_Naming]], points: np.ndarray) -> list[_Naming]:
     """Pick, for every colour being named afresh, the naming or its mirror whose
     skeleton looks most human; `points` holds the joints already known this frame."""
@@ -357,9 +377,15 @@ def track_labels(
                 found.append(options)
         if found:
             known = _frame_points(cameras, assignment[f], normalized[f])
-            for naming in _choose_mirrors(found, known):
+            chosen = _choose_mirrors(found, known)
+            pose = known.copy()
+            for naming in chosen:
+                for j, xyz in naming.points.items():
+                    pose[j] = xyz
+            for naming in chosen:
                 for (c, j), blob in naming.labels.items():
-                    assignment[f, c, j] = blob
+                    if _fits_skeleton(pose, j):
+                        assignment[f, c, j] = blob
         # This frame's joints in 3D, for the next prediction.
         points = _frame_points(cameras, assignment[f], normalized[f])
         seen = np.all(np.isfinite(points), axis=1)
