@@ -2,13 +2,28 @@
 
 from __future__ import annotations
 
+import sys
 from importlib import resources
 from pathlib import Path
+
+FROZEN_RESOURCES = "chromocap_resources"
+"""Folder of the bundled data inside a PyInstaller build (see installer/chromocap.spec)."""
+
+
+def resources_root() -> Path:
+    """The folder holding the bundled data (motions/ ...)."""
+    bundle = getattr(sys, "_MEIPASS", None)
+    if getattr(sys, "frozen", False) and bundle:
+        return Path(bundle) / FROZEN_RESOURCES
+    try:
+        return Path(str(resources.files("chromocap.resources")))
+    except ModuleNotFoundError:  # a source checkout run without installing
+        return Path(__file__).resolve().parents[2] / "resources"
 
 
 def resource_path(*parts: str) -> Path:
     """Path of a bundled resource, e.g. ``resource_path("motions", "jog.csm")``."""
-    return Path(str(resources.files("chromocap.resources").joinpath(*parts)))
+    return resources_root().joinpath(*parts)
 
 
 def demo_motion_path(name: str = "jog") -> Path:
