@@ -80,3 +80,26 @@ def four_camera_session(tmp_path_factory):
 
 def test_four_cameras(four_camera_session, capsys):
     check(evaluate(four_camera_session), capsys, "four cameras")
+
+
+MIXED_MARKERS = {
+    "LSHO": "red", "RKNE": "red", "LELB": "yellow", "RHIP": "yellow", "LWRI": "green", "LKNE": "green",
+    "RSHO": "cyan", "LANK": "cyan", "RELB": "blue", "RANK": "blue", "RWRI": "magenta", "LHIP": "magenta",
+}
+"""Each colour on one arm and one leg joint, but a jogger's wrist swings past the hip it shares a colour with."""
+
+
+@pytest.fixture(scope="module")
+def mixed_session(tmp_path_factory):
+    return write_demo_session(tmp_path_factory.mktemp("mixed"), DemoSpec(frames=90, markers=MIXED_MARKERS, seed=31))
+
+
+def test_colour_pairs_whose_heights_cross(mixed_session, capsys):
+    tracked = evaluate(mixed_session)
+    result = process_session(open_session(mixed_session), labelling="paper")
+    colours = np.array([COLOURS.index(mixed_session.markers[j]) + 1 for j in JOINTS])
+    paper = score(result, GroundTruth.load(mixed_session.folder), colours)
+    with capsys.disabled():
+        print(f"\n  crossing pairs, tracking: {tracked.summary()}\n  crossing pairs, thesis rule: {paper.summary()}")
+    assert tracked.label_accuracy >= 0.99 and tracked.completeness >= 0.99
+    assert paper.label_accuracy < 0.95  # the height rule cannot tell a raised wrist from a hip

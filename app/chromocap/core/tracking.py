@@ -51,10 +51,12 @@ class TrackedLabels:
 
     assignment : (F, C, 12) blob index in that camera frame's Blobs, -1 where none.
     flags : (F, C, 12) uint8, MERGED and AMBIGUOUS bits.
+    fresh : (F, 12) bool, the joint was named afresh in that frame (not followed).
     """
 
     assignment: np.ndarray
     flags: np.ndarray
+    fresh: np.ndarray
 
 
 def _match_predictions(
@@ -326,6 +328,7 @@ def track_labels(
     frames, count_c = len(blobs), len(cameras)
     assignment = np.full((frames, count_c, len(JOINTS)), -1)
     flags = np.zeros((frames, count_c, len(JOINTS)), np.uint8)
+    fresh = np.zeros((frames, len(JOINTS)), bool)
     last = np.full((len(JOINTS), 3), np.nan)
     velocity = np.zeros((len(JOINTS), 3))
     age = np.full(len(JOINTS), 10**6)
@@ -386,6 +389,7 @@ def track_labels(
                 for (c, j), blob in naming.labels.items():
                     if _fits_skeleton(pose, j):
                         assignment[f, c, j] = blob
+                        fresh[f, j] = True
         # This frame's joints in 3D, for the next prediction.
         points = _frame_points(cameras, assignment[f], normalized[f])
         seen = np.all(np.isfinite(points), axis=1)
@@ -393,4 +397,56 @@ def track_labels(
         velocity = np.where(seen[:, None], np.nan_to_num(step), velocity)
         last = np.where(seen[:, None], points, last)
         age = np.where(seen, 0, age + 1)
-    return TrackedLabels(assignment, flags)
+    return TrackedLabels(assignment, flags, fresh)
+
+
+# Segments whose length a body keeps (markers on the skin move a little).
+_RIGID = [(JOINTS.index(a), JOINTS.index(b)) for a, b in (
+    ("LSHO", "LELB"), ("LELB", "LWRI"), ("RSHO", "RELB"), ("RELB", "RWRI"), ("LHIP", "LKNE"), ("LKNE", "LANK"),
+    ("RHIP", "RKNE"), ("RKNE", "RANK"), ("LSHO", "RSHO"), ("LHIP", "RHIP"), ("LSHO", "LHIP"), ("RSHO", "RHIP"),
+)]
+
+
+def _rigidity(points: np.ndarray, joints: tuple[int, int]) -> float:
+    """Summed relative spread of the lengths of rigid segments touching `joints` over frames (F, 12, 3)."""
+    total = 0.0
+    for a, b in _RIGID:
+        if a in joints or b in joints:
+            length = np.linalg.norm(points[:, a] - points[:, b], axis=-1)
+            length = length[np.isfinite(length)]
+            if len(length) >= 3:
+                total += float(np.std(length) / max(np.median(length), 1.0))
+    return total
+
+
+def swapped_runs(
+    points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
+) -> list[tuple[int, int, int, int]]:
+    """Runs of frames where a colour's two joints were followed under each other's names.
+
+    A one-frame naming can be fooled where two joints of a colour stand where
+    the other could (a jogger's wrist beside the hip); over the run that
+    follows, the swap shows: the segments' lengths wander instead of staying
+    put. Runs start where a joint of the colour was named afresh.
+
+    points : (F, 12, 3) triangulated joints; fresh : (F, 12) from `TrackedLabels`.
+    Returns (joint, other joint, first frame, stop frame) for each run that
+    fits a body far better swapped.
+    """
+    out = []
+    frames = len(points)
+    for joints in colour_joints.values():
+        if len(joints) != 2:
+            continue
+        j, k = joints
+        starts = sorted({0, *np.nonzero(fresh[:, j] | fresh[:, k])[0].tolist()})
+        for start, stop in zip(starts, [*starts[1:], frames], strict=True):
+            if stop - start < min_frames:
+                continue
+            run = points[start:stop]
+            swapped = run.copy()
+            swapped[:, [j, k]] = swapped[:, [k, j]]
+            keep, swap = _rigidity(run, (j, k)), _rigidity(swapped, (j, k))
+            if swap < 0.5 * keep and keep - swap > 0.1:
+                out.append((j, k, start, stop))
+    return out

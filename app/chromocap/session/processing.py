@@ -23,7 +23,7 @@ from chromocap.core.cleanup import MEASURED, CleanupSettings, clean
 from chromocap.core.corrections import apply_corrections
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views
 from chromocap.core.skeleton import JOINTS
-from chromocap.core.tracking import LABELLINGS, track_labels
+from chromocap.core.tracking import LABELLINGS, swapped_runs, track_labels
 from chromocap.core.triangulation import triangulate
 from chromocap.errors import ChromocapError, VideoError
 from chromocap.session.files import write_text_atomic
@@ -202,7 +202,10 @@ def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, 
     depth = np.stack([cam.to_camera(points)[:, 2] for cam in cameras])
     focal = np.array([cam.matrix[0, 0] for cam in cameras])[:, None]
     with np.errstate(invalid="ignore", divide="ignore"):
-        radius_mm = np.nanmedian(np.where(areas > 0, radii * depth / focal, np.nan))
+        sizes = np.where(areas > 0, radii * depth / focal, np.nan)
+        if not np.isfinite(sizes).any():
+            return np.full(areas.shape, np.nan)
+        radius_mm = np.nanmedian(sizes)
         expected = np.pi * (focal * radius_mm / depth) ** 2
         return np.where(areas > 0, areas / expected, np.nan)
 
@@ -342,6 +345,14 @@ def process_session(
     )
     flat_pixels = pixels.reshape(len(tracks), -1, 2)
     first = triangulate(opened.cameras, flat_pixels)
+    if labelling != "paper":
+        # A run followed under swapped names shows in wandering segment lengths: swap it back.
+        runs = swapped_runs(first.points.reshape(frame_count, len(JOINTS), 3), tracked.fresh, colour_joints)
+        for j, k, start, stop in runs:
+            for array in (pixels, blob_areas, blob_radii):
+                array[:, start:stop, [j, k]] = array[:, start:stop, [k, j]]
+        if runs:
+            first = triangulate(opened.cameras, flat_pixels)
     share = visible_share(opened.cameras, first.points, blob_areas.reshape(len(tracks), -1),
                           blob_radii.reshape(len(tracks), -1))
     result = triangulate(opened.cameras, flat_pixels, weights=np.clip(share, 0.05, 1.0) ** 2)
