@@ -154,3 +154,14 @@ def test_console_script_reports_errors_without_traceback(tmp_path):
     assert result.returncode != 0
     assert result.stderr.strip().count("\n") == 0 and "Traceback" not in result.stderr
     assert "session.toml not found" in result.stderr
+
+
+def test_demo_with_a_take_lacking_markers_names_the_file(tmp_path, capsys):
+    from chromocap.core.csm import format_csm
+
+    take = tmp_path / "other.csm"
+    take.write_text(format_csm(("HEAD", "HAND"), np.zeros((5, 2, 3)), 30.0))
+    code, _, err = run(capsys, "demo", tmp_path / "d", "--frames", "5", "--motion", take)
+    assert code != 0 and "other.csm" in err and "lacks the markers" in err and "Traceback" not in err
+    code, _, err = run(capsys, "demo", tmp_path / "d", "--motion", tmp_path / "missing.csm")
+    assert code != 0 and "missing.csm" in err

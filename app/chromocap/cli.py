@@ -61,7 +61,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     motion = read_csm(args.motion) if args.motion else None
     bar = ProgressBar("rendering demo")
-    session = write_demo_session(args.dir, DemoSpec(frames=args.frames, motion=motion, seed=args.seed), bar)
+    spec = DemoSpec(frames=args.frames, motion=motion, seed=args.seed,
+                    motion_path=Path(args.motion) if args.motion else None)
+    session = write_demo_session(args.dir, spec, bar)
     bar.finish()
     print(f"wrote demo session {session.path} ({args.frames} frames, {len(session.cameras)} cameras)")
     return 0

@@ -62,12 +62,26 @@ def _perpendicular(v: np.ndarray, axis: np.ndarray) -> np.ndarray:
     return v - np.sum(v * axis, -1, keepdims=True) * axis
 
 
+ACTOR_MARKERS = (
+    "LFHD", "LBHD", "RFHD", "RBHD", "C7", "CLAV", "LFWT", "LBWT", "RFWT", "RBWT",
+    *(f"{side}{name}" for side in "LR" for name in ("SHO", "ELB", "WRI", "FIN", "KNE", "KNI", "ANK", "HEL", "TOE")),
+)
+"""The markers an actor is built from (Vicon-style names, as in the shared CSM takes)."""
+
+
+def check_actor_markers(motion: MarkerMotion) -> None:
+    """Raise ValueError naming the markers of `ACTOR_MARKERS` the recording lacks."""
+    missing = [name for name in ACTOR_MARKERS if name not in motion.markers]
+    if missing:
+        raise ValueError(f"the take lacks the markers {' '.join(missing)} needed to build an actor")
+
+
 def actor_from_markers(motion: MarkerMotion) -> Actor:
     """Build an actor from a marker recording with the usual Vicon-style names.
 
-    Needs the markers LFHD LBHD RFHD RBHD C7 CLAV LSHO LELB LWRI LFIN RSHO RELB
-    RWRI RFIN LFWT LBWT RFWT RBWT LKNE LKNI LANK LHEL LTOE and their right twins.
+    Raises ValueError naming the markers of `ACTOR_MARKERS` the recording lacks.
     """
+    check_actor_markers(motion)
     m = motion.marker
     balls = np.stack([np.mean([m(n) for n in _BALL_MARKERS[j]], axis=0) for j in JOINTS], axis=1)
     pelvis = np.mean([m("LFWT"), m("LBWT"), m("RFWT"), m("RBWT")], axis=0)

@@ -17,11 +17,12 @@ from chromocap.core.synth import (
     Renderer,
     RenderStyle,
     actor_from_markers,
+    check_actor_markers,
     drop_reference_pose,
     ping_pong,
     place_in_volume,
 )
-from chromocap.errors import OutputError
+from chromocap.errors import FormatError, OutputError
 from chromocap.paths import demo_motion_path
 from chromocap.session.calibration import save_calibration
 from chromocap.session.files import write_text_atomic
@@ -58,6 +59,7 @@ class DemoSpec:
     detection: DetectionSettings = DetectionSettings(min_area=12)
     name: str = "demo"
     video_quality: int = 85
+    motion_path: Path | None = None  # where `motion` was read from, for error messages
 
 
 @dataclass(frozen=True)
@@ -107,6 +109,10 @@ def write_demo_session(
     except OSError as exc:
         raise OutputError(f"cannot create the folder ({exc.strerror})", folder) from None
     motion = spec.motion if spec.motion is not None else read_csm(demo_motion_path())
+    try:
+        check_actor_markers(motion)
+    except ValueError as exc:
+        raise FormatError(str(exc), spec.motion_path or demo_motion_path()) from None
     motion = prepare_motion(motion, spec.frames, spec.facing_deg)
     actor: Actor = actor_from_markers(motion)
     cameras = list(spec.cameras) if spec.cameras is not None else demo_cameras()
