@@ -64,13 +64,9 @@ def run_gui(session: str | None = None) -> int:
             window.progress.show()
             worker = DemoWorker()
             demo_thread = WorkerThread(worker, "demo-worker")
+            # Bound methods of the window: Qt then runs them on the GUI thread.
             worker.progressed.connect(window._on_progress)
-
-            def rendered(path: str) -> None:
-                window.progress.hide()
-                window.open_session(path)
-
-            worker.finished.connect(rendered)
+            worker.finished.connect(window.open_rendered_demo)
             worker.errored.connect(window.show_error)
             # Direct: the worker's own thread is busy rendering and would never see a queued call.
             app.aboutToQuit.connect(worker.cancel, Qt.ConnectionType.DirectConnection)

@@ -48,6 +48,7 @@ class DetectionPanel(QWidget):
         layout.addWidget(overlays)
         layout.addStretch(1)
         model.session_changed.connect(self._on_session)
+        self._on_session()  # show the defaults before any session is open
 
     def _on_session(self) -> None:
         d = self.model.detection

@@ -228,6 +228,11 @@ class MainWindow(QMainWindow):
         self.status(f"opened {session.folder}")
         return True
 
+    def open_rendered_demo(self, folder: str) -> None:
+        """The demo session has been rendered in the background: show it."""
+        self.progress.hide()
+        self.open_session(folder)
+
     def choose_session(self) -> None:
         folder = QFileDialog.getExistingDirectory(self, "Open a session folder", str(self.model.folder or Path.home()))
         if folder:
