@@ -231,3 +231,14 @@ def test_trajectory_view_and_a_correction_honoured_on_reprocessing(opened, qtbot
     panel.listing.setCurrentRow(0)
     panel.remove.click()
     assert window.model.corrections == ()
+
+
+def test_demo_rendered_in_the_background_opens_on_the_gui_thread(window, qtbot, tmp_path):
+    folder = tmp_path / "demo"
+    with qtbot.waitSignal(window.frame_shown, timeout=120000):
+        thread = window.start_demo(folder, 6)
+        assert window.progress.isVisible()
+    assert window.model.session is not None and window.model.folder == folder
+    assert not window.progress.isVisible()
+    assert not (tmp_path / "demo.partial").exists()
+    thread.stop()

@@ -32,12 +32,10 @@ def run_gui(session: str | None = None) -> int:
     if problem is not None:
         print(f"chromocap: error: {problem}", file=sys.stderr)
         return 2
-    from PySide6.QtCore import Qt, QTimer
+    from PySide6.QtCore import QTimer
     from PySide6.QtWidgets import QApplication
 
     from chromocap.gui.main_window import MainWindow
-    from chromocap.workers.demo_worker import DemoWorker
-    from chromocap.workers.frame_worker import WorkerThread
 
     app = QApplication.instance() or QApplication(sys.argv[:1])
     app.setApplicationName("Chromocap")
@@ -59,18 +57,7 @@ def run_gui(session: str | None = None) -> int:
         if (folder / "session.toml").exists():
             window.open_session(folder)
         else:
-            window.status("rendering the demo session (first start only)…")
-            window.progress.setRange(0, 0)
-            window.progress.show()
-            worker = DemoWorker()
-            demo_thread = WorkerThread(worker, "demo-worker")
-            # Bound methods of the window: Qt then runs them on the GUI thread.
-            worker.progressed.connect(window._on_progress)
-            worker.finished.connect(window.open_rendered_demo)
-            worker.errored.connect(window.show_error)
-            # Direct: the worker's own thread is busy rendering and would never see a queued call.
-            app.aboutToQuit.connect(worker.cancel, Qt.ConnectionType.DirectConnection)
-            QTimer.singleShot(0, worker, lambda: worker.render(str(folder), DEMO_FRAMES))
+            demo_thread = window.start_demo(folder, DEMO_FRAMES)
     autoquit = os.environ.get(AUTOQUIT_ENV)
     if autoquit:
         QTimer.singleShot(int(autoquit), app.quit)

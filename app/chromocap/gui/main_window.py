@@ -39,6 +39,7 @@ from chromocap.session.outputs import csm_text
 from chromocap.session.preview import FramePreview, PreviewRequest
 from chromocap.session.processing import OpenedSession, ProcessResult, open_session
 from chromocap.session.session import load_session
+from chromocap.workers.demo_worker import DemoWorker
 from chromocap.workers.frame_worker import FrameWorker, WorkerThread
 from chromocap.workers.process_worker import ProcessWorker
 
@@ -60,6 +61,7 @@ class MainWindow(QMainWindow):
     _open_in_worker = Signal(object, object)
     _result_to_worker = Signal(object)
     _process_in_worker = Signal(object)
+    _render_demo = Signal(str, int)
 
     def __init__(self, settings: QSettings | None = None) -> None:
         super().__init__()
@@ -227,6 +229,27 @@ class MainWindow(QMainWindow):
         self.setWindowTitle(f"Chromocap — {session.name}")
         self.status(f"opened {session.folder}")
         return True
+
+    def start_demo(self, folder: Path, frames: int) -> WorkerThread:
+        """Render the demo session into `folder` in the background, then open it.
+
+        Returns the worker's thread (stop it when the application ends).
+        """
+        self.status("rendering the demo session (first start only)…")
+        self.progress.setRange(0, 0)
+        self.progress.show()
+        worker = DemoWorker()
+        thread = WorkerThread(worker, "demo-worker")
+        # Bound methods of the window: Qt then runs them on the GUI thread.
+        worker.progressed.connect(self._on_progress)
+        worker.finished.connect(self.open_rendered_demo)
+        worker.errored.connect(self.show_error)
+        # Direct: the worker's own thread is busy rendering and would never see a queued call.
+        QApplication.instance().aboutToQuit.connect(worker.cancel, Qt.ConnectionType.DirectConnection)
+        self._render_demo.connect(worker.render)
+        self._render_demo.emit(str(folder), int(frames))
+        self._demo = (worker, thread)
+        return thread
 
     def open_rendered_demo(self, folder: str) -> None:
         """The demo session has been rendered in the background: show it."""
