@@ -13,7 +13,6 @@ import numpy as np
 from chromocap.core.csm import CSM_MARKERS, derive_markers, format_csm
 from chromocap.core.skeleton import JOINTS
 from chromocap.errors import FormatError
-from chromocap.session.files import write_text_atomic
 
 JOINTS_CSV = "joints.csv"
 DETECTIONS_CSV = "detections.csv"
@@ -89,11 +88,6 @@ def read_joints_csv(path: str | Path, fps: float | None = None) -> JointTrack:
         if len(times) >= 2 and frames[-1] != frames[0] and times[-1] != times[0]:
             fps = (frames[-1] - frames[0]) / (times[-1] - times[0])
     return JointTrack(np.array(frames), np.array(values).reshape(-1, len(JOINTS), 3), float(fps))
-
-
-def write_joints_csv(path: str | Path, track: JointTrack) -> None:
-    """Write joints.csv atomically."""
-    write_text_atomic(path, joints_csv_text(track))
 
 
 def detections_csv_text(
