@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -33,7 +34,8 @@ def processed(demo_session, tmp_path, capsys):
 
 
 def test_process_writes_the_outputs(processed, demo_session):
-    assert sorted(p.name for p in processed.iterdir()) == ["capture.csm", "detections.csv", "joints.csv", "quality.csv"]
+    assert sorted(p.name for p in processed.iterdir()) == [
+        "capture.csm", "detections.csv", "joints.csv", "process.toml", "quality.csv"]
     with open(processed / "joints.csv") as handle:
         rows = list(csv.reader(handle))
     assert rows[0] == ["frame", "time"] + [f"{j}_{a}" for j in JOINTS for a in "xyz"]
@@ -110,6 +112,17 @@ BREAKAGES = {
     "malformed TOML": (
         lambda d: (d / "session.toml").write_text((d / "session.toml").read_text() + "\n[[cameras]\n"),
         "session.toml", "malformed TOML"),
+    "misspelt camera key": (
+        lambda d: (d / "session.toml").write_text((d / "session.toml").read_text().replace("offset = 7", "ofset = 7")),
+        "session.toml", "unknown key 'ofset' in [[cameras]] #2 (did you mean 'offset'?)"),
+    "misspelt detection key": (
+        lambda d: (d / "session.toml").write_text((d / "session.toml").read_text().replace("min_area", "min_aera")),
+        "session.toml", "unknown key 'min_aera' in [detection] (did you mean 'min_area'?)"),
+    "five joints on red": (
+        lambda d: (d / "session.toml").write_text(
+            (d / "session.toml").read_text().replace('LELB = "yellow"', 'LELB = "red"')
+            .replace('LKNE = "yellow"', 'LKNE = "red"').replace('RSHO = "cyan"', 'RSHO = "red"')),
+        "session.toml", "puts 5 joints on red (LSHO LELB RSHO LHIP LKNE); at most 2 joints may share a colour"),
     "video size mismatch": (
         lambda d: (d / "calibration.toml").write_text(
             (d / "calibration.toml").read_text().replace("size = [640, 480]", "size = [1280, 720]", 1)),
@@ -165,3 +178,122 @@ def test_demo_with_a_take_lacking_markers_names_the_file(tmp_path, capsys):
     assert code != 0 and "other.csm" in err and "lacks the markers" in err and "Traceback" not in err
     code, _, err = run(capsys, "demo", tmp_path / "d", "--motion", tmp_path / "missing.csm")
     assert code != 0 and "missing.csm" in err
+
+
+def test_a_truncated_video_is_named_with_both_frame_counts(demo_session, tmp_path, capsys):
+    copy = tmp_path / "cut"
+    shutil.copytree(demo_session.folder, copy)
+    data = (copy / "cam2.avi").read_bytes()
+    (copy / "cam2.avi").write_bytes(data[: len(data) * 3 // 10])
+    code, out, err = run(capsys, "process", copy)
+    assert code == 0, err
+    warnings = [line for line in err.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1 and "cam2.avi" in warnings[0]
+    decoded = re.search(r"the header says 97 frames but only (\d+) decode", warnings[0])
+    assert decoded and 20 <= int(decoded.group(1)) <= 35, warnings[0]
+    assert "Traceback" not in err and "overread" not in err and "idx1" not in err
+
+
+def _rewrite(path: Path, old: str, new: str) -> None:
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new))
+
+
+def test_zeroed_offsets_are_called_a_sync_problem(demo_session, tmp_path, capsys):
+    copy = tmp_path / "unsynced"
+    shutil.copytree(demo_session.folder, copy)
+    _rewrite(copy / "session.toml", "offset = 7", "offset = 0")
+    _rewrite(copy / "session.toml", "offset = -3", "offset = 0")
+    code, _, err = run(capsys, "process", copy)
+    assert code == 0
+    warnings = [line for line in err.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1 and warnings[0].startswith("warning: sync:"), err
+    assert "cam2 by +7 frames" in warnings[0] and "cam3 by -3 frames" in warnings[0]
+
+
+def test_another_rigs_calibration_is_called_a_calibration_problem(demo_session, tmp_path, capsys):
+    from chromocap.core.camera import ring_layout
+    from chromocap.session.calibration import save_calibration
+
+    copy = tmp_path / "other-rig"
+    shutil.copytree(demo_session.folder, copy)
+    other = ring_layout(560.0, height_mm=1800.0, aim_height_mm=900.0, first_angle_deg=20.0,
+                        distortion=np.array([-0.12, 0.02, 0.001, -0.001, 0.0]))
+    save_calibration(copy / "calibration.toml", other)
+    code, _, err = run(capsys, "process", copy)
+    assert code == 0
+    warnings = [line for line in err.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1 and warnings[0].startswith("warning: calibration:"), err
+
+
+def test_a_good_session_gets_no_warning(processed, capsys):
+    # `processed` ran on the demo as it is; nothing was said then.
+    assert (processed / "process.toml").exists()
+
+
+def test_demo_processing_is_quiet(demo_session, tmp_path, capsys):
+    code, _, err = run(capsys, "process", demo_session.folder, "--out", tmp_path / "quiet")
+    assert code == 0 and "warning" not in err
+
+
+def test_a_failure_part_way_leaves_the_previous_outputs(demo_session, tmp_path, capsys, monkeypatch):
+    copy = tmp_path / "session"
+    shutil.copytree(demo_session.folder, copy)
+    code, _, err = run(capsys, "process", copy)
+    assert code == 0, err
+    before = {p.name: p.read_bytes() for p in (copy / "out").iterdir()}
+    (copy / "out" / "my-notes.txt").write_text("mine")
+    real_replace = os.replace
+    calls = []
+
+    def failing_replace(src, dst):
+        if Path(dst).parent == copy / "out":
+            calls.append(dst)
+            if len(calls) == 3:  # moving the third new output in, after two were swapped
+                raise OSError(28, "No space left on device")
+        return real_replace(src, dst)
+
+    _rewrite(copy / "session.toml", "min_value = 50", "min_value = 60")
+    monkeypatch.setattr(os, "replace", failing_replace)
+    code, _, err = run(capsys, "process", copy)
+    monkeypatch.undo()
+    assert code != 0 and "No space left" in err and "previous outputs were kept" in err
+    after = {p.name: p.read_bytes() for p in (copy / "out").iterdir() if p.name != "my-notes.txt"}
+    assert after == before
+    assert (copy / "out" / "my-notes.txt").read_text() == "mine"
+
+
+def test_demo_refuses_to_overwrite_a_session_unless_forced(tmp_path, capsys):
+    target = tmp_path / "demo"
+    assert run(capsys, "demo", target, "--frames", "6")[0] == 0
+    before = (target / "session.toml").read_text()
+    code, _, err = run(capsys, "demo", target, "--frames", "6")
+    assert code != 0 and "session.toml" in err and "--force" in err
+    assert (target / "session.toml").read_text() == before
+    code, _, err = run(capsys, "demo", target, "--frames", "8", "--force")
+    assert code == 0, err
+
+
+@pytest.mark.parametrize("frames", ["0", "-5", "3"])
+def test_demo_needs_enough_frames_for_every_camera(tmp_path, capsys, frames):
+    code, _, err = run(capsys, "demo", tmp_path / "d", "--frames", frames)
+    assert code != 0 and "--frames must be at least 4" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "d").exists()
+
+
+def test_export_into_a_missing_folder_is_refused(tmp_path, capsys):
+    code, _, err = run(capsys, "export", TESTS / "data" / "thesis_joints.csv", tmp_path / "nowhere" / "x.csm")
+    assert code != 0 and "nowhere" in err and "does not exist" in err
+    assert not (tmp_path / "nowhere").exists()
+
+
+@pytest.mark.parametrize(("option", "value", "problem"), [
+    ("--fill-gaps", "-1", "--fill-gaps must be 0"),
+    ("--smooth-hz", "15", "--smooth-hz must be 0 (off) or between 0 and half the frame rate (15 Hz at 30 fps)"),
+    ("--smooth-hz", "-2", "--smooth-hz must be 0"),
+])
+def test_impossible_cleanup_options(demo_session, tmp_path, capsys, option, value, problem):
+    code, _, err = run(capsys, "process", demo_session.folder, "--out", tmp_path / "o", option, value)
+    assert code != 0 and problem in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()

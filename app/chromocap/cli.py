@@ -12,31 +12,45 @@ from chromocap import __version__
 from chromocap.core.cleanup import CleanupSettings
 from chromocap.core.csm import DERIVATIONS
 from chromocap.core.tracking import LABELLINGS
-from chromocap.errors import ChromocapError, OutputError
+from chromocap.errors import ChromocapError, OutputError, UsageError
 
 log = logging.getLogger(__name__)
+
+
+def _warn(lines: Sequence[str]) -> None:
+    for line in lines:
+        print(f"warning: {line}", file=sys.stderr)
+
+
+def check_cleanup(cleanup: CleanupSettings, fps: float) -> None:
+    """Raise UsageError when the gap filling or smoothing asked for cannot work at `fps`."""
+    if cleanup.max_gap < 0:
+        raise UsageError(f"--fill-gaps must be 0 (off) or a positive number of frames, not {cleanup.max_gap}")
+    if cleanup.smooth_hz < 0 or cleanup.smooth_hz >= fps / 2:
+        raise UsageError(f"--smooth-hz must be 0 (off) or between 0 and half the frame rate "
+                         f"({fps / 2:g} Hz at {fps:g} fps), not {cleanup.smooth_hz:g}")
 
 
 def _cmd_process(args: argparse.Namespace) -> int:
     from chromocap.progress import ProgressBar
     from chromocap.session.files import check_writable
-    from chromocap.session.processing import open_session, process_session, write_outputs
+    from chromocap.session.processing import open_session, process_session
+    from chromocap.session.results import write_outputs
     from chromocap.session.session import load_session
 
     session = load_session(args.session)
+    cleanup = CleanupSettings(max_gap=args.fill_gaps, smooth_hz=args.smooth_hz)
+    check_cleanup(cleanup, session.fps)
     out_dir = Path(args.out) if args.out else session.folder / "out"
     opened = open_session(session)
+    _warn(opened.warnings)
     check_writable(out_dir)
     bar = ProgressBar(f"processing {session.name}")
-    cleanup = CleanupSettings(max_gap=args.fill_gaps, smooth_hz=args.smooth_hz)
     result = process_session(opened, progress=bar, labelling=args.labelling, cleanup=cleanup)
     bar.finish()
     written = write_outputs(result, session, out_dir, args.csm_derivation)
-    joints = result.track.joints
-    seen = int(result.measured.sum())
-    filled = int(((result.status > 0) & ~result.measured).sum())
-    print(f"{opened.session_frames} frames, {seen} of {joints.shape[0] * joints.shape[1]} joint-frames "
-          f"triangulated, {filled} filled; wrote {', '.join(str(p) for p in written)}")
+    _warn(w for w in result.warnings if w not in opened.warnings)
+    print(f"{result.summary()}; wrote {', '.join(str(p) for p in written)}")
     return 0
 
 
@@ -48,6 +62,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
     suffix = output.suffix.lower()
     if suffix != ".csm":
         raise OutputError(f"unknown export format {suffix or '(no extension)'!r}; use .csm", output)
+    if not output.parent.is_dir():
+        raise OutputError("the folder does not exist (create it first)", output.parent)
     track = read_joints_csv(args.joints_csv, args.fps)
     write_text_atomic(output, csm_text(track, args.csm_derivation, output.name))
     print(f"wrote {output} ({len(track.frames)} frames, {args.csm_derivation} derivation)")
@@ -57,12 +73,13 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from chromocap.core.csm import read_csm
     from chromocap.progress import ProgressBar
-    from chromocap.session.demo import DemoSpec, write_demo_session
+    from chromocap.session.demo import DemoSpec, check_demo_target, write_demo_session
 
-    motion = read_csm(args.motion) if args.motion else None
+    spec = DemoSpec(frames=args.frames, seed=args.seed, motion_path=Path(args.motion) if args.motion else None)
+    check_demo_target(Path(args.dir), spec, force=args.force)
+    if args.motion:
+        spec = DemoSpec(frames=args.frames, motion=read_csm(args.motion), seed=args.seed, motion_path=spec.motion_path)
     bar = ProgressBar("rendering demo")
-    spec = DemoSpec(frames=args.frames, motion=motion, seed=args.seed,
-                    motion_path=Path(args.motion) if args.motion else None)
     session = write_demo_session(args.dir, spec, bar)
     bar.finish()
     print(f"wrote demo session {session.path} ({args.frames} frames, {len(session.cameras)} cameras)")
@@ -114,6 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frames", type=int, default=120, help="session frames (default 120)")
     p.add_argument("--motion", help="CSM take to film (default: the bundled jog)")
     p.add_argument("--seed", type=int, default=1, help="noise seed")
+    p.add_argument("--force", action="store_true", help="overwrite a session already in DIR")
     p.set_defaults(run=_cmd_demo)
     return parser
 

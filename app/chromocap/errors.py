@@ -47,3 +47,7 @@ class FormatError(ChromocapError):
 
 class OutputError(ChromocapError):
     """An output file or folder cannot be written."""
+
+
+class UsageError(ChromocapError):
+    """A command-line option or a setting has a value that cannot work."""

@@ -15,12 +15,13 @@ from chromocap.core.camera import Camera, ring_layout
 from chromocap.core.skeleton import COLOURS, JOINTS
 from chromocap.core.synth import RenderStyle
 from chromocap.session.demo import DemoSpec, GroundTruth, write_demo_session
-from chromocap.session.evaluation import Score, score
 from chromocap.session.processing import open_session, process_session
+from tests.evaluation import Score, score
 
 
 def evaluate(session) -> Score:
     result = process_session(open_session(session))
+    assert result.warnings == ()  # a well calibrated, synchronised take raises no doubt
     truth = GroundTruth.load(session.folder)
     colours = np.array([COLOURS.index(session.markers[j]) + 1 for j in JOINTS])
     return score(result, truth, colours)

@@ -17,9 +17,9 @@ from chromocap.core.skeleton import COLOURS, JOINTS
 from chromocap.core.synth import drop_reference_pose, place_in_volume, tip_over
 from chromocap.paths import demo_motion_path
 from chromocap.session.demo import DemoSpec, GroundTruth, write_demo_session
-from chromocap.session.evaluation import Score, score
 from chromocap.session.processing import open_session, process_session
 from tests.conftest import shared_csm
+from tests.evaluation import Score, score
 
 
 def fall_motion():

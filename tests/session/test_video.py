@@ -79,3 +79,32 @@ def test_image_folder_is_a_recording(tmp_path):
     empty.mkdir()
     with pytest.raises(VideoError, match="no images"):
         VideoSource(empty)
+
+
+def test_a_recording_cut_short_counts_the_frames_that_decode(tmp_path):
+    path = tmp_path / "v.avi"
+    write_video(path, numbered_frames(40), 30.0)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with VideoSource(path) as video:
+        assert video.header_frame_count == 40 and 15 <= video.frame_count < 20
+        assert video.truncated
+        last = video.frame_count - 1
+        assert band(video.read(last)) == last and video.read(last + 1) is None
+        assert [i for i, _ in video.frames(last - 1)] == [last - 1, last]
+        (problem,) = video.problems()
+        assert "v.avi" in problem and "40 frames" in problem and f"only {video.frame_count} decode" in problem
+
+
+def test_a_frame_that_fails_to_decode_is_skipped_and_reported(tmp_path):
+    import cv2
+
+    folder = tmp_path / "cam"
+    folder.mkdir()
+    for i, frame in enumerate(numbered_frames(8)):
+        cv2.imwrite(str(folder / f"{i:03d}.png"), frame)
+    (folder / "004.png").write_bytes(b"not a png")
+    with VideoSource(folder) as video:
+        assert [i for i, _ in video.frames()] == [0, 1, 2, 3, 5, 6, 7]
+        assert video.unreadable == [4]
+        assert "1 frames could not be decoded (first at video frame 4)" in video.problems()[0]

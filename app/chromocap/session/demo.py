@@ -22,12 +22,12 @@ from chromocap.core.synth import (
     ping_pong,
     place_in_volume,
 )
-from chromocap.errors import FormatError, OutputError
+from chromocap.errors import FormatError, OutputError, UsageError
 from chromocap.paths import demo_motion_path
 from chromocap.session.calibration import save_calibration
 from chromocap.session.files import write_text_atomic
 from chromocap.session.outputs import JointTrack, joints_csv_text
-from chromocap.session.session import CameraEntry, Session, default_markers
+from chromocap.session.session import SESSION_FILE, CameraEntry, Session, default_markers
 from chromocap.session.video import write_video
 
 TRUTH_FOLDER = "truth"
@@ -94,6 +94,24 @@ def _style_for(markers: dict[str, str], style: RenderStyle | None) -> RenderStyl
     return RenderStyle(**{**base.__dict__, "ball_colours": colours})
 
 
+def check_demo_target(folder: Path, spec: DemoSpec, force: bool = False) -> None:
+    """Raise a ChromocapError when `spec` cannot be rendered into `folder`.
+
+    The take must be long enough that every camera has a frame (a camera
+    that starts k frames late needs more than k frames), and a session
+    already in `folder` is kept unless `force`.
+    """
+    offsets = list(spec.offsets)
+    needed = max(1, 1 - min(offsets, default=0))
+    if spec.frames < needed:
+        late = min(offsets)
+        why = f" (a camera starts {-late} frames late)" if late < 0 else ""
+        raise UsageError(f"--frames must be at least {needed}{why}, not {spec.frames}")
+    if not force and (folder / SESSION_FILE).exists():
+        raise OutputError("a session is already here; choose another folder or use --force to overwrite it",
+                          folder / SESSION_FILE)
+
+
 def write_demo_session(
     folder: str | Path, spec: DemoSpec | None = None, progress: Callable[[int, int], None] | None = None,
 ) -> Session:
@@ -104,6 +122,7 @@ def write_demo_session(
     """
     spec = spec or DemoSpec()
     folder = Path(folder)
+    check_demo_target(folder, spec, force=True)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

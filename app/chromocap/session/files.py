@@ -33,11 +33,13 @@ _FILE_MODE = 0o666 & ~_current_umask()
 def atomic_write(path: str | Path, mode: str = "w", newline: str | None = "") -> Iterator[IO[Any]]:
     """Open a temporary file beside `path`; on success rename it to `path`.
 
-    Raises OutputError naming the file when the folder is not writable.
+    Raises OutputError naming the file when its folder is missing (it is never
+    made here: a typo must not create folders) or not writable.
     """
     path = Path(path)
+    if not path.parent.is_dir():
+        raise OutputError("the folder does not exist", path.parent)
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     except OSError as exc:
         raise OutputError(f"cannot write here ({exc.strerror})", path) from None
@@ -139,14 +141,67 @@ def dumps_toml(data: Mapping[str, Any], comments: Mapping[str, str] | None = Non
 
 
 def check_writable(folder: str | Path) -> None:
-    """Raise OutputError unless files can be created in `folder` (made if missing)."""
+    """Raise OutputError unless files can be created in `folder`.
+
+    A missing `folder` is made when its parent exists; a missing parent is an
+    error (most likely a typo), so no tree of folders appears by accident.
+    """
     folder = Path(folder)
+    for place in (folder, *folder.parents):
+        if place.exists() and not place.is_dir():
+            raise OutputError(f"cannot write here: {place} is a file, not a folder", folder)
+    if not folder.parent.is_dir():
+        raise OutputError("the folder above it does not exist", folder)
     try:
-        folder.mkdir(parents=True, exist_ok=True)
+        folder.mkdir(exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=folder, prefix=".chromocap-write-test-"):
             pass
     except OSError as exc:
         raise OutputError(f"cannot write into this folder ({exc.strerror})", folder) from None
+
+
+def write_file_set(folder: str | Path, files: Mapping[str, str]) -> list[Path]:
+    """Write several text files into `folder` as one set: all new, or all as they were.
+
+    Every file is first written completely into a staging folder inside
+    `folder`; only then are the old files moved aside and the new ones moved
+    in. If anything fails, the previous files are put back, so a failed run
+    never leaves new and old outputs side by side. Files in `folder` that are
+    not in `files` are left alone. Returns the paths written.
+    """
+    folder = Path(folder)
+    check_writable(folder)
+    try:
+        staging = Path(tempfile.mkdtemp(prefix=".chromocap-new-", dir=folder))
+        previous = Path(tempfile.mkdtemp(prefix=".chromocap-old-", dir=folder))
+    except OSError as exc:
+        raise OutputError(f"cannot write into this folder ({exc.strerror})", folder) from None
+    moved_aside: list[str] = []
+    placed: list[str] = []
+    try:
+        for name, text in files.items():
+            try:
+                write_text_atomic(staging / name, text)
+            except OutputError as exc:
+                raise OutputError(f"{exc.problem}; the previous outputs were kept", folder / name) from None
+        try:
+            for name in files:
+                if (folder / name).exists():
+                    os.replace(folder / name, previous / name)
+                    moved_aside.append(name)
+                os.replace(staging / name, folder / name)
+                placed.append(name)
+        except OSError as exc:
+            for name in placed:
+                (folder / name).unlink(missing_ok=True)
+            for name in moved_aside:
+                os.replace(previous / name, folder / name)
+            raise OutputError(f"cannot write ({exc.strerror}); the previous outputs were kept",
+                              folder / name) from None
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+        shutil.rmtree(previous, ignore_errors=True)
+    return [folder / name for name in files]
 
 
 def read_toml(path: Path, error: type[ChromocapError]) -> dict[str, Any]:

@@ -12,32 +12,21 @@ import threading
 from collections.abc import Callable
 from concurrent.futures import FIRST_EXCEPTION, Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from chromocap.core.blobs import Blobs, detect_blobs
 from chromocap.core.camera import Camera
-from chromocap.core.cleanup import MEASURED, CleanupSettings, clean
+from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
 from chromocap.core.corrections import apply_corrections
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views
+from chromocap.core.plausibility import check_plausibility
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.tracking import LABELLINGS, swapped_runs, track_labels
 from chromocap.core.triangulation import triangulate
-from chromocap.errors import ChromocapError, VideoError
-from chromocap.session.files import write_text_atomic
-from chromocap.session.outputs import (
-    CAPTURE_CSM,
-    DETECTIONS_CSV,
-    JOINTS_CSV,
-    QUALITY_CSV,
-    JointTrack,
-    csm_text,
-    detections_csv_text,
-    joints_csv_text,
-    quality_csv_text,
-)
+from chromocap.errors import ChromocapError, SessionError, VideoError
+from chromocap.session.outputs import JointTrack
 from chromocap.session.session import Session
 from chromocap.session.video import VideoSource
 
@@ -89,11 +78,23 @@ class ProcessResult:
     cameras: tuple[CameraTrack, ...]
     status: np.ndarray
     suspect: np.ndarray
+    warnings: tuple[str, ...] = ()
 
     @property
     def measured(self) -> np.ndarray:
         """(F, 12) bool: the joint was triangulated (not filled in)."""
         return (self.status & MEASURED) > 0
+
+    @property
+    def filled(self) -> np.ndarray:
+        """(F, 12) bool: the joint was filled in across a gap."""
+        return (self.status & FILLED) > 0
+
+    def summary(self) -> str:
+        """One line on what was found, the same in the command line and the window."""
+        frames, joints = self.status.shape
+        return (f"{frames} frames, {int(self.measured.sum())} of {frames * joints} joint-frames triangulated, "
+                f"{int(self.filled.sum())} filled")
 
 
 @dataclass(frozen=True)
@@ -103,6 +104,7 @@ class OpenedSession:
     session: Session
     cameras: list[Camera]
     frame_counts: list[int]
+    warnings: tuple[str, ...] = ()
 
     @property
     def session_frames(self) -> int:
@@ -113,10 +115,13 @@ class OpenedSession:
 def open_session(session: Session) -> OpenedSession:
     """Check that the calibration names every camera and each video opens with its size.
 
-    Raises a ChromocapError naming the file and the problem.
+    Raises a ChromocapError naming the file and the problem. A recording cut
+    short (its header promising more frames than decode) is not an error:
+    its decodable frames are used and `warnings` says so.
     """
     cameras = session.load_cameras()
     counts = []
+    warnings = []
     for i, (entry, cam) in enumerate(zip(session.cameras, cameras, strict=True)):
         with VideoSource(session.video_path(i)) as video:
             if video.size != cam.size:
@@ -125,13 +130,18 @@ def open_session(session: Session) -> OpenedSession:
                     f"is {cam.size[0]}x{cam.size[1]}", video.path,
                 )
             counts.append(video.frame_count)
-    return OpenedSession(session, cameras, counts)
+            warnings.extend(video.problems())
+    opened = OpenedSession(session, cameras, counts, tuple(warnings))
+    if opened.session_frames == 0:
+        raise SessionError("no session frame has an image from any camera (check the offsets)", session.path)
+    return opened
 
 
 def _detect_camera(
     opened: OpenedSession, index: int, frame_count: int, tick: Callable[[], None], stop: threading.Event,
-) -> list[Blobs | None]:
-    """The blobs of one camera at every session frame (None where its video has no frame)."""
+) -> tuple[list[Blobs | None], list[str]]:
+    """The blobs of one camera at every session frame (None where its video has no frame),
+    and what went wrong reading the video (frames that failed to decode)."""
     session = opened.session
     entry = session.cameras[index]
     found: list[Blobs | None] = [None] * frame_count
@@ -144,7 +154,8 @@ def _detect_camera(
                 break
             found[f] = detect_blobs(frame, session.detection)
             tick()
-    return found
+        problems = [p for p in video.problems() if p not in opened.warnings]
+    return found, problems
 
 
 def label_paper(blobs: list[Blobs | None], colour_joints: dict[int, tuple[int, ...]]) -> np.ndarray:
@@ -225,7 +236,7 @@ def _count_frame() -> None:
         _worker_counter.value += 1
 
 
-def _camera_in_worker(opened: OpenedSession, index: int, frame_count: int) -> list[Blobs | None]:
+def _camera_in_worker(opened: OpenedSession, index: int, frame_count: int) -> tuple[list[Blobs | None], list[str]]:
     return _detect_camera(opened, index, frame_count, _count_frame, _worker_halt)
 
 
@@ -243,7 +254,7 @@ class _ThreadCounter:
 def _analyse_all_cameras(
     opened: OpenedSession, frame_count: int, total: int, progress: ProgressCallback | None,
     stop: threading.Event, use_processes: bool, start_method: str | None,
-) -> tuple[list[Blobs | None], ...]:
+) -> tuple[tuple[list[Blobs | None], list[str]], ...]:
     """Run `_detect_camera` for every camera in parallel, reporting progress from this thread."""
     count = len(opened.session.cameras)
     executor: Executor
@@ -274,7 +285,7 @@ def _analyse_all_cameras(
 def _collect(
     futures: list[Future], counter: Any, halt: Any, total: int,
     progress: ProgressCallback | None, stop: threading.Event,
-) -> tuple[list[Blobs | None], ...]:
+) -> tuple[tuple[list[Blobs | None], list[str]], ...]:
     pending = set(futures)
     try:
         while pending:
@@ -320,7 +331,9 @@ def process_session(
     total = sum(totals)
     if labelling not in LABELLINGS:
         raise ValueError(f"labelling must be one of {LABELLINGS}")
-    detected = _analyse_all_cameras(opened, frame_count, total, progress, stop, use_processes, start_method)
+    analysed = _analyse_all_cameras(opened, frame_count, total, progress, stop, use_processes, start_method)
+    detected = [blobs for blobs, _ in analysed]
+    warnings = list(opened.warnings) + [line for _, problems in analysed for line in problems]
     if progress is not None:
         progress(total, total)
     colour_joints = session.colour_joints()
@@ -358,30 +371,17 @@ def process_session(
     result = triangulate(opened.cameras, flat_pixels, weights=np.clip(share, 0.05, 1.0) ** 2)
     cleaned = clean(result.points.reshape(frame_count, len(JOINTS), 3), session.fps, cleanup)
     track = JointTrack(np.arange(frame_count), cleaned.joints, session.fps)
+    errors = result.errors.reshape(frame_count, len(JOINTS))
+    report = check_plausibility(opened.cameras, [c.name for c in session.cameras], pixels,
+                                result.points.reshape(frame_count, len(JOINTS), 3), errors,
+                                (cleaned.status & MEASURED) > 0,
+                                result.views.reshape(frame_count, len(JOINTS), len(tracks)))
     return ProcessResult(
         track,
-        result.errors.reshape(frame_count, len(JOINTS)),
+        errors,
         result.views.reshape(frame_count, len(JOINTS), len(tracks)),
         tracks,
         cleaned.status,
         cleaned.suspect,
+        tuple(warnings) + report.warnings,
     )
-
-
-def write_outputs(result: ProcessResult, session: Session, out_dir: Path, derivation: str = "body") -> list[Path]:
-    """Write joints.csv, detections.csv, capture.csm and quality.csv into `out_dir`, each atomically."""
-    names = [c.name for c in session.cameras]
-    points = np.stack([t.points for t in result.cameras])
-    areas = np.stack([t.areas for t in result.cameras])
-    files = {
-        JOINTS_CSV: joints_csv_text(result.track),
-        DETECTIONS_CSV: detections_csv_text(names, points, areas),
-        CAPTURE_CSM: csm_text(result.track, derivation),
-        QUALITY_CSV: quality_csv_text(names, result.views, result.errors, result.status, result.suspect,
-                                      np.stack([t.flags for t in result.cameras])),
-    }
-    written = []
-    for name, text in files.items():
-        write_text_atomic(out_dir / name, text)
-        written.append(out_dir / name)
-    return written

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,24 @@ from chromocap.session.calibration import load_calibration
 from chromocap.session.files import backup_and_write, dumps_toml, read_toml, write_text_atomic
 
 SESSION_FILE = "session.toml"
+
+MAX_JOINTS_PER_COLOUR = 2
+"""Joint naming tries every way of giving a colour's blobs to its joints; the
+thesis' scheme puts each colour on one arm and one leg joint."""
+
+KNOWN_KEYS: dict[str, tuple[str, ...]] = {
+    "": ("session", "cameras", "markers", "detection", "corrections", "calibration"),
+    "session": ("name", "fps", "calibration"),
+    "cameras": ("name", "video", "offset"),
+    "detection": ("min_chroma", "min_value", "min_area"),
+    "corrections": ("camera", "first", "last", "joint", "action", "with"),
+    "calibration": ("board", "wand", "floor", "balls"),
+    "calibration.board": ("type", "squares", "square_mm", "marker_mm", "dictionary"),
+    "calibration.wand": ("colours", "length_mm"),
+    "calibration.floor": ("origin", "x_axis", "y_axis"),
+    "calibration.balls": ("diameter_mm",),
+}
+"""The keys each table of session.toml may hold (SPEC 4 and 5); a typo is an error, not a default."""
 
 
 @dataclass(frozen=True)
@@ -128,13 +147,44 @@ def _require(table: dict[str, Any], key: str, kind: type | tuple[type, ...], whe
     return value
 
 
+def _nearest(key: str, valid: tuple[str, ...] | list[str]) -> str:
+    close = difflib.get_close_matches(key, valid, n=1, cutoff=0.0) or difflib.get_close_matches(
+        key.lower(), [v.lower() for v in valid], n=1, cutoff=0.0)
+    return close[0] if close else valid[0]
+
+
+def check_known_keys(data: dict[str, Any], path: Path) -> None:
+    """Raise SessionError naming the first key session.toml does not know, and the nearest one it does."""
+
+    def check(table: dict[str, Any], name: str, where: str) -> None:
+        valid = KNOWN_KEYS[name]
+        for key, value in table.items():
+            if key not in valid:
+                raise SessionError(
+                    f"unknown key {key!r} in {where} (did you mean {_nearest(key, valid)!r}?)", path)
+            child = f"{name}.{key}" if name else key
+            if child in KNOWN_KEYS and isinstance(value, dict):
+                check(value, child, f"[{child}]")
+            elif child in KNOWN_KEYS and isinstance(value, list):
+                for i, item in enumerate(value, start=1):
+                    if isinstance(item, dict):
+                        check(item, child, f"[[{child}]] #{i}")
+
+    check(data, "", "the top level")
+
+
 def _markers(table: Any, path: Path) -> dict[str, str]:
     if not isinstance(table, dict):
         raise SessionError("[markers] is missing: it names the colour of every joint", path)
     unknown = [k for k in table if k.upper() not in JOINTS]
     if unknown:
-        raise SessionError(f"[markers] names unknown joint {unknown[0]!r} (joints: {' '.join(JOINTS)})", path)
-    upper = {k.upper(): v for k, v in table.items()}
+        raise SessionError(f"[markers] names unknown joint {unknown[0]!r} "
+                           f"(did you mean {_nearest(unknown[0].upper(), JOINTS)!r}?)", path)
+    upper: dict[str, Any] = {}
+    for key, value in table.items():
+        if key.upper() in upper:
+            raise SessionError(f"[markers] names joint {key.upper()} twice", path)
+        upper[key.upper()] = value
     missing = [j for j in JOINTS if j not in upper]
     if missing:
         raise SessionError(f"[markers] lacks joint {', '.join(missing)}", path)
@@ -147,11 +197,25 @@ def _markers(table: Any, path: Path) -> dict[str, str]:
             markers[joint] = colour_name(value)
         except ValueError as exc:
             raise SessionError(f"[markers] {joint}: {exc}", path) from None
+    check_colour_counts(markers, path)
     return markers
+
+
+def check_colour_counts(markers: dict[str, str], path: Path) -> None:
+    """Raise SessionError when more than `MAX_JOINTS_PER_COLOUR` joints wear one colour."""
+    for colour in COLOURS:
+        wearing = [j for j in JOINTS if markers[j] == colour]
+        if len(wearing) > MAX_JOINTS_PER_COLOUR:
+            unused = [c for c in COLOURS if c not in markers.values()]
+            hint = f"; {', '.join(unused)} {'is' if len(unused) == 1 else 'are'} unused" if unused else ""
+            raise SessionError(
+                f"[markers] puts {len(wearing)} joints on {colour} ({' '.join(wearing)}); at most "
+                f"{MAX_JOINTS_PER_COLOUR} joints may share a colour{hint}", path)
 
 
 def session_from_toml(data: dict[str, Any], folder: Path, path: Path) -> Session:
     """Build a Session from parsed session.toml data; SessionError on any problem."""
+    check_known_keys(data, path)
     head = data.get("session")
     if not isinstance(head, dict):
         raise SessionError("no [session] table", path)

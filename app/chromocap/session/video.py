@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
@@ -23,6 +24,21 @@ def _natural_key(path: Path) -> list[object]:
     return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", path.name)]
 
 
+def _riff_cut_short(path: Path) -> bool:
+    """Whether an AVI file is shorter than its RIFF header says (a recording cut short).
+
+    OpenCV's MJPEG reader cannot read such a file and prints its complaints;
+    FFmpeg reads what is there.
+    """
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(8)
+            size = handle.seek(0, os.SEEK_END)
+    except OSError:
+        return False
+    return len(head) == 8 and head[:4] == b"RIFF" and size < int.from_bytes(head[4:8], "little") + 8
+
+
 def open_capture(path: Path) -> cv2.VideoCapture:
     """An OpenCV capture for a video file.
 
@@ -30,7 +46,7 @@ def open_capture(path: Path) -> cv2.VideoCapture:
     reader, which seeks to any frame at once; everything else, or an AVI it
     cannot read, goes through FFmpeg.
     """
-    if path.suffix.lower() == ".avi":
+    if path.suffix.lower() == ".avi" and not _riff_cut_short(path):
         capture = cv2.VideoCapture(str(path), cv2.CAP_OPENCV_MJPEG)
         if capture.isOpened() and capture.get(cv2.CAP_PROP_FRAME_COUNT) > 0:
             return capture
@@ -78,8 +94,49 @@ class VideoSource:
                 self._capture.set(cv2.CAP_PROP_POS_FRAMES, 1)
             self.frame_count = count
             self.fps = float(self._capture.get(cv2.CAP_PROP_FPS) or 0.0)
+        self.header_frame_count = self.frame_count
         self.height, self.width = frame.shape[:2]
         self._next_index = 1
+        self.unreadable: list[int] = []
+        """Frames inside the recording that failed to decode while reading in order."""
+        if self._capture is not None and self.frame_count > 1:
+            self.frame_count = self._decodable_count()
+
+    def _decodable_count(self) -> int:
+        """Frames that really decode: the header's count, or fewer when the file was cut short.
+
+        A truncated recording keeps the frame count its header promised; the
+        last frame that decodes is found by bisection (seeks are cheap).
+        """
+        last = self.header_frame_count - 1
+        if self.read(last) is not None:
+            self._seek(1)
+            return self.header_frame_count
+        good, bad = 0, last
+        while bad - good > 1:
+            middle = (good + bad) // 2
+            if self.read(middle) is not None:
+                good = middle
+            else:
+                bad = middle
+        self._seek(1)
+        return good + 1
+
+    @property
+    def truncated(self) -> bool:
+        """The header promises more frames than decode."""
+        return self.frame_count < self.header_frame_count
+
+    def problems(self) -> list[str]:
+        """What is wrong with this recording, one line each (empty when nothing is)."""
+        out = []
+        if self.truncated:
+            out.append(f"{self.path}: the header says {self.header_frame_count} frames but only "
+                       f"{self.frame_count} decode (the file was cut short?); the rest is missing")
+        if self.unreadable:
+            out.append(f"{self.path}: {len(self.unreadable)} frames could not be decoded "
+                       f"(first at video frame {self.unreadable[0]}); those frames have no image")
+        return out
 
     @property
     def size(self) -> tuple[int, int]:
@@ -108,13 +165,20 @@ class VideoSource:
         return self._decode(index)
 
     def frames(self, start: int = 0) -> Iterator[tuple[int, np.ndarray]]:
-        """(index, frame) from `start` to the end, decoded sequentially."""
+        """(index, frame) from `start` to the end, decoded sequentially.
+
+        A frame that fails to decode inside the recording is skipped and
+        noted in `unreadable`; reading goes on from the next one.
+        """
         index = max(start, 0)
         self._seek(index)
-        while index < self.frame_count or self._capture is not None:
+        while index < self.frame_count:
             frame = self._decode(index)
             if frame is None:
-                break
+                self.unreadable.append(index)
+                index += 1
+                self._seek(index)
+                continue
             yield index, frame
             index += 1
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 from PySide6.QtCore import Signal, Slot
 
 from chromocap.errors import ChromocapError
-from chromocap.session.processing import Cancelled, open_session, process_session, write_outputs
+from chromocap.session.processing import Cancelled, open_session, process_session
+from chromocap.session.results import write_outputs
 from chromocap.session.session import Session
 from chromocap.workers.cancellable import CancellableWorker
 

@@ -1,0 +1,172 @@
+"""Does a processed take look like a person filmed by a calibrated, synchronised rig?
+
+A calibration from another rig or offsets that were never set still give
+numbers; this module looks at them the way an operator would (reprojection
+error, how much of what was seen could be triangulated, whether the
+actor's segments keep their length) and names the likely cause.
+
+The two usual causes are told apart by what shifting one camera in time does:
+when some shift of its labelled points makes the cameras agree far better,
+the offsets are wrong; when none does, the calibration is.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from chromocap.core.camera import Camera
+from chromocap.core.skeleton import BONES, JOINT_INDEX
+from chromocap.core.triangulation import normalized_errors, triangulate_normalized
+
+MAX_MEDIAN_ERROR_PX = 2.0
+"""A calibrated rig reprojects ball centres within a pixel or so; twice that is suspect."""
+
+MIN_TRIANGULATED_SHARE = 0.8
+"""Of the joint-frames two cameras labelled, at least this share should triangulate."""
+
+MIN_VIEWS_USED = 0.8
+"""Of a camera's labelled balls that were triangulated, at least this share should agree with the
+other views (triangulation drops a view the others contradict)."""
+
+MAX_SEGMENT_SPREAD = 0.15
+"""Median relative deviation of a rigid segment's length over the take (a real actor: a few per cent)."""
+
+SEGMENT_RANGE_MM = (80.0, 800.0)
+"""Median lengths outside this are not a human segment (scale or calibration wrong)."""
+
+SYNC_SEARCH_FRAMES = 45
+"""How far (in frames, either way) a camera is shifted to look for a better fit in time."""
+
+SYNC_GAIN = 0.5
+"""A shift must at least halve the median pair error to count as evidence of wrong offsets."""
+
+_BONE_INDEX = np.array([(JOINT_INDEX[a], JOINT_INDEX[b]) for a, b in BONES])
+
+
+@dataclass(frozen=True)
+class PlausibilityReport:
+    """What processing's numbers say about the rig.
+
+    median_error_px : median RMS reprojection error of triangulated joint-frames.
+    triangulated_share : triangulated / joint-frames labelled in two or more cameras.
+    segment_spread : median over segments of the relative deviation of their length.
+    suggested_shifts : (C,) frames to add to each camera's offset for a better fit
+        in time (0 for the reference camera and where no better shift was found).
+    warnings : lines for the user, each starting with the likely cause.
+    """
+
+    median_error_px: float
+    triangulated_share: float
+    segment_spread: float
+    suggested_shifts: tuple[int, ...]
+    warnings: tuple[str, ...]
+
+
+def _segment_spread(joints: np.ndarray) -> tuple[float, float]:
+    """(median relative deviation of segment lengths, median segment length in mm) over (F, 12, 3)."""
+    lengths = np.linalg.norm(joints[:, _BONE_INDEX[:, 0]] - joints[:, _BONE_INDEX[:, 1]], axis=-1)  # (F, B)
+    usable = np.isfinite(lengths).sum(0) >= 5
+    if not usable.any():
+        return np.nan, np.nan
+    lengths = lengths[:, usable]
+    median = np.nanmedian(lengths, axis=0)
+    spread = np.nanmedian(np.abs(lengths / median - 1.0), axis=0)
+    return float(np.median(spread)), float(np.median(median))
+
+
+def _pair_error(cameras: Sequence[Camera], normalized: np.ndarray, a: int, b: int, shift: int) -> float:
+    """Median two-view error (px) of cameras a and b with b's points taken `shift` frames later.
+
+    normalized : (C, F, J, 2) undistorted points.
+    """
+    frames = normalized.shape[1]
+    if abs(shift) >= frames - 10:
+        return np.inf
+    # Frame f of camera a against frame f + shift of camera b, where both exist.
+    first = normalized[a, max(0, -shift): frames - max(0, shift)]
+    second = normalized[b, max(0, shift): frames - max(0, -shift)]
+    pair = np.stack([first.reshape(-1, 2), second.reshape(-1, 2)])
+    both = np.all(np.isfinite(pair), axis=(0, 2))
+    if both.sum() < 20:
+        return np.inf
+    pair = pair[:, both]
+    two = [cameras[a], cameras[b]]
+    points = triangulate_normalized(two, pair)
+    return float(np.nanmedian(normalized_errors(two, pair, points)))
+
+
+def best_time_shifts(cameras: Sequence[Camera], pixels: np.ndarray, search: int = SYNC_SEARCH_FRAMES,
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each camera against camera 0: the shift in frames that best fits the two in time.
+
+    pixels : (C, F, J, 2) labelled raw pixels, NaN where unlabelled.
+    Returns (shifts (C,), error at the best shift (C,), error at shift 0 (C,)), errors in pixels;
+    camera 0's entries are 0 / NaN.
+    """
+    normalized = np.stack([cam.undistort_points(p.reshape(-1, 2)).reshape(p.shape)
+                           for cam, p in zip(cameras, pixels, strict=True)])
+    count = len(cameras)
+    shifts = np.zeros(count, int)
+    best = np.full(count, np.nan)
+    at_zero = np.full(count, np.nan)
+    for c in range(1, count):
+        errors = {s: _pair_error(cameras, normalized, 0, c, s) for s in range(-search, search + 1)}
+        shift = min(errors, key=errors.get)
+        shifts[c], best[c], at_zero[c] = shift, errors[shift], errors[0]
+    return shifts, best, at_zero
+
+
+def check_plausibility(
+    cameras: Sequence[Camera], names: Sequence[str], pixels: np.ndarray, joints: np.ndarray,
+    errors: np.ndarray, measured: np.ndarray, views: np.ndarray,
+) -> PlausibilityReport:
+    """Judge a processed take.
+
+    pixels : (C, F, 12, 2) labelled raw pixels; joints : (F, 12, 3) triangulated mm;
+    errors : (F, 12) RMS reprojection px; measured : (F, 12) bool triangulated;
+    views : (F, 12, C) bool, the cameras each joint-frame was triangulated from.
+    """
+    has_view = np.all(np.isfinite(pixels), axis=-1)  # (C, F, 12)
+    labelled = has_view.sum(0) >= 2  # (F, 12)
+    offered = has_view & measured[None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        used = (views.transpose(2, 0, 1) & offered).sum(axis=(1, 2)) / offered.sum(axis=(1, 2))
+    seen = int(labelled.sum())
+    share = float(measured[labelled].mean()) if seen else 0.0
+    median_error = float(np.nanmedian(errors[measured])) if measured.any() else np.nan
+    spread, segment_mm = _segment_spread(np.where(measured[..., None], joints, np.nan))
+    problems = []
+    if seen == 0:
+        problems.append("no joint was labelled in two cameras")
+    else:
+        if not np.isfinite(median_error) or median_error > MAX_MEDIAN_ERROR_PX:
+            problems.append(f"the median reprojection error is {median_error:.1f} px")
+        if share < MIN_TRIANGULATED_SHARE:
+            problems.append(f"only {share:.0%} of the joints two cameras saw could be triangulated")
+        for c in np.nonzero(used < MIN_VIEWS_USED)[0]:
+            problems.append(f"{names[c]}'s balls disagree with the other cameras in {1 - used[c]:.0%} of frames")
+        if np.isfinite(spread) and spread > MAX_SEGMENT_SPREAD:
+            problems.append(f"segment lengths vary by {spread:.0%} over the take")
+        if np.isfinite(segment_mm) and not SEGMENT_RANGE_MM[0] <= segment_mm <= SEGMENT_RANGE_MM[1]:
+            problems.append(f"the actor's segments are {segment_mm:.0f} mm long on average")
+    shifts = np.zeros(len(cameras), int)
+    warnings = []
+    if problems and seen:
+        found, best, at_zero = best_time_shifts(cameras, pixels)
+        better = (found != 0) & (best < SYNC_GAIN * at_zero)
+        shifts = np.where(better, found, 0)
+        what = "; ".join(problems)
+        if better.any():
+            moves = ", ".join(f"{names[c]} by {shifts[c]:+d} frames" for c in np.nonzero(better)[0])
+            warnings.append(
+                f"sync: the cameras look out of step ({what}); the footage fits better with the offsets of "
+                f"{moves}: set them with Sync here or the offset boxes, or fix [[cameras]] offset in session.toml")
+        else:
+            warnings.append(
+                f"calibration: the cameras do not agree on where the balls are ({what}); is calibration.toml "
+                f"from this rig, and has a camera moved since? Recalibrate, or check the offsets if the "
+                f"recordings started apart")
+    return PlausibilityReport(median_error, share, spread, tuple(int(s) for s in shifts), tuple(warnings))

@@ -1,0 +1,70 @@
+"""Plausibility of a processed take: offsets and calibration told apart."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chromocap.core.camera import ring_layout
+from chromocap.core.plausibility import best_time_shifts, check_plausibility
+from chromocap.core.triangulation import triangulate
+
+
+def moving_points(frames: int, rng: np.random.Generator) -> np.ndarray:
+    """(F, 12, 3) a rigid body of 12 points turning and walking through the capture volume, mm."""
+    body = rng.uniform([-150, -250, 100], [150, 250, 1500], (12, 3))
+    t = np.arange(frames) / 30.0
+    angle = 1.5 * np.sin(2 * np.pi * 0.4 * t)
+    turn = np.zeros((frames, 3, 3))
+    turn[:, 0, 0] = turn[:, 1, 1] = np.cos(angle)
+    turn[:, 0, 1], turn[:, 1, 0] = -np.sin(angle), np.sin(angle)
+    turn[:, 2, 2] = 1.0
+    walk = np.stack([600 * np.sin(2 * np.pi * 0.3 * t), 400 * np.cos(2 * np.pi * 0.5 * t), 0 * t], -1)
+    return np.einsum("fij,nj->fni", turn, body) + walk[:, None, :]
+
+
+def project(cameras, points):
+    return np.stack([cam.project(points.reshape(-1, 3)).reshape(points.shape[:-1] + (2,)) for cam in cameras])
+
+
+def test_a_camera_out_of_step_is_found_with_its_shift(rng):
+    cameras = ring_layout(560.0, aim_height_mm=950.0)
+    points = moving_points(120, rng)
+    pixels = project(cameras, points)
+    pixels[1] = np.roll(pixels[1], -6, axis=0)  # camera 2 runs 6 frames ahead
+    pixels[1, -6:] = np.nan
+    shifts, best, at_zero = best_time_shifts(cameras, pixels)
+    assert shifts[1] == -6 and shifts[2] == 0
+    assert best[1] < 0.1 < at_zero[1]
+
+
+def judge(cameras, pixels):
+    frames = pixels.shape[1]
+    tri = triangulate(cameras, pixels.reshape(len(cameras), -1, 2))
+    joints = tri.points.reshape(frames, 12, 3)
+    return check_plausibility(cameras, [c.name for c in cameras], pixels, joints,
+                              tri.errors.reshape(frames, 12), np.isfinite(joints[..., 0]),
+                              tri.views.reshape(frames, 12, len(cameras)))
+
+
+def test_good_sync_and_calibration_say_nothing(rng):
+    cameras = ring_layout(560.0, aim_height_mm=950.0)
+    pixels = project(cameras, moving_points(90, rng)) + rng.normal(0, 0.3, (3, 90, 12, 2))
+    report = judge(cameras, pixels)
+    assert report.warnings == () and report.median_error_px < 0.5 and report.triangulated_share > 0.99
+
+
+def test_the_wrong_rig_is_called_calibration(rng):
+    filmed_by = ring_layout(560.0, aim_height_mm=950.0)
+    believed = ring_layout(560.0, height_mm=1800.0, aim_height_mm=900.0, first_angle_deg=25.0)
+    pixels = project(filmed_by, moving_points(90, rng))
+    (warning,) = judge(believed, pixels).warnings
+    assert warning.startswith("calibration:")
+
+
+def test_wrong_offsets_are_called_sync(rng):
+    cameras = ring_layout(560.0, aim_height_mm=950.0)
+    pixels = project(cameras, moving_points(120, rng))
+    pixels[2] = np.roll(pixels[2], 9, axis=0)
+    pixels[2, :9] = np.nan
+    (warning,) = judge(cameras, pixels).warnings
+    assert warning.startswith("sync:") and "cam3 by +9 frames" in warning
