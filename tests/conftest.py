@@ -13,14 +13,15 @@ os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 from chromocap.session.demo import DemoSpec, write_demo_session  # noqa: E402
 
 TESTS = Path(__file__).parent
-SHARED_CSM = TESTS.parent.parent / "shared" / "data" / "csm"
+CSM_SAMPLES = TESTS / "data" / "csm"
+"""Real motion-capture takes in CSM (see its README.md for where they come from)."""
 
 
-def shared_csm(name: str) -> Path:
-    """A file of the shared CSM samples, or skip the test where they are not beside the repo."""
-    path = SHARED_CSM / name
-    if not path.exists():
-        pytest.skip(f"shared CSM sample {name} not found at {SHARED_CSM}")
+def csm_sample(name: str) -> Path:
+    """A real CSM take kept with the tests."""
+    path = CSM_SAMPLES / name
+    if not path.is_file():
+        raise FileNotFoundError(path)
     return path
 
 

@@ -11,7 +11,7 @@ from chromocap.core.csm import CSM_MARKERS, MarkerMotion, derive_markers, format
 from chromocap.core.skeleton import JOINTS
 from chromocap.errors import FormatError
 from chromocap.paths import demo_motion_path
-from tests.conftest import TESTS, shared_csm
+from tests.conftest import TESTS, csm_sample
 
 # name: (first frame, last frame, rate) from the samples' README.
 SAMPLES = {
@@ -27,7 +27,7 @@ SAMPLES = {
 
 @pytest.mark.parametrize("name", sorted(SAMPLES))
 def test_reads_every_shared_sample_up_to_its_last_frame(name):
-    motion = read_csm(shared_csm(name))
+    motion = read_csm(csm_sample(name))
     first, last, rate = SAMPLES[name]
     assert motion.frames[0] == first and motion.frames[-1] == last
     assert np.array_equal(motion.frames, np.arange(first, last + 1))
@@ -39,19 +39,19 @@ def test_reads_every_shared_sample_up_to_its_last_frame(name):
 
 
 def test_columns_are_found_by_name_whatever_the_order():
-    mesh = read_csm(shared_csm("meshpose.csm"))
-    jog = read_csm(shared_csm("jog.csm"))
+    mesh = read_csm(csm_sample("meshpose.csm"))
+    jog = read_csm(csm_sample("jog.csm"))
     assert mesh.markers != jog.markers
     for name in ("LFHD", "RANK", "LWRI"):
         assert np.allclose(mesh.marker(name)[0], jog.marker(name)[0])  # jog starts in the mesh pose
 
 
 def test_known_values_and_irregularities():
-    hop = read_csm(shared_csm("hoponeleg.csm"))
+    hop = read_csm(csm_sample("hoponeleg.csm"))
     frame = list(hop.frames).index(105)
     assert np.allclose(hop.marker("RKNE")[frame, 1:], [-1432.726, 441.742])
     assert np.allclose(hop.marker("LKNI")[frame, 1:], [-1432.726, 441.742])
-    sit = read_csm(shared_csm("sit2stand.csm"))
+    sit = read_csm(csm_sample("sit2stand.csm"))
     distance = np.linalg.norm(sit.marker("RWRE")[1:] - sit.marker("RWRI")[1:], axis=1)
     assert np.all((distance > 149) & (distance < 150.5))
 

@@ -25,10 +25,15 @@ def window(qtbot, settings):
     from chromocap.gui.main_window import MainWindow
 
     win = MainWindow(settings)
-    qtbot.addWidget(win)
+
+    def forget_edits(w):  # closing at teardown must not stop to ask about unsaved edits
+        w.model.dirty = False
+
+    qtbot.addWidget(win, before_close_func=forget_edits)
     win.resize(1400, 900)
     win.show()
     yield win
+    win.model.dirty = False
     win.shutdown()
 
 

@@ -18,18 +18,18 @@ from chromocap.core.synth import drop_reference_pose, place_in_volume, tip_over
 from chromocap.paths import demo_motion_path
 from chromocap.session.demo import DemoSpec, GroundTruth, write_demo_session
 from chromocap.session.processing import open_session, process_session
-from tests.conftest import shared_csm
+from tests.conftest import csm_sample
 from tests.evaluation import Score, score
 
 
 def fall_motion():
-    walk = place_in_volume(drop_reference_pose(read_csm(shared_csm("walk2falldown.csm"))))
+    walk = place_in_volume(drop_reference_pose(read_csm(csm_sample("walk2falldown.csm"))))
     return tip_over(walk, start=20, duration=25, axis_deg=90)
 
 
 MOTIONS = {
     "sit to stand": lambda: DemoSpec(frames=150, motion=read_csm(demo_motion_path("sit2stand")), seed=11),
-    "hop on one leg": lambda: DemoSpec(frames=64, motion=read_csm(shared_csm("hoponeleg.csm")), seed=12),
+    "hop on one leg": lambda: DemoSpec(frames=64, motion=read_csm(csm_sample("hoponeleg.csm")), seed=12),
     "fall and lie": lambda: DemoSpec(frames=110, motion=fall_motion(), seed=13),
 }
 

@@ -212,3 +212,53 @@ def paper_layout() -> list[Camera]:
     """The thesis rig (SPEC 1.4): three horizontal 640x480 cameras 120 degrees apart,
     3000 mm from the centre, 1200 mm high, with the focal length fitted to its tables."""
     return ring_layout(fit_paper_focal_length())
+
+
+@dataclass(frozen=True)
+class RingRig:
+    """A ring of cameras described with a tape measure: what to write as calibration.toml
+    when a rig has not been calibrated.
+
+    count : cameras, evenly spaced on the circle.
+    radius_mm : distance of each lens from the centre of the floor, horizontally.
+    height_mm : lens height above the floor.
+    aim_height_mm : the height at the centre the cameras aim at (= height_mm: level).
+    focal_px : focal length in pixels at an image `width_px` wide.
+    first_angle_deg : azimuth of camera 1 (0 = on the +X axis), the others anticlockwise.
+    width_px : image width `focal_px` refers to; other sizes scale it.
+    """
+
+    count: int = 3
+    radius_mm: float = 3000.0
+    height_mm: float = 1200.0
+    aim_height_mm: float = 1200.0
+    focal_px: float = 808.0
+    first_angle_deg: float = 0.0
+    width_px: int = 640
+
+    def __post_init__(self) -> None:
+        if self.count < 2:
+            raise ValueError("a rig needs at least two cameras")
+        if self.radius_mm <= 0 or self.focal_px <= 0 or self.width_px <= 0:
+            raise ValueError("radius, focal length and image width must be positive")
+
+    @staticmethod
+    def focal_from_lens(focal_mm: float, sensor_width_mm: float, width_px: int) -> float:
+        """Focal length in pixels of a `focal_mm` lens on a sensor `sensor_width_mm` wide."""
+        if focal_mm <= 0 or sensor_width_mm <= 0:
+            raise ValueError("focal length and sensor width must be positive")
+        return focal_mm / sensor_width_mm * width_px
+
+    def cameras(self, size: tuple[int, int]) -> list[Camera]:
+        """The rig's cameras for images of `size` (width, height), without lens distortion."""
+        return ring_layout(self.focal_px * size[0] / self.width_px, count=self.count, radius_mm=self.radius_mm,
+                           height_mm=self.height_mm, aim_height_mm=self.aim_height_mm, size=size,
+                           first_angle_deg=self.first_angle_deg)
+
+
+PRESET_RIGS: dict[str, RingRig] = {
+    "thesis": RingRig(focal_px=round(fit_paper_focal_length(), 1)),
+    "wide": RingRig(aim_height_mm=950.0, focal_px=560.0),
+}
+"""thesis: the thesis' rig (SPEC 1.4) with the focal length fitted to its size tables;
+wide: the same ring with a wide 560 px lens aimed slightly down, which sees the whole body."""

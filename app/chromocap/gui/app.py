@@ -5,7 +5,9 @@ from __future__ import annotations
 import logging
 import os
 import sys
+import threading
 import traceback
+from collections.abc import Callable
 from pathlib import Path
 
 from chromocap.gui.platform_check import display_problem
@@ -26,6 +28,29 @@ def demo_folder() -> Path:
     return Path(base or Path.home() / ".chromocap") / "demo"
 
 
+def install_excepthook(window) -> Callable[[], None]:
+    """Log any uncaught exception and show it in `window` without quitting.
+
+    The exception may be raised on any thread (a worker's, or a Python
+    thread's); the dialog is built on the GUI thread through the window's
+    `unexpected_error` signal, which Qt queues across threads. Returns a
+    function that puts the previous hooks back.
+    """
+    previous_hook, previous_thread_hook = sys.excepthook, threading.excepthook
+
+    def report(kind, value, tb) -> None:
+        log.error("unexpected error", exc_info=(kind, value, tb))
+        window.unexpected_error.emit("".join(traceback.format_exception_only(kind, value)).strip())
+
+    sys.excepthook = report
+    threading.excepthook = lambda args: report(args.exc_type, args.exc_value, args.exc_traceback)
+
+    def restore() -> None:
+        sys.excepthook, threading.excepthook = previous_hook, previous_thread_hook
+
+    return restore
+
+
 def run_gui(session: str | None = None) -> int:
     """Open the main window on `session`, or on the demo session when None. Returns the exit code."""
     problem = display_problem()
@@ -41,13 +66,7 @@ def run_gui(session: str | None = None) -> int:
     app.setApplicationName("Chromocap")
     app.setOrganizationName("Chromocap")
     window = MainWindow()
-    previous_hook = sys.excepthook
-
-    def excepthook(kind, value, tb) -> None:
-        log.error("unexpected error", exc_info=(kind, value, tb))
-        window.show_error("".join(traceback.format_exception_only(kind, value)).strip(), "Unexpected error")
-
-    sys.excepthook = excepthook
+    restore_hooks = install_excepthook(window)
     window.show()
     demo_thread = None
     if session is not None:
@@ -64,5 +83,5 @@ def run_gui(session: str | None = None) -> int:
     code = app.exec()
     if demo_thread is not None:
         demo_thread.stop()
-    sys.excepthook = previous_hook
+    restore_hooks()
     return code

@@ -5,11 +5,11 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QSettings, Qt, Signal
 from PySide6.QtGui import QAction, QKeySequence, QShortcut
 from PySide6.QtWidgets import (
+    QAbstractSlider,
     QApplication,
     QDockWidget,
     QFileDialog,
@@ -25,7 +25,6 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from chromocap.core.csm import DERIVATIONS
 from chromocap.core.skeleton import COLOURS, JOINTS
 from chromocap.errors import ChromocapError
 from chromocap.gui.detection_panel import DetectionPanel
@@ -38,6 +37,7 @@ from chromocap.session.files import write_text_atomic
 from chromocap.session.outputs import csm_text
 from chromocap.session.preview import FramePreview, PreviewRequest
 from chromocap.session.processing import OpenedSession, ProcessResult, open_session
+from chromocap.session.results import load_outputs
 from chromocap.session.session import load_session
 from chromocap.workers.demo_worker import DemoWorker
 from chromocap.workers.frame_worker import FrameWorker, WorkerThread
@@ -50,7 +50,11 @@ pg.setConfigOptions(imageAxisOrder="row-major", antialias=True)
 
 RECENT_KEY = "recent_sessions"
 MAX_RECENT = 8
-EXPORT_FORMATS = {"CSM — 3ds Max Character Studio markers (*.csm)": ".csm"}
+EXPORT_FORMATS = {
+    "CSM — Character Studio markers along the actor's own axes (*.csm)": (".csm", "body"),
+    "CSM — Character Studio markers along the world axes, as in the thesis (*.csm)": (".csm", "paper"),
+}
+"""Save-dialog filter -> (extension, CSM marker derivation)."""
 
 
 class MainWindow(QMainWindow):
@@ -58,8 +62,8 @@ class MainWindow(QMainWindow):
 
     frame_shown = Signal(object)
     processing_done = Signal(object)  # ProcessResult, or None when cancelled or failed
+    unexpected_error = Signal(str)  # from any thread; shown as a dialog on the GUI thread
     _open_in_worker = Signal(object, object)
-    _result_to_worker = Signal(object)
     _process_in_worker = Signal(object)
     _render_demo = Signal(str, int)
 
@@ -80,7 +84,6 @@ class MainWindow(QMainWindow):
         self.frame_worker.frame_analysed.connect(self._on_frame_analysed)
         self.frame_worker.errored.connect(self.show_error)
         self._open_in_worker.connect(self.frame_worker.open_session)
-        self._result_to_worker.connect(self.frame_worker.set_result)
         self.process_worker = ProcessWorker()
         self.process_thread = WorkerThread(self.process_worker, "process-worker")
         self.process_worker.progressed.connect(self._on_progress)
@@ -89,6 +92,7 @@ class MainWindow(QMainWindow):
         self.process_worker.errored.connect(self._on_process_failed)
         self._process_in_worker.connect(self.process_worker.run)
 
+        self.unexpected_error.connect(self._on_unexpected_error)
         self._build_ui()
         self.model.frame_changed.connect(self._request_preview)
         self.model.offsets_changed.connect(self._on_offsets)
@@ -165,8 +169,8 @@ class MainWindow(QMainWindow):
         self.export_action = action("Export…", self.export, "Ctrl+E", "export the processed take")
         self.quit_action = action("Quit", self.close, "Ctrl+Q")
         self.cancel_action.setEnabled(False)
-        self.recent_menu = self.menuBar().addMenu("&File")
-        file_menu = self.recent_menu
+        self.file_menu = self.menuBar().addMenu("&File")
+        file_menu = self.file_menu
         for a in (self.new_action, self.open_action, self.save_action):
             file_menu.addAction(a)
         self.recent = file_menu.addMenu("Open recent")
@@ -174,24 +178,35 @@ class MainWindow(QMainWindow):
         file_menu.addAction(self.export_action)
         file_menu.addSeparator()
         file_menu.addAction(self.quit_action)
-        process_menu = self.menuBar().addMenu("&Process")
+        process_menu = self.process_menu = self.menuBar().addMenu("&Process")
         process_menu.addAction(self.process_action)
         process_menu.addAction(self.cancel_action)
         toolbar = self.addToolBar("Main")
         toolbar.setObjectName("main-toolbar")
+        self.toolbar = toolbar
         for a in (self.open_action, self.save_action, self.process_action, self.cancel_action, self.export_action):
             toolbar.addAction(a)
         self._update_recent_menu()
 
+        self.shortcuts = {}
         for key, slot in (
             ("Space", self.timeline.toggle_play),
-            ("Left", lambda: self.timeline.step(-1)),
-            ("Right", lambda: self.timeline.step(1)),
+            ("Left", lambda: self._step(-1)),
+            ("Right", lambda: self._step(1)),
             ("Home", self.timeline.go_first),
             ("End", self.timeline.go_last),
         ):
-            QShortcut(QKeySequence(key), self, activated=slot, context=Qt.ShortcutContext.WindowShortcut)
+            self.shortcuts[key] = QShortcut(QKeySequence(key), self, activated=slot,
+                                            context=Qt.ShortcutContext.WindowShortcut)
         self._enable_session_actions(False)
+
+    def _step(self, frames: int) -> None:
+        """Left/Right: step the slider that has the focus (a pane's own scrub), else the timeline."""
+        focused = QApplication.focusWidget()
+        if isinstance(focused, QAbstractSlider) and focused is not self.timeline.slider:
+            focused.setValue(focused.value() + frames * focused.singleStep())
+        else:
+            self.timeline.step(frames)
 
     def _enable_session_actions(self, enabled: bool) -> None:
         for a in (self.save_action, self.process_action, self.export_action):
@@ -222,12 +237,24 @@ class MainWindow(QMainWindow):
             return False
         self._make_panes(opened)
         self.skeleton.set_colours([COLOURS.index(session.markers[j]) + 1 for j in JOINTS])
+        self.frame_worker.set_result(None)
         self._open_in_worker.emit(session, opened.cameras)
         self.model.load(session, opened.cameras, opened.frame_counts)
         self._remember_recent(session.folder)
         self._enable_session_actions(True)
         self.setWindowTitle(f"Chromocap — {session.name}")
-        self.status(f"opened {session.folder}")
+        status = f"opened {session.folder}"
+        try:
+            earlier = load_outputs(session, opened.frame_counts)
+        except ChromocapError as exc:
+            earlier = None
+            status += f"; its earlier take was not loaded ({exc})"
+        if earlier is not None:
+            self.model.set_result(earlier)
+            status += f"; showing the take processed earlier ({earlier.summary()})"
+        self.status(status)
+        if opened.warnings:
+            self.show_warning("\n\n".join(opened.warnings), "Problems with the recordings")
         return True
 
     def start_demo(self, folder: Path, frames: int) -> WorkerThread:
@@ -268,13 +295,14 @@ class MainWindow(QMainWindow):
         dialog.created.connect(self.open_session)
         dialog.open()
 
-    def save_session(self) -> bool:
+    def save_session(self, backup: bool = False) -> bool:
+        """Write session.toml (keeping the previous file as .bak with `backup`); False on failure."""
         try:
-            self.model.save()
+            kept = self.model.save(backup=backup)
         except ChromocapError as exc:
             self.show_error(str(exc), "Cannot save the session")
             return False
-        self.status(f"saved {self.model.session.path}")
+        self.status(f"saved {self.model.session.path}" + (f" (previous file kept as {kept.name})" if kept else ""))
         return True
 
     def sync_here(self) -> None:
@@ -350,7 +378,7 @@ class MainWindow(QMainWindow):
     def start_processing(self) -> None:
         if self.model.session is None or self.cancel_action.isEnabled():
             return
-        if self.model.dirty and not self.save_session():
+        if self.model.dirty and not self.save_session(backup=True):
             return
         self.process_action.setEnabled(False)
         self.cancel_action.setEnabled(True)
@@ -375,10 +403,10 @@ class MainWindow(QMainWindow):
         self.status(message)
 
     def _on_processed(self, result: ProcessResult, written: list[Path]) -> None:
-        done = int(np.isfinite(result.track.joints[..., 0]).sum())
-        total = result.track.joints.shape[0] * result.track.joints.shape[1]
-        self._finish_processing(f"processed: {done} of {total} joint-frames triangulated; wrote {written[0].parent}")
+        self._finish_processing(f"processed: {result.summary()}; wrote {written[0].parent}")
         self.model.set_result(result)
+        if result.warnings:
+            self.show_warning("\n\n".join(f"warning: {w}" for w in result.warnings), "Check this take")
         self.processing_done.emit(result)
 
     def _on_process_cancelled(self) -> None:
@@ -391,33 +419,33 @@ class MainWindow(QMainWindow):
         self.processing_done.emit(None)
 
     def _on_result(self) -> None:
-        self._result_to_worker.emit(self.model.result)
+        self.frame_worker.set_result(self.model.result)
         self.export_action.setEnabled(self.model.session is not None)
         self._request_preview()
 
     # ----- export ---------------------------------------------------------------------------
 
-    def export(self, derivation: str = "body") -> Path | None:
-        """Ask for a file and write the processed take there; returns the path written."""
+    def export(self) -> Path | None:
+        """Ask for a file and a format (CSM with the body or the thesis marker derivation)
+        and write the processed take there; returns the path written."""
         if self.model.result is None:
             self.show_error("Process the session first: there is no take to export yet.", "Nothing to export")
             return None
-        start = str((self.model.folder or Path.home()) / "out" / "capture.csm")
+        start = str((self.model.folder or Path.home()) / f"{self.model.session.name}.csm")
         path, chosen = QFileDialog.getSaveFileName(self, "Export the take", start, ";;".join(EXPORT_FORMATS))
         if not path:
             return None
         target = Path(path)
-        suffix = EXPORT_FORMATS.get(chosen, target.suffix.lower() or ".csm")
+        suffix, derivation = EXPORT_FORMATS.get(chosen, next(iter(EXPORT_FORMATS.values())))
         if target.suffix.lower() != suffix:
-            target = target.with_suffix(suffix)
-        if derivation not in DERIVATIONS:
-            raise ValueError(derivation)
+            target = target.with_name(target.name + suffix)
         try:
             write_text_atomic(target, csm_text(self.model.result.track, derivation, target.name))
         except ChromocapError as exc:
             self.show_error(str(exc), "Export failed")
             return None
-        self.show_message(f"Wrote {target}", "Exported")
+        self.show_message(f"Wrote {target} ({len(self.model.result.track.frames)} frames, {derivation} "
+                          f"marker derivation)", "Exported")
         return target
 
     # ----- messages -------------------------------------------------------------------------
@@ -432,6 +460,14 @@ class MainWindow(QMainWindow):
 
     def show_message(self, text: str, title: str = "Chromocap") -> None:
         self._message(QMessageBox.Icon.Information, title, text)
+
+    def show_warning(self, text: str, title: str = "Chromocap") -> None:
+        self._message(QMessageBox.Icon.Warning, title, text)
+
+    def _on_unexpected_error(self, text: str) -> None:
+        if self.cancel_action.isEnabled():
+            self._finish_processing("processing failed")
+        self.show_error(text, "Unexpected error")
 
     def _message(self, icon: QMessageBox.Icon, title: str, text: str) -> None:
         self.last_message = text
@@ -463,11 +499,27 @@ class MainWindow(QMainWindow):
             self.splitter.setSizes([600, 330])
 
     def closeEvent(self, event) -> None:  # noqa: N802 (Qt override)
+        if self.model.dirty and not self._settle_unsaved():
+            event.ignore()
+            return
         self.settings.setValue("window/geometry", self.saveGeometry())
         self.settings.setValue("window/state", self.saveState())
         self.settings.setValue("window/splitter", self.splitter.saveState())
         self.shutdown()
         super().closeEvent(event)
+
+    def _settle_unsaved(self) -> bool:
+        """Ask what to do with unsaved offsets, settings or corrections; False to stay open."""
+        buttons = QMessageBox.StandardButton
+        answer = QMessageBox.question(
+            self, "Unsaved changes",
+            f"The offsets, detection settings or corrections of {self.model.session.name} have changed. "
+            "Save them to session.toml before closing?",
+            buttons.Save | buttons.Discard | buttons.Cancel, buttons.Save,
+        )
+        if answer == buttons.Save:
+            return self.save_session(backup=True)
+        return answer == buttons.Discard
 
     def shutdown(self) -> None:
         """Stop the workers and join their threads (also on aboutToQuit); safe to call twice."""

@@ -46,10 +46,16 @@ class SessionModel(QObject):
         self.detection = session.detection
         self.corrections = session.corrections
         self.result = None
-        self.frame = 0
+        self.frame = self.first_full_frame()
         self._set_dirty(False)
         self.session_changed.emit()
-        self.frame_changed.emit(0)
+        self.frame_changed.emit(self.frame)
+
+    def first_full_frame(self) -> int:
+        """The first session frame where every camera has an image (0 when there is none)."""
+        start = max(0, max(-o for o in self.offsets))
+        end = min(n - o for n, o in zip(self.frame_counts, self.offsets, strict=True))
+        return start if start < end else 0
 
     @property
     def frame_count(self) -> int:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
+from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (
     QComboBox,
     QFormLayout,
@@ -35,9 +36,11 @@ class TrajectoryPanel(QWidget):
         self.joint.addItems(JOINTS)
         self.joint.setObjectName("trajectory-joint")
         self.graphics = pg.GraphicsLayoutWidget()
+        self.graphics.setMinimumHeight(260)
         self.plots, self.curves, self.filled, self.jumps = [], [], [], []
-        for row, label in enumerate(("x (mm)", "y (mm)", "z (mm)", "error (px)")):
-            plot = self.graphics.addPlot(row=row, col=0)
+        for index, label in enumerate(("x (mm)", "y (mm)", "z (mm)", "error (px)")):
+            # Two by two, so that each plot keeps a usable height in the lower tab.
+            plot = self.graphics.addPlot(row=index // 2, col=index % 2)
             plot.setLabel("left", label)
             plot.showGrid(x=True, y=True, alpha=0.2)
             if self.plots:
@@ -51,7 +54,9 @@ class TrajectoryPanel(QWidget):
             self.curves.append(curve)
             self.filled.append(filled)
             self.jumps.append(jumps)
-        self.plots[-1].setLabel("bottom", "session frame (orange: filled, red ×: bone length jump)")
+        for plot in self.plots[2:]:
+            plot.setLabel("bottom", "session frame (orange: filled, red ×: bone length jump)")
+        self.graphics.scene().sigMouseClicked.connect(self._on_plot_clicked)
         self.cursors = []
         for plot in self.plots:
             line = pg.InfiniteLine(angle=90, movable=True, pen=pg.mkPen(255, 255, 255, 120))
@@ -77,12 +82,12 @@ class TrajectoryPanel(QWidget):
         what.addWidget(self.camera)
         what.addWidget(self.action)
         what.addWidget(self.other)
-        from_here = QPushButton("from here")
-        from_here.clicked.connect(lambda: self.first.setValue(self.model.frame))
-        to_here = QPushButton("to here")
-        to_here.clicked.connect(lambda: self.last.setValue(self.model.frame))
+        self.from_here = QPushButton("from here")
+        self.from_here.clicked.connect(lambda: self.first.setValue(self.model.frame))
+        self.to_here = QPushButton("to here")
+        self.to_here.clicked.connect(lambda: self.last.setValue(self.model.frame))
         frames = QHBoxLayout()
-        for w in (self.first, from_here, self.last, to_here):
+        for w in (self.first, self.from_here, self.last, self.to_here):
             frames.addWidget(w)
         form.addRow("in camera", what)
         form.addRow("frames", frames)
@@ -120,6 +125,17 @@ class TrajectoryPanel(QWidget):
 
     def _on_cursor(self, line: pg.InfiniteLine) -> None:
         self.model.set_frame(int(round(line.value())))
+
+    def _on_plot_clicked(self, event) -> None:
+        """A click anywhere in a plot goes to the session frame under the mouse."""
+        if event.button() != Qt.MouseButton.LeftButton:
+            return
+        for plot in self.plots:
+            box = plot.getViewBox()
+            if box.sceneBoundingRect().contains(event.scenePos()):
+                self.model.set_frame(int(round(box.mapSceneToView(event.scenePos()).x())))
+                event.accept()
+                return
 
     def redraw(self) -> None:
         result = self.model.result

@@ -16,6 +16,40 @@ from chromocap.session.preview import CameraPreview
 
 _BONE_INDEX = np.array([(JOINT_INDEX[a], JOINT_INDEX[b]) for a, b in BONES])
 
+def place_labels(centres: np.ndarray, radii: np.ndarray, width: float, height: float) -> np.ndarray:
+    """Where to put the labels of balls at `centres` (N, 2) with `radii` (N,), image units,
+    so that no two labels (`width` x `height`, anchored at their bottom-left) overlap.
+
+    Each label goes to the first free place of: right of the ball and above it,
+    right and below, left and above, left and below; a label with none free is
+    moved down below the labels that cover it. Balls are taken from the top of
+    the image down. Returns (N, 2) anchor positions.
+    """
+    centres = np.asarray(centres, float).reshape(-1, 2)
+    radii = np.asarray(radii, float).reshape(-1)
+    placed = np.zeros_like(centres)
+    done: list[int] = []
+
+    def covering(at: np.ndarray) -> np.ndarray:
+        others = placed[done]
+        return (np.abs(others[:, 0] - at[0]) < width) & (np.abs(others[:, 1] - at[1]) < height)
+
+    for i in np.argsort(centres[:, 1], kind="stable"):
+        (x, y), r = centres[i], radii[i]
+        candidates = [(x + r + 2, y - r), (x + r + 2, y + r + height), (x - r - 2 - width, y - r),
+                      (x - r - 2 - width, y + r + height)]
+        at = next((np.array(c) for c in candidates if not covering(np.array(c)).any()), None)
+        if at is None:
+            at = np.array(candidates[0])
+            for _ in range(len(done) + 1):
+                covers = covering(at)
+                if not covers.any():
+                    break
+                at[1] = placed[done][covers, 1].max() + height
+        placed[i] = at
+        done.append(int(i))
+    return placed
+
 
 class VideoPane(QWidget):
     """Shows one camera at the current session frame.
@@ -123,14 +157,22 @@ class VideoPane(QWidget):
             )
         else:
             self.blobs.setData(x=[], y=[])
-        for j, text in enumerate(self.labels):
-            b = preview.labels[j]
-            if show_blobs and b >= 0:
-                text.setText(JOINTS[j], color=class_rgb(int(blobs.colours[b])))
-                text.setPos(blobs.centres[b, 0] + blobs.radii[b] + 2, blobs.centres[b, 1] - blobs.radii[b])
-                text.show()
-            else:
-                text.hide()
+        shown = np.nonzero((preview.labels >= 0) & show_blobs)[0]
+        named = preview.labels[shown]
+        for text in self.labels:
+            text.hide()
+        for j, b in zip(shown, named, strict=True):
+            self.labels[j].setText(JOINTS[j], color=class_rgb(int(blobs.colours[b])))
+        # Labels keep their size on screen whatever the zoom: measure them in screen
+        # pixels, then in image units at the view's current scale.
+        sizes = np.array([[self.labels[j].boundingRect().width(), self.labels[j].boundingRect().height()]
+                          for j in shown]).reshape(-1, 2)
+        pixel_w, pixel_h = self.view.viewPixelSize()
+        width, height = sizes.max(axis=0) + 2 if len(sizes) else (0.0, 0.0)  # 2 px of air
+        placed = place_labels(blobs.centres[named], blobs.radii[named], width * pixel_w, height * pixel_h)
+        for j, (x, y) in zip(shown, placed, strict=True):
+            self.labels[j].setPos(x, y)
+            self.labels[j].show()
         if skeleton and preview.image is not None:
             known = np.all(np.isfinite(joints), axis=1)
             pixels = np.full((len(joints), 2), np.nan)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from chromocap.core.camera import Camera, ring_layout
+from chromocap.core.camera import PRESET_RIGS, Camera, ring_layout
 from chromocap.core.colour import DetectionSettings
 from chromocap.core.csm import MarkerMotion, read_csm
 from chromocap.core.skeleton import COLOUR_BGR, JOINTS
@@ -31,15 +31,16 @@ from chromocap.session.session import SESSION_FILE, CameraEntry, Session, defaul
 from chromocap.session.video import write_video
 
 TRUTH_FOLDER = "truth"
-DEMO_FOCAL_PX = 560.0
 DEMO_DISTORTION = (-0.12, 0.02, 0.001, -0.001, 0.0)
 
 
 def demo_cameras() -> list[Camera]:
-    """The demo rig: the thesis layout (three cameras 120 degrees apart, 3 m out,
-    1.2 m high) with a wider lens that sees the whole body, aimed slightly down,
-    with barrel distortion like a webcam's."""
-    return ring_layout(DEMO_FOCAL_PX, aim_height_mm=950.0, distortion=np.array(DEMO_DISTORTION))
+    """The demo rig: the "wide" preset (the thesis ring of three cameras 120 degrees
+    apart, 3 m out, 1.2 m high, with a wider lens that sees the whole body, aimed
+    slightly down), with barrel distortion like a webcam's."""
+    rig = PRESET_RIGS["wide"]
+    return ring_layout(rig.focal_px, count=rig.count, radius_mm=rig.radius_mm, height_mm=rig.height_mm,
+                       aim_height_mm=rig.aim_height_mm, distortion=np.array(DEMO_DISTORTION))
 
 
 @dataclass(frozen=True)

@@ -3,45 +3,46 @@
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
-
-from chromocap.core.camera import Camera, fit_paper_focal_length, ring_layout
+from chromocap.core.camera import RingRig
 from chromocap.errors import CalibrationError, SessionError
-from chromocap.session.calibration import load_calibration, save_calibration
-from chromocap.session.demo import DEMO_DISTORTION, DEMO_FOCAL_PX
-from chromocap.session.session import CameraEntry, Session, default_markers, load_session
+from chromocap.session.calibration import calibration_toml, load_calibration
+from chromocap.session.files import backup_and_write, write_text_atomic
+from chromocap.session.session import SESSION_FILE, CameraEntry, Session, default_markers, load_session
 from chromocap.session.video import VideoSource
 
 
 @dataclass(frozen=True)
 class CalibrationChoice:
-    """Where the cameras come from: a calibration.toml file, or a preset ring of cameras
-    ("thesis": the thesis' 808 px lens; "wide": the demo's 560 px lens aimed slightly down)."""
+    """Where the cameras come from: a calibration.toml file (`path`), or a ring of
+    cameras described by hand (`rig`, see `core.camera.PRESET_RIGS` for the presets)."""
 
-    kind: str
     path: Path | None = None
+    rig: RingRig | None = None
 
 
-def _preset(kind: str, count: int, size: tuple[int, int]) -> list[Camera]:
-    if kind == "thesis":
-        return ring_layout(fit_paper_focal_length() * size[0] / 640.0, count=count, size=size)
-    if kind == "wide":
-        return ring_layout(DEMO_FOCAL_PX * size[0] / 640.0, count=count, size=size, aim_height_mm=950.0,
-                           distortion=np.array(DEMO_DISTORTION))
-    raise ValueError(f"unknown camera preset {kind!r}")
+def recording_fps(path: Path) -> float | None:
+    """The frame rate a video's header gives, or None (image folders, headers that do not say)."""
+    with VideoSource(path) as video:
+        return video.fps if video.fps > 0 else None
+
+
+def holds_session(folder: Path) -> bool:
+    """Whether `folder` already holds a session (whose files `create_session` would replace)."""
+    return (folder / SESSION_FILE).exists()
 
 
 def create_session(
     folder: Path, name: str, fps: float, recordings: list[Path], cameras: CalibrationChoice,
     markers_from: Path | None = None,
 ) -> Session:
-    """Write session.toml (and calibration.toml for a preset) into `folder`.
+    """Write session.toml and calibration.toml into `folder`.
 
-    Recordings are stored relative to the folder where they lie inside it.
-    Raises a ChromocapError naming the file and the problem.
+    Recordings are stored relative to the folder where they lie inside it. A
+    session.toml or calibration.toml already there is kept as `.bak`
+    (numbered when taken). Raises a ChromocapError naming the file and the problem.
     """
     if len(recordings) < 2:
         raise SessionError("choose at least two recordings, one per camera", folder)
@@ -49,28 +50,27 @@ def create_session(
     for path in recordings:
         with VideoSource(path) as video:
             sizes.append(video.size)
-    folder.mkdir(parents=True, exist_ok=True)
-    if cameras.kind == "file":
-        if cameras.path is None:
-            raise CalibrationError("choose a calibration file", folder)
+    if cameras.path is not None:
         calibrated = load_calibration(cameras.path)
         if len(calibrated) < len(recordings):
             raise CalibrationError(
                 f"has {len(calibrated)} cameras for {len(recordings)} recordings", cameras.path)
         calibrated = calibrated[: len(recordings)]
-        target = folder / "calibration.toml"
-        if cameras.path.resolve() != target.resolve():
-            save_calibration(target, calibrated)
-    else:
+    elif cameras.rig is not None:
         if len(set(sizes)) != 1:
-            raise SessionError("a preset rig needs recordings of one size", folder)
-        calibrated = _preset(cameras.kind, len(recordings), sizes[0])
-        save_calibration(folder / "calibration.toml", calibrated)
+            raise SessionError("a rig described by hand needs recordings of one size", folder)
+        calibrated = replace(cameras.rig, count=len(recordings)).cameras(sizes[0])
+    else:
+        raise CalibrationError("choose a calibration file or describe the rig", folder)
     for path, size, cam in zip(recordings, sizes, calibrated, strict=True):
         if size != cam.size:
             raise SessionError(f"{path.name} is {size[0]}x{size[1]} but camera {cam.name!r} is "
                                f"{cam.size[0]}x{cam.size[1]}", folder)
     markers = load_session(markers_from).markers if markers_from is not None else default_markers()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SessionError(f"cannot create the folder ({exc.strerror})", folder) from None
 
     def relative(path: Path) -> str:
         try:
@@ -78,7 +78,11 @@ def create_session(
         except ValueError:  # another drive on Windows
             return str(path.resolve())
 
+    target = folder / "calibration.toml"
+    if cameras.path is None or cameras.path.resolve() != target.resolve():
+        text = calibration_toml(calibrated)
+        backup_and_write(target, lambda p: write_text_atomic(p, text))
     entries = tuple(CameraEntry(cam.name, relative(path), 0) for path, cam in zip(recordings, calibrated, strict=True))
     session = Session(folder, name, float(fps), "calibration.toml", entries, markers)
-    session.save()
+    session.save(backup=True)
     return session

@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+import logging
 import threading
 
 from PySide6.QtCore import QObject, Signal
+
+log = logging.getLogger(__name__)
+
+
+def unexpected(exc: BaseException) -> str:
+    """The one line a user sees for an exception no one expected; the traceback goes to the log."""
+    log.error("unexpected error in a worker", exc_info=exc)
+    return f"unexpected error: {type(exc).__name__}: {exc}"
 
 
 class CancellableWorker(QObject):

@@ -10,7 +10,7 @@ from PySide6.QtCore import Signal, Slot
 from chromocap.errors import ChromocapError
 from chromocap.session.demo import DemoSpec, write_demo_session
 from chromocap.session.processing import Cancelled
-from chromocap.workers.cancellable import CancellableWorker
+from chromocap.workers.cancellable import CancellableWorker, unexpected
 
 
 class DemoWorker(CancellableWorker):
@@ -41,5 +41,8 @@ class DemoWorker(CancellableWorker):
         except (ChromocapError, OSError) as exc:
             shutil.rmtree(scratch, ignore_errors=True)
             self.errored.emit(str(exc))
+        except Exception as exc:  # noqa: BLE001 (the worker boundary: the window must hear of any failure)
+            shutil.rmtree(scratch, ignore_errors=True)
+            self.errored.emit(unexpected(exc))
         else:
             self.finished.emit(str(target))

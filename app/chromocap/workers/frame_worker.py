@@ -12,6 +12,7 @@ from chromocap.errors import ChromocapError
 from chromocap.session.preview import Previewer, PreviewRequest
 from chromocap.session.processing import ProcessResult
 from chromocap.session.session import Session
+from chromocap.workers.cancellable import unexpected
 
 log = logging.getLogger(__name__)
 
@@ -32,16 +33,17 @@ class FrameWorker(QObject):
         super().__init__()
         self._lock = threading.Lock()
         self._pending: PreviewRequest | None = None
+        self._result: ProcessResult | None = None
         self._previewer: Previewer | None = None
         self._wake.connect(self._run, Qt.ConnectionType.QueuedConnection)
 
     def request(self, request: PreviewRequest) -> None:
         """Ask for a frame; replaces any request not yet started."""
         with self._lock:
-            idle = self._pending is None
             self._pending = request
-        if idle:
-            self._wake.emit()
+        # Always wake: a wake queued earlier may run before a session or result
+        # sent since, and must not take this request with it.
+        self._wake.emit()
 
     @Slot(object, object)
     def open_session(self, session: Session, cameras: list[Camera]) -> None:
@@ -51,11 +53,17 @@ class FrameWorker(QObject):
             self._previewer = Previewer(session, cameras)
         except ChromocapError as exc:
             self.errored.emit(str(exc))
+        except Exception as exc:  # noqa: BLE001 (the worker boundary: the window must hear of any failure)
+            self.errored.emit(unexpected(exc))
 
-    @Slot(object)
     def set_result(self, result: ProcessResult | None) -> None:
-        if self._previewer is not None:
-            self._previewer.result = result
+        """Label from this processed take from the next request on (call from any thread).
+
+        Not a queued slot: a request made right after must see the result, and
+        a queued call could arrive after the wake that takes that request.
+        """
+        with self._lock:
+            self._result = result
 
     @Slot()
     def close(self) -> None:
@@ -67,12 +75,17 @@ class FrameWorker(QObject):
     def _run(self) -> None:
         with self._lock:
             request, self._pending = self._pending, None
+            result = self._result
         if request is None or self._previewer is None:
             return
+        self._previewer.result = result
         try:
             preview = self._previewer.analyse(request)
         except ChromocapError as exc:
             self.errored.emit(str(exc))
+            return
+        except Exception as exc:  # noqa: BLE001 (the worker boundary: the window must hear of any failure)
+            self.errored.emit(unexpected(exc))
             return
         self.frame_analysed.emit(preview)
 

@@ -8,7 +8,7 @@ from chromocap.errors import ChromocapError
 from chromocap.session.processing import Cancelled, open_session, process_session
 from chromocap.session.results import write_outputs
 from chromocap.session.session import Session
-from chromocap.workers.cancellable import CancellableWorker
+from chromocap.workers.cancellable import CancellableWorker, unexpected
 
 
 class ProcessWorker(CancellableWorker):
@@ -32,5 +32,7 @@ class ProcessWorker(CancellableWorker):
             self.cancelled.emit()
         except ChromocapError as exc:
             self.errored.emit(str(exc))
+        except Exception as exc:  # noqa: BLE001 (the worker boundary: the window must hear of any failure)
+            self.errored.emit(unexpected(exc))
         else:
             self.finished.emit(result, written)
