@@ -7,7 +7,17 @@ import numpy as np
 from chromocap.core.blobs import Blobs
 from chromocap.core.camera import ring_layout
 from chromocap.core.skeleton import JOINT_INDEX
-from chromocap.core.tracking import AMBIGUOUS, MERGED, _in_volume, _match_predictions, skeleton_misfit
+from chromocap.core.tracking import (
+    AMBIGUOUS,
+    MERGED,
+    _choose_mirrors,
+    _fits_skeleton,
+    _in_volume,
+    _initialise,
+    _match_predictions,
+    skeleton_misfit,
+    swapped_runs,
+)
 
 
 def blobs_at(points, radii, areas):
@@ -63,3 +73,105 @@ def test_capture_volume():
     cams = ring_layout(560)
     points = np.array([[0, 0, 1000], [0, 0, -500], [5000, 0, 1000], [np.nan, 0, 0]])
     assert _in_volume(cams, points).tolist() == [True, False, False, False]
+
+
+def standing_pose() -> np.ndarray:
+    return np.array([
+        [0, 170, 1450], [0, 250, 1170], [0, 260, 910], [0, -170, 1450], [0, -250, 1170], [0, -260, 910],
+        [0, 125, 950], [0, 125, 520], [0, 125, 100], [0, -125, 950], [0, -125, 520], [0, -125, 100],
+    ], float)
+
+
+def views_of(cams, points):
+    """Per camera: blobs at the projections of `points` (N, 3), and their undistorted centres."""
+    blobs, normalized = [], []
+    for cam in cams:
+        pixels = cam.project(points)
+        blobs.append(blobs_at(pixels, np.full(len(points), 5.0), np.full(len(points), 80)))
+        normalized.append(cam.undistort_points(pixels))
+    return blobs, normalized
+
+
+def test_initialise_names_a_colour_from_all_views_with_its_mirror():
+    cams = ring_layout(560, aim_height_mm=950)
+    pose = standing_pose()
+    blobs, normalized = views_of(cams, pose[[E, K]])
+    options = _initialise(cams, blobs, normalized, [[0, 1]] * 3, [E, K])
+    assert len(options) == 2  # the naming and its mirror fit the views equally
+    best, mirror = options
+    assert all(best.labels[(c, E)] == 0 and best.labels[(c, K)] == 1 for c in range(3))
+    assert np.allclose(best.points[E], pose[E], atol=1.0) and np.allclose(best.points[K], pose[K], atol=1.0)
+    assert all(mirror.labels[(c, E)] == 1 for c in range(3))
+
+
+def test_initialise_finds_nothing_where_the_views_disagree():
+    cams = ring_layout(560, aim_height_mm=950)
+    pose = standing_pose()
+    blobs, normalized = views_of(cams[:1], pose[[E, K]])
+    # The other camera sees two balls of this colour somewhere else entirely.
+    other_blobs, other_normalized = views_of(cams[1:2], pose[[E, K]] + [600, -400, 300])
+    options = _initialise(cams[:2], blobs + other_blobs, normalized + other_normalized, [[0, 1], [0, 1]], [E, K])
+    assert options == []
+
+
+def test_the_skeleton_overrules_the_upright_rule_for_an_actor_upside_down():
+    cams = ring_layout(560, aim_height_mm=950)
+    pose = standing_pose()
+    pose[:, 2] = 1900 - pose[:, 2]  # a handstand: knees above elbows
+    blobs, normalized = views_of(cams, pose[[E, K]])
+    options = _initialise(cams, blobs, normalized, [[0, 1]] * 3, [E, K])
+    upright_reading = options[0]
+    assert np.allclose(upright_reading.points[E], pose[K], atol=1.0)  # the upright rule is fooled
+    known = pose.copy()
+    known[[E, K]] = np.nan
+    (chosen,) = _choose_mirrors([options], known)
+    assert np.allclose(chosen.points[E], pose[E], atol=1.0)
+
+
+def test_choose_mirrors_keeps_the_upright_reading_when_the_skeleton_does_not_care():
+    pose = standing_pose()
+    from chromocap.core.tracking import _Naming
+
+    naming = _Naming({(0, E): 0}, {E: pose[E], K: pose[K]})
+    mirror = _Naming({(0, E): 1}, {E: pose[K], K: pose[E]})
+    known = np.full((12, 3), np.nan)  # nothing else known: no segment to judge by
+    (chosen,) = _choose_mirrors([[naming, mirror]], known)
+    assert chosen is naming
+
+
+def test_fits_skeleton():
+    pose = standing_pose()
+    assert all(_fits_skeleton(pose, j) for j in range(12))
+    far = pose.copy()
+    far[K] = [900, 125, 80]  # a chance meeting of rays near the floor, a metre from the hip
+    assert not _fits_skeleton(far, K) and _fits_skeleton(far, E)
+    lonely = np.full((12, 3), np.nan)
+    lonely[K] = far[K]
+    assert _fits_skeleton(lonely, K)  # no neighbour known: nothing to refuse it by
+
+
+def swinging_walk(frames: int) -> np.ndarray:
+    """(F, 12, 3) arms and legs swinging in opposition, as in walking."""
+    pose = standing_pose()
+    out = np.repeat(pose[None], frames, axis=0)
+    for f in range(frames):
+        a = 0.6 * np.sin(2 * np.pi * f / 30)
+        for shoulder, elbow, wrist, hip, knee, ankle, sign in ((0, 1, 2, 6, 7, 8, 1), (3, 4, 5, 9, 10, 11, -1)):
+            c, s = np.cos(sign * a), np.sin(sign * a)
+            turn = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+            out[f, elbow] = out[f, shoulder] + turn @ (pose[elbow] - pose[shoulder])
+            out[f, wrist] = out[f, elbow] + turn @ (pose[wrist] - pose[elbow])
+            out[f, knee] = out[f, hip] + turn.T @ (pose[knee] - pose[hip])
+            out[f, ankle] = out[f, knee] + turn.T @ (pose[ankle] - pose[knee])
+        out[f, :, 0] += 40 * f
+    return out
+
+
+def test_swapped_runs_finds_a_run_followed_under_swapped_names():
+    walk = swinging_walk(60)
+    seen = walk.copy()
+    seen[10:30, [E, K]] = seen[10:30, [K, E]]
+    fresh = np.zeros((60, 12), bool)
+    fresh[10, E] = fresh[30, K] = True
+    assert swapped_runs(seen, fresh, {2: (E, K)}) == [(E, K, 10, 30)]
+    assert swapped_runs(walk, fresh, {2: (E, K)}) == []

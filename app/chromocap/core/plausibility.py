@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from chromocap.core.camera import Camera
-from chromocap.core.skeleton import BONES, JOINT_INDEX
+from chromocap.core.skeleton import BONE_INDEX
 from chromocap.core.triangulation import normalized_errors, triangulate_normalized
 
 MAX_MEDIAN_ERROR_PX = 2.0
@@ -43,7 +43,6 @@ SYNC_SEARCH_FRAMES = 45
 SYNC_GAIN = 0.5
 """A shift must at least halve the median pair error to count as evidence of wrong offsets."""
 
-_BONE_INDEX = np.array([(JOINT_INDEX[a], JOINT_INDEX[b]) for a, b in BONES])
 
 
 @dataclass(frozen=True)
@@ -67,7 +66,7 @@ class PlausibilityReport:
 
 def _segment_spread(joints: np.ndarray) -> tuple[float, float]:
     """(median relative deviation of segment lengths, median segment length in mm) over (F, 12, 3)."""
-    lengths = np.linalg.norm(joints[:, _BONE_INDEX[:, 0]] - joints[:, _BONE_INDEX[:, 1]], axis=-1)  # (F, B)
+    lengths = np.linalg.norm(joints[:, BONE_INDEX[:, 0]] - joints[:, BONE_INDEX[:, 1]], axis=-1)  # (F, B)
     usable = np.isfinite(lengths).sum(0) >= 5
     if not usable.any():
         return np.nan, np.nan

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 JOINTS: tuple[str, ...] = (
     "LSHO", "LELB", "LWRI", "RSHO", "RELB", "RWRI",
     "LHIP", "LKNE", "LANK", "RHIP", "RKNE", "RANK",
@@ -25,13 +27,25 @@ COLOUR_BGR: dict[str, tuple[int, int, int]] = {
 }
 """Saturated display colour of each class, BGR (also the demo's fabric colours)."""
 
-BONES: tuple[tuple[str, str], ...] = (
-    ("LSHO", "RSHO"), ("LHIP", "RHIP"),
-    ("LSHO", "LELB"), ("LELB", "LWRI"), ("RSHO", "RELB"), ("RELB", "RWRI"),
-    ("LSHO", "LHIP"), ("RSHO", "RHIP"),
-    ("LHIP", "LKNE"), ("LKNE", "LANK"), ("RHIP", "RKNE"), ("RKNE", "RANK"),
-)
-"""Segments drawn between joints in skeleton views."""
+SEGMENT_LENGTHS_MM: dict[tuple[str, str], float] = {
+    ("LSHO", "RSHO"): 340.0, ("LHIP", "RHIP"): 250.0,
+    ("LSHO", "LELB"): 290.0, ("LELB", "LWRI"): 260.0, ("RSHO", "RELB"): 290.0, ("RELB", "RWRI"): 260.0,
+    ("LSHO", "LHIP"): 500.0, ("RSHO", "RHIP"): 500.0,
+    ("LHIP", "LKNE"): 430.0, ("LKNE", "LANK"): 420.0, ("RHIP", "RKNE"): 430.0, ("RKNE", "RANK"): 420.0,
+}
+"""The twelve segments between ball-carrying joints, with a typical adult's length
+(only their proportions matter much). A body keeps every one of them rigid,
+give or take the skin the balls sit on."""
+
+BONES: tuple[tuple[str, str], ...] = tuple(SEGMENT_LENGTHS_MM)
+"""The segments by joint name: drawn in skeleton views, checked for length jumps."""
+
+BONE_INDEX: np.ndarray = np.array([(JOINT_INDEX[a], JOINT_INDEX[b]) for a, b in BONES])
+"""(12, 2) joint indices of each segment's ends, in `BONES` order."""
+
+BONE_LENGTHS_MM: np.ndarray = np.array(list(SEGMENT_LENGTHS_MM.values()))
+"""(12,) typical length of each segment, in `BONES` order."""
+
 
 UPRIGHT_HEIGHT_RANK: dict[str, int] = {
     "SHO": 6, "ELB": 5, "HIP": 4, "WRI": 3, "KNE": 2, "ANK": 1,

@@ -24,7 +24,7 @@ import numpy as np
 
 from chromocap.core.blobs import Blobs
 from chromocap.core.camera import Camera
-from chromocap.core.skeleton import JOINTS, upright_rank
+from chromocap.core.skeleton import BONE_INDEX, BONE_LENGTHS_MM, JOINTS, upright_rank
 from chromocap.core.triangulation import normalized_errors, triangulate_normalized
 
 LABELLINGS = ("tracking", "paper")
@@ -43,6 +43,29 @@ AMBIGUITY_PX = 2.5
 """A swap that costs less than this many pixels more than the best assignment is ambiguous."""
 AGREEMENT_PX = 4.0
 """Views agree on a point when each reprojects within this many pixels."""
+DISAGREEMENT_PX = 3 * AGREEMENT_PX
+"""A followed joint whose views miss their point by more than this is dropped for the frame:
+the labels are wrong somewhere, and a wrong point would mislead the next prediction."""
+MAX_EXTRAPOLATION_FRAMES = 3
+"""Velocity is carried at most this many frames ahead; a joint unseen longer has likely changed course."""
+LONE_VIEW_WEIGHT = 0.5
+"""When naming afresh, a blob that no other view confirms counts this much of a confirmed view:
+it makes a hypothesis that names it a little better, never better than one more agreeing view."""
+MIRROR_MARGIN = 0.3
+"""The skeleton overrules the upright reading of a mirror pair only when its misfit is this much lower
+(a real pose's misfit varies by about 0.1 with the actor's proportions)."""
+MERGE_MARGIN_PX = 3.0
+"""Two predictions within a blob's radius plus this of its centre mean the two balls merged into it."""
+VOLUME_RADIUS_SHARE = 0.9
+"""The capture space reaches this share of the way from the centre to the nearest camera."""
+FLOOR_MARGIN_MM = 150.0
+"""A ball may seem this far below the floor (calibration error) and still be in the capture space."""
+HEADROOM_MM = 1500.0
+"""The capture space ends this far above the highest camera (jumps, raised arms)."""
+SWAP_GAIN = 0.5
+"""A run is swapped back when swapping makes its segments at least this much steadier ..."""
+SWAP_MIN_GAIN = 0.1
+"""... and by at least this much in summed relative spread (so that steady runs are left alone)."""
 
 
 @dataclass(frozen=True)
@@ -91,7 +114,7 @@ def _match_predictions(
             return {}, AMBIGUOUS
     if len(joints) == 2 and len(matched) <= 1:
         # Both predictions on one blob much bigger than a ball: two balls merged.
-        near = dist <= blobs.radii[candidates][None, :] + 3.0
+        near = dist <= blobs.radii[candidates][None, :] + MERGE_MARGIN_PX
         both = near.all(axis=0)
         if both.any() and (len(candidates) == 1 or not near[:, ~both].any()):
             return {}, MERGED
@@ -132,8 +155,8 @@ def _in_volume(cameras: Sequence[Camera], points: np.ndarray) -> np.ndarray:
     middle = centres[:, :2].mean(axis=0)
     radius = np.linalg.norm(centres[:, :2] - middle, axis=1).min()
     with np.errstate(invalid="ignore"):
-        inside = np.linalg.norm(points[:, :2] - middle, axis=1) < 0.9 * radius
-        height = (points[:, 2] > -150.0) & (points[:, 2] < centres[:, 2].max() + 1500.0)
+        inside = np.linalg.norm(points[:, :2] - middle, axis=1) < VOLUME_RADIUS_SHARE * radius
+        height = (points[:, 2] > -FLOOR_MARGIN_MM) & (points[:, 2] < centres[:, 2].max() + HEADROOM_MM)
     return inside & height
 
 
@@ -189,9 +212,10 @@ def _initialise(
     if not agree.any():
         return []
     # Views that agree on a point count fully; a blob no other view confirms, a little.
-    used = np.where(solved, views, 0).sum(1) + 0.5 * (views == 1).sum(1)
+    used = np.where(solved, views, 0).sum(1) + LONE_VIEW_WEIGHT * (views == 1).sum(1)
     err = np.where(solved, worst, 0).sum(1)
     upright = _uprightness(hypotheses, joints, frame_blobs, points.reshape(len(hypotheses), len(joints), 3), solved)
+    # Lexicographic: more agreeing views first, then uprightness, then the smaller error.
     score = np.where(agree & (solved.any(axis=1)), used * 1e6 + upright * 1e3 - err, -np.inf)
     best = int(np.argmax(score))
     if not np.isfinite(score[best]):
@@ -212,16 +236,6 @@ def _initialise(
     return out
 
 
-# Typical adult segment lengths (mm); only their proportions matter much.
-_SEGMENT_MM = {
-    ("LSHO", "RSHO"): 340, ("LHIP", "RHIP"): 250, ("LSHO", "LELB"): 290, ("LELB", "LWRI"): 260,
-    ("RSHO", "RELB"): 290, ("RELB", "RWRI"): 260, ("LSHO", "LHIP"): 500, ("RSHO", "RHIP"): 500,
-    ("LHIP", "LKNE"): 430, ("LKNE", "LANK"): 420, ("RHIP", "RKNE"): 430, ("RKNE", "RANK"): 420,
-}
-_SEGMENTS = np.array([(JOINTS.index(a), JOINTS.index(b)) for a, b in _SEGMENT_MM])
-_SEGMENT_LENGTHS = np.array(list(_SEGMENT_MM.values()), float)
-
-
 _UNKNOWN_SEGMENT = 0.05
 """Misfit charged for a segment with an unknown end, so that hiding joints is no way to fit."""
 
@@ -233,9 +247,9 @@ def skeleton_misfit(points: np.ndarray) -> float:
     0.1-0.5 over the twelve segments; a swapped pair of joints (say shoulder
     and hip) adds a whole unit or more.
     """
-    length = np.linalg.norm(points[_SEGMENTS[:, 0]] - points[_SEGMENTS[:, 1]], axis=-1)
+    length = np.linalg.norm(points[BONE_INDEX[:, 0]] - points[BONE_INDEX[:, 1]], axis=-1)
     known = np.isfinite(length) & (length > 1.0)
-    ratio = np.log(np.where(known, length, 1.0) / _SEGMENT_LENGTHS)
+    ratio = np.log(np.where(known, length, 1.0) / BONE_LENGTHS_MM)
     return float(np.sum(np.where(known, ratio**2, _UNKNOWN_SEGMENT)))
 
 
@@ -250,11 +264,11 @@ def _fits_skeleton(pose: np.ndarray, joint: int) -> bool:
     where horizontal cameras' epipolar lines run together; such a point rarely
     sits at a limb's length from its neighbours.
     """
-    touching = np.nonzero((_SEGMENTS[:, 0] == joint) | (_SEGMENTS[:, 1] == joint))[0]
+    touching = np.nonzero((BONE_INDEX[:, 0] == joint) | (BONE_INDEX[:, 1] == joint))[0]
     for s in touching:
-        a, b = _SEGMENTS[s]
+        a, b = BONE_INDEX[s]
         length = np.linalg.norm(pose[a] - pose[b])
-        if np.isfinite(length) and abs(np.log(max(length, 1.0) / _SEGMENT_LENGTHS[s])) > SEGMENT_TOLERANCE:
+        if np.isfinite(length) and abs(np.log(max(length, 1.0) / BONE_LENGTHS_MM[s])) > SEGMENT_TOLERANCE:
             return False
     return True
 
@@ -279,7 +293,7 @@ def _choose_mirrors(found: list[list[_Naming]], points: np.ndarray) -> list[_Nam
     misfit = [skeleton_misfit(pose(combo)) for combo in combos]
     best = int(np.argmin(misfit))
     # Keep the upright reading unless the skeleton clearly prefers another.
-    if misfit[best] < misfit[0] - 0.3:
+    if misfit[best] < misfit[0] - MIRROR_MARGIN:
         for i, k in zip(open_, combos[best], strict=True):
             choices[i] = found[i][k]
     return choices
@@ -299,7 +313,7 @@ def _frame_points(
     if np.isfinite(points).any():
         errors = normalized_errors(cameras, pixels, points)
         worst = np.nanmax(np.where(np.isfinite(errors), errors, -1.0), axis=0)
-        points[worst > 3 * AGREEMENT_PX] = np.nan
+        points[worst > DISAGREEMENT_PX] = np.nan
     return points
 
 
@@ -338,7 +352,7 @@ def track_labels(
     for f in range(frames):
         frame_blobs = blobs[f]
         # Constant velocity, but not carried on blindly through a long gap.
-        reach = np.minimum(age + 1, 3)[:, None]
+        reach = np.minimum(age + 1, MAX_EXTRAPOLATION_FRAMES)[:, None]
         predicted3d = np.where((age <= MAX_PREDICTION_AGE)[:, None], last + velocity * reach, np.nan)
         has_prediction = np.all(np.isfinite(predicted3d), axis=1)
         for c, cam in enumerate(cameras):
@@ -400,17 +414,10 @@ def track_labels(
     return TrackedLabels(assignment, flags, fresh)
 
 
-# Segments whose length a body keeps (markers on the skin move a little).
-_RIGID = [(JOINTS.index(a), JOINTS.index(b)) for a, b in (
-    ("LSHO", "LELB"), ("LELB", "LWRI"), ("RSHO", "RELB"), ("RELB", "RWRI"), ("LHIP", "LKNE"), ("LKNE", "LANK"),
-    ("RHIP", "RKNE"), ("RKNE", "RANK"), ("LSHO", "RSHO"), ("LHIP", "RHIP"), ("LSHO", "LHIP"), ("RSHO", "RHIP"),
-)]
-
-
 def _rigidity(points: np.ndarray, joints: tuple[int, int]) -> float:
     """Summed relative spread of the lengths of rigid segments touching `joints` over frames (F, 12, 3)."""
     total = 0.0
-    for a, b in _RIGID:
+    for a, b in BONE_INDEX:
         if a in joints or b in joints:
             length = np.linalg.norm(points[:, a] - points[:, b], axis=-1)
             length = length[np.isfinite(length)]
@@ -447,6 +454,6 @@ def swapped_runs(
             swapped = run.copy()
             swapped[:, [j, k]] = swapped[:, [k, j]]
             keep, swap = _rigidity(run, (j, k)), _rigidity(swapped, (j, k))
-            if swap < 0.5 * keep and keep - swap > 0.1:
+            if swap < SWAP_GAIN * keep and keep - swap > SWAP_MIN_GAIN:
                 out.append((j, k, start, stop))
     return out

@@ -9,12 +9,11 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6.QtWidgets import QHBoxLayout, QWidget
 
-from chromocap.core.skeleton import BONES, JOINT_INDEX, JOINTS
+from chromocap.core.skeleton import BONE_INDEX, JOINTS
 from chromocap.gui.colours import class_rgb
 
 log = logging.getLogger(__name__)
 
-_BONE_INDEX = np.array([(JOINT_INDEX[a], JOINT_INDEX[b]) for a, b in BONES])
 VIEWS = (("front (X–Z)", 0, 2), ("side (Y–Z)", 1, 2), ("top (X–Y)", 0, 1))
 
 
@@ -40,7 +39,7 @@ class _Projection:
 
     def show(self, joints: np.ndarray, brushes: list) -> None:
         ok = np.all(np.isfinite(joints), axis=1)
-        pairs = _BONE_INDEX[ok[_BONE_INDEX].all(axis=1)].ravel()
+        pairs = BONE_INDEX[ok[BONE_INDEX].all(axis=1)].ravel()
         self.bones.setData(x=joints[pairs, self.u], y=joints[pairs, self.v])
         self.joints.setData(x=joints[ok, self.u], y=joints[ok, self.v],
                             brush=[b for b, o in zip(brushes, ok, strict=True) if o])
@@ -101,6 +100,6 @@ class SkeletonViews(QWidget):
             p.show(joints, self._brushes)
         if self.gl is not None:
             ok = np.all(np.isfinite(joints), axis=1)
-            pairs = _BONE_INDEX[ok[_BONE_INDEX].all(axis=1)].ravel()
+            pairs = BONE_INDEX[ok[BONE_INDEX].all(axis=1)].ravel()
             self.gl.bones.setData(pos=joints[pairs] if len(pairs) else np.zeros((0, 3)))
             self.gl.joints.setData(pos=joints[ok] if ok.any() else np.zeros((0, 3)), color=self._rgba[ok])

@@ -10,11 +10,10 @@ from PySide6.QtGui import QFont
 from PySide6.QtWidgets import QHBoxLayout, QLabel, QSlider, QSpinBox, QVBoxLayout, QWidget
 
 from chromocap.core.camera import Camera
-from chromocap.core.skeleton import BONES, JOINT_INDEX, JOINTS
+from chromocap.core.skeleton import BONE_INDEX, JOINTS
 from chromocap.gui.colours import SEGMENTATION_LUT, class_rgb
 from chromocap.session.preview import CameraPreview
 
-_BONE_INDEX = np.array([(JOINT_INDEX[a], JOINT_INDEX[b]) for a, b in BONES])
 
 def place_labels(centres: np.ndarray, radii: np.ndarray, width: float, height: float) -> np.ndarray:
     """Where to put the labels of balls at `centres` (N, 2) with `radii` (N,), image units,
@@ -178,7 +177,7 @@ class VideoPane(QWidget):
             pixels = np.full((len(joints), 2), np.nan)
             if known.any():
                 pixels[known] = camera.project(joints[known])
-            ends = pixels[_BONE_INDEX]  # (B, 2, 2)
+            ends = pixels[BONE_INDEX]  # (B, 2, 2)
             ok = np.all(np.isfinite(ends), axis=(1, 2))
             xy = ends[ok].reshape(-1, 2)
             self.bones.setData(x=xy[:, 0], y=xy[:, 1])
