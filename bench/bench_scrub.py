@@ -4,7 +4,8 @@ Opens the real main window (offscreen unless a display is set) on a demo
 session, then moves the timeline frame by frame as fast as replies come back:
 each step is a request to the frame worker (decode three frames, detect,
 label, triangulate) and a repaint of the three panes with blobs, labels and
-the reprojected skeleton, plus the skeleton views. Also times random jumps.
+the reprojected skeleton, plus the skeleton views. Also times random jumps,
+and how long the event loop goes unserved while the whole session is processed.
 Prints frames per second; asserts nothing about time.
 
     python bench/bench_scrub.py [--session DIR] [--steps 120]
@@ -66,10 +67,38 @@ def main() -> None:
             if int(frame) != window.model.frame:
                 show(int(frame))
         jump_fps = count / (time.perf_counter() - start)
+        gaps = event_loop_gaps_while_processing(app, window)
         window.shutdown()
     print(f"session: {folder} ({len(window.panes)} cameras, overlays on)")
     print(f"scrubbing frame by frame : {step_fps:6.1f} frames/s (all panes updated)")
     print(f"random jumps             : {jump_fps:6.1f} frames/s")
+    print(f"while processing         : event loop gaps median {np.median(gaps) * 1000:.0f} ms, "
+          f"max {max(gaps) * 1000:.0f} ms (a 10 ms timer)")
+
+
+def event_loop_gaps_while_processing(app, window) -> list[float]:
+    """Seconds between ticks of a 10 ms timer while the window processes its session."""
+    from PySide6.QtCore import QTimer
+
+    gaps: list[float] = []
+    last = [time.perf_counter()]
+
+    def beat() -> None:
+        now = time.perf_counter()
+        gaps.append(now - last[0])
+        last[0] = now
+
+    done: list[object] = []
+    window.processing_done.connect(done.append)
+    timer = QTimer()
+    timer.timeout.connect(beat)
+    timer.start(10)
+    window.process_action.trigger()
+    while not done:
+        app.processEvents()
+        time.sleep(0.001)
+    timer.stop()
+    return gaps[1:]
 
 
 if __name__ == "__main__":

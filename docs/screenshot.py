@@ -1,6 +1,7 @@
-"""Take the README's screenshot of the real window (run under Xvfb, see docs/README.md).
+"""Take the README's screenshots of the real window (run under Xvfb, see docs/README.md).
 
     xvfb-run -s "-screen 0 1600x1000x24" python docs/screenshot.py SESSION docs/screenshot.png
+    xvfb-run -s "-screen 0 1600x1000x24" python docs/screenshot.py SESSION docs/trajectory.png trajectory
 """
 
 from __future__ import annotations
@@ -31,6 +32,10 @@ def main() -> None:
 
     def processed(result) -> None:
         window.model.set_frame(47)
+        if sys.argv[3:] == ["trajectory"]:
+            window.lower_tabs.setCurrentWidget(window.trajectory)
+            window.splitter.setSizes([450, 480])
+            window.trajectory.joint.setCurrentText("LWRI")
         QTimer.singleShot(2500, shoot)
 
     window.processing_done.connect(processed)

@@ -3,12 +3,22 @@
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+
+# The suite never touches the user's own settings, recent sessions, demo or home:
+# every process it starts (Qt's QSettings and QStandardPaths, subprocesses, the
+# frozen build's smoke test) sees a home of its own, made fresh for this run.
+_HOME = Path(tempfile.mkdtemp(prefix="chromocap-test-home-"))
+for _name, _sub in (("HOME", "home"), ("XDG_CONFIG_HOME", "config"), ("XDG_DATA_HOME", "data"),
+                    ("XDG_CACHE_HOME", "cache")):
+    os.environ[_name] = str(_HOME / _sub)
+    (_HOME / _sub).mkdir()
 
 from chromocap.session.demo import DemoSpec, write_demo_session  # noqa: E402
 
@@ -35,3 +45,4 @@ def demo_session(tmp_path_factory: pytest.TempPathFactory):
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(1234)
+

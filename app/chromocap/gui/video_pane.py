@@ -19,29 +19,36 @@ def place_labels(centres: np.ndarray, radii: np.ndarray, width: float, height: f
     """Where to put the labels of balls at `centres` (N, 2) with `radii` (N,), image units,
     so that no two labels (`width` x `height`, anchored at their bottom-left) overlap.
 
-    Each label goes to the first free place of: right of the ball and above it,
-    right and below, left and above, left and below; a label with none free is
-    moved down below the labels that cover it. Balls are taken from the top of
-    the image down. Returns (N, 2) anchor positions.
+    Each label goes to the first place, of: right of the ball and above it,
+    right and below, left and above, left and below, that covers neither
+    another label nor a ball; failing that, the first that covers no label; a
+    label with none free is moved down below the labels that cover it. Balls
+    are taken from the top of the image down. Returns (N, 2) anchor positions.
     """
     centres = np.asarray(centres, float).reshape(-1, 2)
     radii = np.asarray(radii, float).reshape(-1)
     placed = np.zeros_like(centres)
     done: list[int] = []
 
-    def covering(at: np.ndarray) -> np.ndarray:
+    def covers_label(at: np.ndarray) -> np.ndarray:
         others = placed[done]
         return (np.abs(others[:, 0] - at[0]) < width) & (np.abs(others[:, 1] - at[1]) < height)
 
+    def covers_ball(at: np.ndarray) -> bool:
+        # The label spans [x, x + width] x [y - height, y]; a ball its bounding square.
+        return bool(np.any((centres[:, 0] + radii > at[0]) & (centres[:, 0] - radii < at[0] + width)
+                           & (centres[:, 1] + radii > at[1] - height) & (centres[:, 1] - radii < at[1])))
+
     for i in np.argsort(centres[:, 1], kind="stable"):
         (x, y), r = centres[i], radii[i]
-        candidates = [(x + r + 2, y - r), (x + r + 2, y + r + height), (x - r - 2 - width, y - r),
-                      (x - r - 2 - width, y + r + height)]
-        at = next((np.array(c) for c in candidates if not covering(np.array(c)).any()), None)
+        candidates = [np.array(c) for c in ((x + r + 2, y - r), (x + r + 2, y + r + height),
+                                            (x - r - 2 - width, y - r), (x - r - 2 - width, y + r + height))]
+        free = [c for c in candidates if not covers_label(c).any()]
+        at = next((c for c in free if not covers_ball(c)), free[0] if free else None)
         if at is None:
-            at = np.array(candidates[0])
+            at = candidates[0]
             for _ in range(len(done) + 1):
-                covers = covering(at)
+                covers = covers_label(at)
                 if not covers.any():
                     break
                 at[1] = placed[done][covers, 1].max() + height
