@@ -295,3 +295,60 @@ def test_a_misspelt_key_is_one_clear_dialog(window, session_copy, qtbot):
     (broken / "session.toml").write_text(text.replace("min_area", "min_aera"))
     assert not window.open_session(broken)
     assert "unknown key 'min_aera'" in window.last_message and "did you mean 'min_area'" in window.last_message
+
+
+def test_new_dialog_buttons(window, demo_session, tmp_path, qtbot, monkeypatch):
+    import cv2
+
+    dialog = new_dialog(window, qtbot)
+    monkeypatch.setattr(QFileDialog, "getExistingDirectory", lambda *a, **k: str(tmp_path / "chosen"))
+    qtbot.mouseClick(dialog.browse_folder, LEFT_BUTTON)
+    assert dialog.folder.text() == str(tmp_path / "chosen")
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    cv2.imwrite(str(frames / "0001.png"), np.zeros((48, 64, 3), np.uint8))
+    monkeypatch.setattr(QFileDialog, "getExistingDirectory", lambda *a, **k: str(frames))
+    qtbot.mouseClick(dialog.add_folder, LEFT_BUTTON)
+    assert dialog.videos.item(0).text() == str(frames)
+    dialog.videos.item(0).setSelected(True)
+    qtbot.mouseClick(dialog.remove, LEFT_BUTTON)
+    assert dialog.videos.count() == 0
+    monkeypatch.setattr(QFileDialog, "getOpenFileName", lambda *a, **k: (str(demo_session.path), ""))
+    qtbot.mouseClick(dialog.pick_markers, LEFT_BUTTON)
+    assert dialog.markers_path.text() == str(demo_session.path)
+    qtbot.mouseClick(dialog.buttons.button(dialog.buttons.StandardButton.Ok), LEFT_BUTTON)
+    assert "at least two recordings" in dialog.problem.text() and dialog.isVisible()
+    qtbot.mouseClick(dialog.buttons.button(dialog.buttons.StandardButton.Cancel), LEFT_BUTTON)
+    assert not dialog.isVisible() and not (tmp_path / "chosen").exists()
+
+
+def test_correction_frames_from_the_current_frame(opened, qtbot):
+    window = opened
+    panel = window.trajectory
+    window.model.set_frame(12)
+    qtbot.mouseClick(panel.from_here, LEFT_BUTTON)
+    window.model.set_frame(20)
+    qtbot.mouseClick(panel.to_here, LEFT_BUTTON)
+    assert (panel.first.value(), panel.last.value()) == (12, 20)
+
+
+def test_too_many_joints_on_one_colour_is_one_clear_dialog(window, session_copy, qtbot):
+    text = (session_copy / "session.toml").read_text()
+    (session_copy / "session.toml").write_text(text.replace('LELB = "yellow"', 'LELB = "red"'))
+    assert not window.open_session(session_copy)
+    assert "puts 3 joints on red (LSHO LELB LHIP)" in window.last_message
+    assert window.model.session is None
+
+
+def test_another_rigs_calibration_is_called_a_calibration_problem_after_processing(window, session_copy, qtbot):
+    from chromocap.core.camera import ring_layout
+    from chromocap.session.calibration import save_calibration
+
+    save_calibration(session_copy / "calibration.toml",
+                     ring_layout(560.0, height_mm=1800.0, aim_height_mm=900.0, first_angle_deg=20.0,
+                                 distortion=np.array([-0.12, 0.02, 0.001, -0.001, 0.0])))
+    with qtbot.waitSignal(window.frame_shown, timeout=15000):
+        assert window.open_session(session_copy)
+    process(qtbot, window)
+    assert "warning: calibration:" in window.last_message
+    assert window.dialogs[-1].icon() == QMessageBox.Icon.Warning
