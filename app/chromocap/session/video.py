@@ -124,8 +124,13 @@ class VideoSource:
 
     @property
     def truncated(self) -> bool:
-        """The header promises more frames than decode."""
-        return self.frame_count < self.header_frame_count
+        """The header promises clearly more frames than decode.
+
+        Containers that estimate their frame count from the duration (MP4 and
+        the like through FFmpeg) may be a frame or two off; that is not a cut.
+        """
+        shortfall = self.header_frame_count - self.frame_count
+        return shortfall > max(2, 0.01 * self.header_frame_count)
 
     def problems(self) -> list[str]:
         """What is wrong with this recording, one line each (empty when nothing is)."""
