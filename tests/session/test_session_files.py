@@ -71,6 +71,18 @@ def test_camera_order_is_kept_as_written(tmp_path):
         (lambda t: t.replace("fps = 30.0", 'fps = "fast"'), "fps"),
         (lambda t: t.replace('name = "cam2"', 'name = "cam9"'), "'cam9' is not in calibration.toml"),
         (lambda t: t.replace("offset = 5", "offset = 5.5"), "offset"),
+        (lambda t: t.replace("offset = 5", "ofset = 5"),
+         r"unknown key 'ofset' in \[\[cameras\]\] #2 \(did you mean 'offset'\?\)"),
+        (lambda t: t.replace("min_area", "min_aera"),
+         r"unknown key 'min_aera' in \[detection\] \(did you mean 'min_area'\?\)"),
+        (lambda t: t.replace("[session]", "[sesion]"),
+         r"unknown key 'sesion' in the top level \(did you mean 'session'\?\)"),
+        (lambda t: t + "\n[calibration.wand]\nlenght_mm = 500\n",
+         r"unknown key 'lenght_mm' in \[calibration.wand\]"),
+        (lambda t: t.replace('LANK = "green"', 'LANKLE = "green"'),
+         r"unknown joint 'LANKLE' \(did you mean 'LANK'\?\)"),
+        (lambda t: t.replace('LANK = "green"', 'LANK = "green"\nlank = "green"'), "names joint LANK twice"),
+        (lambda t: t.replace('LANK = "green"', 'LANK = "red"'), r"puts 3 joints on red \(LSHO LHIP LANK\)"),
     ],
 )
 def test_bad_session_files_name_the_file_and_the_problem(tmp_path, edit, message):
@@ -107,3 +119,14 @@ def test_bad_calibration_names_the_problem(tmp_path, text, message):
     path.write_text(text)
     with pytest.raises(CalibrationError, match=message):
         load_calibration(path)
+
+
+def test_calibration_tables_survive_a_save(tmp_path):
+    session = make_session(tmp_path)
+    text = session.path.read_text() + '\n[calibration.wand]\ncolours = ["red", "blue"]\nlength_mm = 500.0\n'
+    session.path.write_text(text)
+    loaded = load_session(tmp_path)
+    assert loaded.rig_calibration == {"wand": {"colours": ["red", "blue"], "length_mm": 500.0}}
+    loaded.with_offsets([1, 1, 1]).save()
+    again = load_session(tmp_path)
+    assert again.rig_calibration == loaded.rig_calibration and again.offsets == (1, 1, 1)

@@ -61,6 +61,8 @@ class Session:
     markers: dict[str, str] = field(default_factory=dict)
     detection: DetectionSettings = field(default_factory=DetectionSettings)
     corrections: tuple[LabelCorrection, ...] = ()
+    rig_calibration: dict[str, Any] = field(default_factory=dict)
+    """The `[calibration.*]` tables (SPEC 5) as written, kept so that saving never drops them."""
 
     @property
     def path(self) -> Path:
@@ -118,6 +120,8 @@ class Session:
                 "min_area": float(self.detection.min_area),
             },
         }
+        if self.rig_calibration:
+            data["calibration"] = self.rig_calibration
         if self.corrections:
             data["corrections"] = [
                 {k: v for k, v in (("camera", c.camera), ("first", c.first), ("last", c.last), ("joint", c.joint),
@@ -213,6 +217,12 @@ def check_colour_counts(markers: dict[str, str], path: Path) -> None:
                 f"{MAX_JOINTS_PER_COLOUR} joints may share a colour{hint}", path)
 
 
+def _calibration_tables(table: Any, path: Path) -> dict[str, Any]:
+    if not isinstance(table, dict) or not all(isinstance(v, dict) for v in table.values()):
+        raise SessionError("[calibration] must hold the tables board, wand, floor and balls", path)
+    return table
+
+
 def session_from_toml(data: dict[str, Any], folder: Path, path: Path) -> Session:
     """Build a Session from parsed session.toml data; SessionError on any problem."""
     check_known_keys(data, path)
@@ -274,6 +284,7 @@ def session_from_toml(data: dict[str, Any], folder: Path, path: Path) -> Session
         markers=_markers(data.get("markers"), path),
         detection=detection,
         corrections=tuple(corrections),
+        rig_calibration=_calibration_tables(data.get("calibration", {}), path),
     )
 
 
