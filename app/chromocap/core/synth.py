@@ -34,7 +34,8 @@ _BALL_MARKERS: dict[str, tuple[str, ...]] = {
 class Actor:
     """A moving actor: ball centres and body primitives per frame.
 
-    balls : (F, 12, 3) ball centres, millimetres, `skeleton.JOINTS` order.
+    balls : (F, B, 3) ball centres, millimetres: the twelve joints in `skeleton.JOINTS` order
+        for an actor, or any other set (a calibration wand, an L-frame) with no body.
     capsules : (F, K, 2, 3) end points of body capsules, millimetres.
     capsule_radii : (K,) millimetres.
     spheres : (F, S, 3) centres of body spheres (the head), millimetres.
@@ -364,7 +365,7 @@ class Renderer:
             composite(box, t * dz, lit[..., None] * body_colour, -1)
         # Balls: matte fabric, Lambertian.
         balls_cam = cam.to_camera(actor.balls[frame])
-        full_area = np.zeros(len(JOINTS))
+        full_area = np.zeros(len(balls_cam))
         for j, centre in enumerate(balls_cam):
             box = self._box(centre[None], BALL_RADIUS_MM)
             if box is None:
@@ -381,7 +382,7 @@ class Renderer:
         tags = owner[ys, xs]
         ideal = np.stack([(xs - self._centre[0]) / self._focal[0], (ys - self._centre[1]) / self._focal[1]], -1)
         inside = cam.in_image(cam.distort_normalized(ideal))
-        seen = np.bincount(tags[inside], minlength=len(JOINTS))
+        seen = np.bincount(tags[inside], minlength=len(balls_cam))
         visible = np.where(full_area > 0, seen / np.maximum(full_area, 1), 0.0)
         if style.blur_sigma > 0:
             image = cv2.GaussianBlur(image, (0, 0), style.blur_sigma)
