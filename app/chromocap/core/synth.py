@@ -402,3 +402,54 @@ class Renderer:
             x, y = int(rng.integers(0, w - size)), int(rng.integers(0, h - size))
             hue = np.asarray(self.style.ball_colours[int(rng.integers(0, len(self.style.ball_colours)))])
             image[y:y + size, x:x + size] = hue * rng.uniform(0.6, 1.0)
+
+
+class BoardRenderer:
+    """Renders a flat printed board (a calibration target) through one camera, lens included.
+
+    Each raw pixel's ray (through the full lens model) is intersected with the
+    board's plane and the printed image is sampled there; off the board the
+    black curtain shows.
+    """
+
+    def __init__(self, camera: Camera, board_image: np.ndarray, pixels_per_mm: float,
+                 style: RenderStyle | None = None) -> None:
+        self.camera = camera
+        self.style = style or RenderStyle()
+        self.pixels_per_mm = pixels_per_mm
+        # The print, with a white border as a real one has (the corners need their contrast).
+        border = int(round(30 * pixels_per_mm))
+        self._texture = cv2.copyMakeBorder(board_image, border, border, border, border, cv2.BORDER_CONSTANT,
+                                           value=255).astype(np.float32)
+        self._border = border
+        w, h = camera.size
+        grid_x, grid_y = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
+        ideal = camera.undistort_points(np.stack([grid_x, grid_y], -1).reshape(-1, 2))
+        rays = np.concatenate([ideal, np.ones((len(ideal), 1))], axis=1)
+        self._rays_world = rays @ camera.rotation_matrix  # R^T d for every pixel, (H*W, 3)
+
+    def render(self, rotation: np.ndarray, origin: np.ndarray, rng: np.random.Generator,
+               brightness: float = 200.0) -> np.ndarray:
+        """(H, W, 3) uint8 BGR frame of the board whose point (x, y) mm (x along its width, y down it)
+        lies at ``origin + rotation[:, 0] * x + rotation[:, 1] * y``, world millimetres."""
+        w, h = self.camera.size
+        centre = self.camera.position
+        normal = rotation[:, 2]
+        denominator = self._rays_world @ normal
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = ((origin - centre) @ normal) / denominator
+        hit = centre + s[:, None] * self._rays_world
+        local = (hit - origin) @ rotation[:, :2]
+        u = (local[:, 0] * self.pixels_per_mm + self._border).astype(np.float32)
+        v = (local[:, 1] * self.pixels_per_mm + self._border).astype(np.float32)
+        u[~(s > 0)] = -1
+        v[~(s > 0)] = -1
+        paper = cv2.remap(self._texture, u.reshape(h, w), v.reshape(h, w), cv2.INTER_LINEAR,
+                          borderMode=cv2.BORDER_CONSTANT, borderValue=-1.0)
+        on_board = paper >= 0
+        grey = np.where(on_board, 15 + paper / 255.0 * (brightness - 15), self.style.background_bgr[0])
+        image = np.repeat(grey[..., None], 3, axis=2).astype(np.float32)
+        if self.style.blur_sigma > 0:
+            image = cv2.GaussianBlur(image, (0, 0), self.style.blur_sigma)
+        image += rng.normal(0.0, self.style.noise_sigma, image.shape).astype(np.float32)
+        return np.clip(image + 0.5, 0, 255).astype(np.uint8)
