@@ -86,6 +86,23 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from chromocap.progress import ProgressBar
+    from chromocap.session.calibrate import calibrate_session, write_calibration
+    from chromocap.session.session import load_session
+
+    session = load_session(args.session)
+    bar = ProgressBar(f"calibrating {session.name}")
+    cameras, report = calibrate_session(session, args.step, progress=bar)
+    bar.finish()
+    for line in report.lines:
+        print(line)
+    backup = write_calibration(session, cameras, report)
+    kept = f" (previous file kept as {backup.name})" if backup else ""
+    print(f"wrote {session.calibration_path}{kept} and the report in {session.folder / 'calibration'}")
+    return 0
+
+
 def _cmd_gui(args: argparse.Namespace) -> int:
     from chromocap.gui.app import run_gui
 
@@ -125,6 +142,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, help="frame rate (default: from the time column)")
     p.add_argument("--csm-derivation", choices=DERIVATIONS, default="body")
     p.set_defaults(run=_cmd_export)
+
+    p = sub.add_parser("calibrate", help="calibrate the rig from the footage in SESSION/calibration/ "
+                       "(a board per camera, a two-ball wand, an L-frame on the floor)")
+    p.add_argument("session", help="session folder (or its session.toml)")
+    p.add_argument("--step", action="append", choices=("intrinsics", "extrinsics", "floor"),
+                   help="run only this step (repeatable); default: every step whose footage exists")
+    p.set_defaults(run=_cmd_calibrate)
 
     p = sub.add_parser("demo", help="write a synthetic demo session with ground truth")
     p.add_argument("dir", help="folder to write the session into")

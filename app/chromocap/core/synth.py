@@ -444,7 +444,15 @@ class BoardRenderer:
         v = (local[:, 1] * self.pixels_per_mm + self._border).astype(np.float32)
         u[~(s > 0)] = -1
         v[~(s > 0)] = -1
-        paper = cv2.remap(self._texture, u.reshape(h, w), v.reshape(h, w), cv2.INTER_LINEAR,
+        # A camera pixel integrates the print over its footprint; blur the print to about that
+        # size before sampling it, or the corners alias into noise no real camera shows.
+        hits = (s > 0) & (u >= 0) & (v >= 0) & (u < self._texture.shape[1]) & (v < self._texture.shape[0])
+        texture = self._texture
+        if hits.any():
+            footprint = float(np.median(s[hits])) * self.pixels_per_mm / self.camera.matrix[0, 0]
+            if footprint > 1.0:
+                texture = cv2.GaussianBlur(texture, (0, 0), 0.5 * footprint)
+        paper = cv2.remap(texture, u.reshape(h, w), v.reshape(h, w), cv2.INTER_LINEAR,
                           borderMode=cv2.BORDER_CONSTANT, borderValue=-1.0)
         on_board = paper >= 0
         grey = np.where(on_board, 15 + paper / 255.0 * (brightness - 15), self.style.background_bgr[0])
@@ -453,3 +461,38 @@ class BoardRenderer:
             image = cv2.GaussianBlur(image, (0, 0), self.style.blur_sigma)
         image += rng.normal(0.0, self.style.noise_sigma, image.shape).astype(np.float32)
         return np.clip(image + 0.5, 0, 255).astype(np.uint8)
+
+
+def board_poses(camera: Camera, width_mm: float, height_mm: float, count: int, rng: np.random.Generator,
+                distance_mm: tuple[float, float] = (800.0, 2000.0)):
+    """Poses (rotation, origin) of a board held in front of `camera` as an operator would:
+    `distance_mm` away, its centre over the whole image, tilted up to 45 degrees and turned."""
+    from chromocap.core.camera import rodrigues_to_matrix
+
+    w, h = camera.size
+    for _ in range(count):
+        target = rng.uniform([0.1 * w, 0.1 * h], [0.9 * w, 0.9 * h])
+        ray = np.append(camera.undistort_points(target[None])[0], 1.0)
+        centre_cam = ray * rng.uniform(*distance_mm) / np.linalg.norm(ray)
+        tilt = rodrigues_to_matrix(rng.uniform([-0.8, -0.8, -0.35], [0.8, 0.8, 0.35]))
+        origin_cam = centre_cam - tilt[:, 0] * width_mm / 2 - tilt[:, 1] * height_mm / 2
+        r = camera.rotation_matrix
+        yield r.T @ tilt, r.T @ (origin_cam - camera.translation)
+
+
+def wand_path(frames: int, length_mm: float, centre_mm: tuple[float, float, float] = (0.0, 0.0, 1050.0),
+              reach_mm: tuple[float, float, float] = (900.0, 800.0, 650.0)) -> np.ndarray:
+    """(F, 2, 3) ball centres of a wand waved through the capture volume, turning every way, mm."""
+    t = np.arange(frames) / 30.0
+    centre = np.stack([centre_mm[0] + reach_mm[0] * np.sin(0.31 * t * 2 * np.pi + 0.3),
+                       centre_mm[1] + reach_mm[1] * np.sin(0.23 * t * 2 * np.pi + 1.1),
+                       centre_mm[2] + reach_mm[2] * np.sin(0.17 * t * 2 * np.pi)], -1)
+    yaw, pitch = 2 * np.pi * 0.13 * t, 1.2 * np.sin(2 * np.pi * 0.19 * t)
+    direction = np.stack([np.cos(pitch) * np.cos(yaw), np.cos(pitch) * np.sin(yaw), np.sin(pitch)], -1)
+    return np.stack([centre - length_mm / 2 * direction, centre + length_mm / 2 * direction], axis=1)
+
+
+def ball_prop(balls: np.ndarray) -> Actor:
+    """An 'actor' that is only balls (a wand, an L-frame): (F, B, 3) centres, no body."""
+    frames = balls.shape[0]
+    return Actor(balls, np.zeros((frames, 0, 2, 3)), np.zeros(0), np.zeros((frames, 0, 3)), np.zeros(0))

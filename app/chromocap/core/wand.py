@@ -144,12 +144,33 @@ def _with_poses(cameras: Sequence[Camera], vector: np.ndarray) -> list[Camera]:
                                                                                                strict=True)]
 
 
-def adjust(cameras: Sequence[Camera], pixels: np.ndarray, length_mm: float) -> WandFit:
+INTRINSIC_PRIOR = np.array([0.01, 0.01, 5.0, 5.0, 0.05, 0.05])
+"""How far the joint adjustment may move a lens from where its board put it (one sigma): fx and fy
+as a share of themselves, the principal point in pixels, k1 and k2 as they are."""
+
+
+def _intrinsics_vector(cam: Camera) -> np.ndarray:
+    m, d = cam.matrix, cam.distortion
+    return np.array([m[0, 0], m[1, 1], m[0, 2], m[1, 2], d[0], d[1]])
+
+
+def _with_intrinsics(cam: Camera, values: np.ndarray) -> Camera:
+    matrix = cam.matrix.copy()
+    matrix[0, 0], matrix[1, 1], matrix[0, 2], matrix[1, 2] = values[:4]
+    distortion = cam.distortion.copy()
+    distortion[:2] = values[4:]
+    return replace(cam, matrix=matrix, distortion=distortion)
+
+
+def adjust(cameras: Sequence[Camera], pixels: np.ndarray, length_mm: float, refine_lenses: bool = False) -> WandFit:
     """Bundle adjustment of every camera pose but camera 1's and every ball position.
 
     Minimises the reprojection error in raw pixels through each camera's full
     lens model (robust Huber loss) together with the wand's length; camera 1
-    stays where it is and the length fixes the scale, so nothing floats.
+    stays where it is and the length fixes the scale, so nothing floats. With
+    `refine_lenses`, each camera's fx, fy, principal point, k1 and k2 are
+    refined too, held near their starting values by `INTRINSIC_PRIOR` (the
+    wand's hundreds of views per camera sharpen what a board left weak).
     cameras : starting poses (e.g. from `initial_poses`); pixels : (C, F, 2, 2).
     """
     count, frames = len(cameras), pixels.shape[1]
@@ -165,38 +186,62 @@ def adjust(cameras: Sequence[Camera], pixels: np.ndarray, length_mm: float) -> W
     observed = pixels[obs_c, frame_index[obs_f], obs_k]  # (M, 2)
     ball_of_obs = obs_f * 2 + obs_k
     pose_count = 6 * (count - 1)
+    lens_count = 6 * count if refine_lenses else 0
+    lenses0 = np.stack([_intrinsics_vector(cam) for cam in cameras])
+    sigma = np.tile(INTRINSIC_PRIOR, (count, 1))
+    sigma[:, :2] *= lenses0[:, :2]
     count_b = 2 * len(frame_index)
 
-    def residuals(vector: np.ndarray) -> np.ndarray:
+    def rig_of(vector: np.ndarray) -> list[Camera]:
         rig = _with_poses(cameras, vector[:pose_count])
-        balls = vector[pose_count:].reshape(-1, 3)
+        if refine_lenses:
+            lenses = vector[pose_count: pose_count + lens_count].reshape(count, 6)
+            rig = [_with_intrinsics(cam, values) for cam, values in zip(rig, lenses, strict=True)]
+        return rig
+
+    def residuals(vector: np.ndarray) -> np.ndarray:
+        rig = rig_of(vector)
+        balls = vector[pose_count + lens_count:].reshape(-1, 3)
         projected = np.empty_like(observed)
         for c, cam in enumerate(rig):
             mine = obs_c == c
             projected[mine] = cam.project(balls[ball_of_obs[mine]])
         length = np.linalg.norm(balls[0::2] - balls[1::2], axis=-1)
-        return np.concatenate([np.nan_to_num((projected - observed).ravel(), nan=1e3),
-                               (length - length_mm) / LENGTH_SIGMA_MM])
+        parts = [np.nan_to_num((projected - observed).ravel(), nan=1e3), (length - length_mm) / LENGTH_SIGMA_MM]
+        if refine_lenses:
+            lenses = vector[pose_count: pose_count + lens_count].reshape(count, 6)
+            parts.append(((lenses - lenses0) / sigma).ravel())
+        return np.concatenate(parts)
 
-    sparsity = lil_matrix((2 * len(observed) + len(frame_index), pose_count + 3 * count_b), dtype=int)
+    rows_total = 2 * len(observed) + len(frame_index) + lens_count
+    sparsity = lil_matrix((rows_total, pose_count + lens_count + 3 * count_b), dtype=int)
     rows = np.arange(len(observed))
+    balls_at = pose_count + lens_count
     for axis in range(2):
-        for c in range(1, count):
+        for c in range(count):
             mine = rows[obs_c == c]
-            for p in range(6):
-                sparsity[2 * mine + axis, 6 * (c - 1) + p] = 1
+            if c > 0:
+                for p in range(6):
+                    sparsity[2 * mine + axis, 6 * (c - 1) + p] = 1
+            if refine_lenses:
+                for p in range(6):
+                    sparsity[2 * mine + axis, pose_count + 6 * c + p] = 1
         for p in range(3):
-            sparsity[2 * rows + axis, pose_count + 3 * ball_of_obs + p] = 1
+            sparsity[2 * rows + axis, balls_at + 3 * ball_of_obs + p] = 1
     length_rows = 2 * len(observed) + np.arange(len(frame_index))
     for k in range(2):
         for p in range(3):
-            sparsity[length_rows, pose_count + 3 * (2 * np.arange(len(frame_index)) + k) + p] = 1
-    start_vector = np.concatenate([_pose_vector(cameras), ball_points[frame_index].ravel()])
+            sparsity[length_rows, balls_at + 3 * (2 * np.arange(len(frame_index)) + k) + p] = 1
+    if refine_lenses:
+        prior_rows = 2 * len(observed) + len(frame_index) + np.arange(lens_count)
+        sparsity[prior_rows, pose_count + np.arange(lens_count)] = 1
+    start_vector = np.concatenate([_pose_vector(cameras), lenses0.ravel() if refine_lenses else np.empty(0),
+                                   ball_points[frame_index].ravel()])
     solution = least_squares(residuals, start_vector, jac_sparsity=sparsity.tocsr(), loss="huber",
                              f_scale=ROBUST_SCALE_PX, x_scale="jac", method="trf", max_nfev=200)
-    rig = _with_poses(cameras, solution.x[:pose_count])
+    rig = rig_of(solution.x)
     balls = np.full((frames, 2, 3), np.nan)
-    balls[frame_index] = solution.x[pose_count:].reshape(-1, 2, 3)
+    balls[frame_index] = solution.x[balls_at:].reshape(-1, 2, 3)
     error = residuals(solution.x)[: 2 * len(observed)].reshape(-1, 2)
     squared = (error**2).sum(axis=1)
     rms = np.array([np.sqrt(squared[obs_c == c].mean()) if (obs_c == c).any() else np.nan for c in range(count)])
@@ -204,11 +249,13 @@ def adjust(cameras: Sequence[Camera], pixels: np.ndarray, length_mm: float) -> W
     return WandFit(tuple(rig), balls, rms, views, np.linalg.norm(balls[:, 0] - balls[:, 1], axis=-1))
 
 
-def calibrate_wand(cameras: Sequence[Camera], pixels: np.ndarray, length_mm: float) -> WandFit:
+def calibrate_wand(cameras: Sequence[Camera], pixels: np.ndarray, length_mm: float,
+                   refine_lenses: bool = False) -> WandFit:
     """Poses of every camera and the wand's path from wand footage alone (no starting guess).
 
     cameras : intrinsics per camera; pixels : (C, F, 2, 2) raw pixels of the two
-    balls, NaN where unseen. Raises WandError when the footage cannot tie the rig together.
+    balls, NaN where unseen; refine_lenses : refine the intrinsics jointly (see `adjust`).
+    Raises WandError when the footage cannot tie the rig together.
     """
     if length_mm <= 0:
         raise WandError("the wand length must be positive")
@@ -221,7 +268,9 @@ def calibrate_wand(cameras: Sequence[Camera], pixels: np.ndarray, length_mm: flo
     if wrong.any():
         cleaned = pixels.copy()
         cleaned[wrong] = np.nan
-        fit = adjust(fit.cameras, cleaned, length_mm)
+        pixels = cleaned
+    if wrong.any() or refine_lenses:
+        fit = adjust(fit.cameras, pixels, length_mm, refine_lenses)
     return fit
 
 

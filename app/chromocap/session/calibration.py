@@ -70,8 +70,10 @@ def load_calibration(path: str | Path) -> list[Camera]:
     return cameras_from_toml(read_toml(path, CalibrationError), path)
 
 
-def calibration_toml(cameras: Sequence[Camera], error: float | None = None) -> str:
-    """calibration.toml text for `cameras` (aniposelib's layout)."""
+def calibration_toml(cameras: Sequence[Camera], error: float | None = None,
+                     metadata: dict[str, Any] | None = None) -> str:
+    """calibration.toml text for `cameras` (aniposelib's layout); `metadata` adds to its [metadata] table
+    (aniposelib reads `adjusted` and `error` there and ignores the rest)."""
     data: dict[str, Any] = {}
     for i, cam in enumerate(cameras):
         data[f"cam_{i}"] = {
@@ -82,7 +84,8 @@ def calibration_toml(cameras: Sequence[Camera], error: float | None = None) -> s
             "rotation": cam.rotation.tolist(),
             "translation": cam.translation.tolist(),
         }
-    data["metadata"] = {"adjusted": False, "error": 0.0 if error is None else float(error)}
+    data["metadata"] = {"adjusted": metadata is not None, "error": 0.0 if error is None else float(error),
+                        **(metadata or {})}
     return dumps_toml(data)
 
 

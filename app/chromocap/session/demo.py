@@ -3,24 +3,30 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from chromocap.core.board import BoardSpec
 from chromocap.core.camera import PRESET_RIGS, Camera, ring_layout
 from chromocap.core.colour import DetectionSettings
 from chromocap.core.csm import MarkerMotion, read_csm
 from chromocap.core.skeleton import COLOUR_BGR, JOINTS
 from chromocap.core.synth import (
+    BALL_RADIUS_MM,
     Actor,
+    BoardRenderer,
     Renderer,
     RenderStyle,
     actor_from_markers,
+    ball_prop,
+    board_poses,
     check_actor_markers,
     drop_reference_pose,
     ping_pong,
     place_in_volume,
+    wand_path,
 )
 from chromocap.errors import FormatError, OutputError, UsageError
 from chromocap.paths import demo_motion_path
@@ -176,3 +182,75 @@ def write_demo_session(
     write_text_atomic(truth_dir / "joints.csv", joints_csv_text(JointTrack(np.arange(count), actor.balls, 30.0)))
     return session
 
+
+
+@dataclass(frozen=True)
+class CalibrationFootageSpec:
+    """What to film for `chromocap calibrate`: a board near each camera, a wand, an L-frame."""
+
+    board: BoardSpec = BoardSpec(squares=(7, 5), square_mm=60.0, marker_mm=45.0)
+    board_frames: int = 60
+    wand_frames: int = 450
+    wand_mm: float = 500.0
+    wand_colours: tuple[str, str] = ("red", "blue")
+    # The L-frame lies at the world origin along the world axes, so a calibration made from this
+    # footage has the world the take was filmed in.
+    floor_balls: tuple[tuple[float, float, float], ...] = ((0.0, 0.0, 25.0), (600.0, 0.0, 25.0),
+                                                            (0.0, 400.0, 25.0))
+    floor_colours: tuple[str, str, str] = ("red", "green", "blue")
+    floor_frames: int = 15
+    seed: int = 5
+    style: RenderStyle | None = None
+
+
+def write_calibration_footage(session: Session, cameras: Sequence[Camera], spec: CalibrationFootageSpec,
+                              progress: Callable[[int, int], None] | None = None) -> None:
+    """Film calibration footage with `cameras` (the truth) into SESSION/calibration/, and write the
+    `[calibration.*]` tables that describe it into session.toml.
+
+    Wand and floor videos start at the session's camera offsets, as the
+    session's own videos do (video frame v shows calibration frame v - offset).
+    """
+    folder = session.folder / "calibration"
+    folder.mkdir(exist_ok=True)
+    rng = np.random.default_rng(spec.seed)
+    base = spec.style or RenderStyle()
+    width, height = spec.board.squares[0] * spec.board.square_mm, spec.board.squares[1] * spec.board.square_mm
+    wand = ball_prop(wand_path(spec.wand_frames, spec.wand_mm))
+    floor = ball_prop(np.repeat(np.array(spec.floor_balls)[None], spec.floor_frames, axis=0))
+    total = len(cameras) * (spec.board_frames + spec.wand_frames + spec.floor_frames)
+    done = [0]
+
+    def tick() -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], total)
+
+    for cam, entry in zip(cameras, session.cameras, strict=True):
+        printed = BoardRenderer(cam, spec.board.image(2.0), 2.0, base)
+
+        def board_frames(printed: BoardRenderer = printed, cam: Camera = cam):
+            for rotation, origin in board_poses(cam, width, height, spec.board_frames, rng):
+                tick()
+                yield printed.render(rotation, origin, rng)
+
+        write_video(folder / f"{cam.name}.board.avi", board_frames(), 30.0)
+        for kind, prop, colours in (("wand", wand, spec.wand_colours), ("floor", floor, spec.floor_colours)):
+            style = RenderStyle(**{**base.__dict__, "ball_colours": tuple(
+                tuple(float(v) for v in COLOUR_BGR[c]) for c in colours)})
+            renderer = Renderer(cam, style)
+
+            def prop_frames(renderer: Renderer = renderer, prop: Actor = prop, offset: int = entry.offset):
+                for v in range(prop.frame_count + offset):
+                    tick()
+                    yield renderer.render(prop, int(np.clip(v - offset, 0, prop.frame_count - 1)), rng).image
+
+            write_video(folder / f"{cam.name}.{kind}.avi", prop_frames(), 30.0)
+    tables = {
+        "board": {"type": spec.board.type, "squares": list(spec.board.squares), "square_mm": spec.board.square_mm,
+                  "marker_mm": spec.board.marker_mm, "dictionary": spec.board.dictionary},
+        "wand": {"colours": list(spec.wand_colours), "length_mm": spec.wand_mm},
+        "floor": dict(zip(("origin", "x_axis", "y_axis"), spec.floor_colours, strict=True)),
+        "balls": {"diameter_mm": 2 * BALL_RADIUS_MM},
+    }
+    replace(session, rig_calibration=tables).save()

@@ -1,0 +1,97 @@
+"""`chromocap calibrate` on rendered calibration footage of a rig with known cameras."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from chromocap.cli import main
+from chromocap.core.camera import Camera
+from chromocap.core.wand import rotation_between_deg
+from chromocap.session.calibration import load_calibration
+from chromocap.session.demo import CalibrationFootageSpec, DemoSpec, write_calibration_footage, write_demo_session
+from chromocap.session.session import load_session
+
+
+def rig() -> list[Camera]:
+    """Three unevenly spaced, tilted and rolled cameras with distortion and off-centre principal points."""
+    cams = []
+    for i, (angle, height, focal, roll, centre) in enumerate((
+            (15, 1700, 560, 2.0, (328, 231)), (140, 1300, 600, -2.0, (311, 247)), (250, 2100, 540, 1.0, (318, 236)))):
+        a = np.deg2rad(angle)
+        cam = Camera.looking_at(f"cam{i + 1}", [3200 * np.cos(a), 3200 * np.sin(a), height], [0, 0, 950], focal,
+                                (640, 480), np.array([-0.18, 0.04, 0.001, -0.001, 0.0]), roll_deg=roll)
+        matrix = cam.matrix.copy()
+        matrix[0, 2], matrix[1, 2] = centre
+        cams.append(replace(cam, matrix=matrix))
+    return cams
+
+
+@pytest.fixture(scope="module")
+def filmed(tmp_path_factory):
+    """A session of the rig, with calibration footage and no calibration.toml."""
+    truth = rig()
+    folder = tmp_path_factory.mktemp("calibrate") / "session"
+    session = write_demo_session(folder, DemoSpec(frames=45, cameras=truth, offsets=(0, 4, -2), seed=9))
+    write_calibration_footage(load_session(folder), truth, CalibrationFootageSpec())
+    (folder / "calibration.toml").rename(folder / "true-calibration.toml")
+    return folder, truth, session
+
+
+@pytest.fixture(scope="module")
+def calibrated(filmed):
+    """`chromocap calibrate` run on the filmed session: (folder, truth, printed lines)."""
+    folder, truth, _ = filmed
+    import contextlib
+    import io
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(["calibrate", str(folder)])
+    assert code == 0, err.getvalue()
+    return folder, truth, out.getvalue()
+
+
+def test_calibrate_from_nothing(calibrated, capsys):
+    folder, truth, out = calibrated
+    assert out.count("intrinsics cam") == 3 and out.count("extrinsics cam") == 3 and "wand length" in out
+    assert "floor:" in out
+    cams = load_calibration(folder / "calibration.toml")
+    fx = [abs(c.matrix[0, 0] / t.matrix[0, 0] - 1) for c, t in zip(cams, truth, strict=True)]
+    pp = [float(np.linalg.norm(c.matrix[:2, 2] - t.matrix[:2, 2])) for c, t in zip(cams, truth, strict=True)]
+    rot = [rotation_between_deg(c.rotation, t.rotation) for c, t in zip(cams, truth, strict=True)]
+    centre = [float(np.linalg.norm(c.position - t.position)) for c, t in zip(cams, truth, strict=True)]
+    with capsys.disabled():
+        print(f"\n  calibrate from nothing: fx off {max(fx):.2%}, principal point off {max(pp):.1f} px, "
+              f"rotations off {max(rot):.2f} deg, centres off {max(centre):.1f} mm")
+        print("  " + out.replace("\n", "\n  "))
+    assert max(fx) < 0.01 and max(pp) < 4.0 and max(rot) < 0.5 and max(centre) < 25.0
+    assert (folder / "calibration" / "report.txt").exists() and (folder / "calibration" / "report.png").exists()
+    metadata = __import__("tomllib").loads((folder / "calibration.toml").read_text())["metadata"]
+    assert metadata["made_by"] == "chromocap calibrate" and set(metadata["rms_px"]) == {"cam1", "cam2", "cam3"}
+
+
+def test_a_take_processed_with_the_calibration_is_as_accurate_as_with_the_truth(calibrated, capsys):
+    from chromocap.core.skeleton import COLOURS, JOINTS
+    from chromocap.session.demo import GroundTruth
+    from chromocap.session.processing import open_session, process_session
+    from tests.evaluation import score
+
+    folder, _, _ = calibrated
+    session = load_session(folder)
+    truth = GroundTruth.load(folder)
+    colours = np.array([COLOURS.index(session.markers[j]) + 1 for j in JOINTS])
+    ours = score(process_session(open_session(session)), truth, colours)
+    (folder / "calibration.toml").rename(folder / "ours.toml")
+    (folder / "true-calibration.toml").rename(folder / "calibration.toml")
+    try:
+        exact = score(process_session(open_session(session)), truth, colours)
+    finally:
+        (folder / "calibration.toml").rename(folder / "true-calibration.toml")
+        (folder / "ours.toml").rename(folder / "calibration.toml")
+    with capsys.disabled():
+        print(f"\n  take with our calibration: {ours.summary()}\n  take with the true one: {exact.summary()}")
+    assert ours.rms_mm <= 1.5 * exact.rms_mm + 1.0
+    assert ours.completeness >= exact.completeness - 0.01
