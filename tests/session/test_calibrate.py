@@ -95,3 +95,70 @@ def test_a_take_processed_with_the_calibration_is_as_accurate_as_with_the_truth(
         print(f"\n  take with our calibration: {ours.summary()}\n  take with the true one: {exact.summary()}")
     assert ours.rms_mm <= 1.5 * exact.rms_mm + 1.0
     assert ours.completeness >= exact.completeness - 0.01
+
+
+def _copy_with_calibration(filmed, tmp_path):
+    import shutil
+
+    folder, _, _ = filmed
+    copy = tmp_path / "copy"
+    shutil.copytree(folder, copy, ignore=shutil.ignore_patterns("out", "truth"))
+    shutil.copy(folder / "true-calibration.toml", copy / "calibration.toml")
+    return copy
+
+
+def _edit_session(copy, old, new):
+    text = (copy / "session.toml").read_text()
+    assert old in text
+    (copy / "session.toml").write_text(text.replace(old, new))
+
+
+BAD_FOOTAGE = {
+    "a camera without wand footage": (
+        ["--step", "extrinsics"], lambda d: (d / "calibration" / "cam2.wand.avi").unlink(),
+        "no extrinsics footage for camera cam2"),
+    "wand colours that are not in the footage": (
+        ["--step", "extrinsics"],
+        lambda d: _edit_session(d, 'colours = ["red", "blue"]', 'colours = ["green", "cyan"]'),
+        "sees both wand balls (green and cyan) in only 0 frames"),
+    "an L-frame ball of a colour not there": (
+        ["--step", "floor"], lambda d: _edit_session(d, 'y_axis = "blue"', 'y_axis = "magenta"'),
+        "the magenta L-frame ball is seen by no camera"),
+    "a board never found": (
+        ["--step", "intrinsics"], lambda d: _edit_session(d, '"DICT_4X4_50"', '"DICT_5X5_50"'),
+        "is never found in camera cam1's footage"),
+    "no footage at all": (
+        [], lambda d: __import__("shutil").rmtree(d / "calibration"), "no calibration footage here"),
+    "a misspelt calibration key": (
+        [], lambda d: _edit_session(d, "length_mm = 500.0", "lenght_mm = 500.0"),
+        "unknown key 'lenght_mm' in [calibration.wand] (did you mean 'length_mm'?)"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_FOOTAGE))
+def test_bad_footage_is_one_clear_line_and_changes_nothing(case, filmed, tmp_path, capsys):
+    options, breakage, problem = BAD_FOOTAGE[case]
+    copy = _copy_with_calibration(filmed, tmp_path)
+    breakage(copy)
+    before = (copy / "calibration.toml").read_text()
+    code = main(["calibrate", str(copy), *options])
+    out, err = capsys.readouterr()
+    lines = [line for line in err.splitlines() if not line.startswith("calibrating")]
+    assert code == 2 and len(lines) == 1, err
+    assert problem in lines[0] and "Traceback" not in err
+    assert (copy / "calibration.toml").read_text() == before
+    assert not (copy / "calibration.toml.bak").exists()
+
+
+def test_extrinsics_alone_keep_the_world_of_the_previous_calibration(filmed, tmp_path, capsys):
+    copy = _copy_with_calibration(filmed, tmp_path)
+    truth = load_calibration(copy / "calibration.toml")
+    assert main(["calibrate", str(copy), "--step", "extrinsics"]) == 0
+    capsys.readouterr()
+    cams = load_calibration(copy / "calibration.toml")
+    assert (copy / "calibration.toml.bak").exists()
+    assert rotation_between_deg(cams[0].rotation, truth[0].rotation) < 1e-6
+    assert np.linalg.norm(cams[0].position - truth[0].position) < 1e-6
+    for ours, real in zip(cams[1:], truth[1:], strict=True):
+        assert rotation_between_deg(ours.rotation, real.rotation) < 0.5
+        assert np.linalg.norm(ours.position - real.position) < 25.0
