@@ -83,6 +83,14 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     session = write_demo_session(args.dir, spec, bar)
     bar.finish()
     print(f"wrote demo session {session.path} ({args.frames} frames, {len(session.cameras)} cameras)")
+    if args.calibration_footage:
+        from chromocap.session.demo import CalibrationFootageSpec, demo_cameras, write_calibration_footage
+
+        bar = ProgressBar("rendering calibration footage")
+        write_calibration_footage(session, demo_cameras(), CalibrationFootageSpec(), bar)
+        bar.finish()
+        print(f"wrote calibration footage (board, wand, L-frame) into {session.folder / 'calibration'}; "
+              f"try: chromocap calibrate {session.folder}")
     return 0
 
 
@@ -156,6 +164,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--motion", help="CSM take to film (default: the bundled jog)")
     p.add_argument("--seed", type=int, default=1, help="noise seed")
     p.add_argument("--force", action="store_true", help="overwrite a session already in DIR")
+    p.add_argument("--calibration-footage", action="store_true",
+                   help="also film calibration footage of the demo rig for chromocap calibrate")
     p.set_defaults(run=_cmd_demo)
     return parser
 
