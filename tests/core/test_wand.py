@@ -9,6 +9,7 @@ import pytest
 
 from chromocap.core.camera import Camera, matrix_to_rodrigues, rodrigues_to_matrix
 from chromocap.core.wand import WandError, calibrate_wand, rotation_between_deg
+from tests import rigs
 
 WAND_MM = 500.0
 
@@ -16,16 +17,8 @@ WAND_MM = 500.0
 def tilted_rig() -> list[Camera]:
     """Three unevenly spaced cameras at different heights, tilted and rolled, with distortion
     and principal points off the image centre."""
-    cams = []
-    for i, (angle, height, focal, roll, centre) in enumerate((
-            (10, 1900, 600, 2.0, (331, 228)), (135, 1300, 650, -3.0, (309, 250)), (245, 2300, 560, 1.0, (322, 236)))):
-        a = np.deg2rad(angle)
-        cam = Camera.looking_at(f"cam{i + 1}", [3300 * np.cos(a), 3300 * np.sin(a), height], [0, 0, 950], focal,
-                                (640, 480), np.array([-0.2, 0.05, 0.001, -0.001, 0.0]), roll_deg=roll)
-        matrix = cam.matrix.copy()
-        matrix[0, 2], matrix[1, 2] = centre
-        cams.append(replace(cam, matrix=matrix))
-    return cams
+    return rigs.tilted_rig(((10, 1900, 600, 2.0, (331, 228)), (135, 1300, 650, -3.0, (309, 250)),
+                            (245, 2300, 560, 1.0, (322, 236))), 3300.0, (-0.2, 0.05, 0.001, -0.001, 0.0))
 
 
 def wand_path(frames: int, rng: np.random.Generator) -> np.ndarray:

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
@@ -13,20 +11,13 @@ from chromocap.core.wand import rotation_between_deg
 from chromocap.session.calibration import load_calibration
 from chromocap.session.demo import CalibrationFootageSpec, DemoSpec, write_calibration_footage, write_demo_session
 from chromocap.session.session import load_session
+from tests.rigs import tilted_rig
 
 
 def rig() -> list[Camera]:
     """Three unevenly spaced, tilted and rolled cameras with distortion and off-centre principal points."""
-    cams = []
-    for i, (angle, height, focal, roll, centre) in enumerate((
-            (15, 1700, 560, 2.0, (328, 231)), (140, 1300, 600, -2.0, (311, 247)), (250, 2100, 540, 1.0, (318, 236)))):
-        a = np.deg2rad(angle)
-        cam = Camera.looking_at(f"cam{i + 1}", [3200 * np.cos(a), 3200 * np.sin(a), height], [0, 0, 950], focal,
-                                (640, 480), np.array([-0.18, 0.04, 0.001, -0.001, 0.0]), roll_deg=roll)
-        matrix = cam.matrix.copy()
-        matrix[0, 2], matrix[1, 2] = centre
-        cams.append(replace(cam, matrix=matrix))
-    return cams
+    return tilted_rig(((15, 1700, 560, 2.0, (328, 231)), (140, 1300, 600, -2.0, (311, 247)),
+                       (250, 2100, 540, 1.0, (318, 236))), 3200.0, (-0.18, 0.04, 0.001, -0.001, 0.0))
 
 
 @pytest.fixture(scope="module")
