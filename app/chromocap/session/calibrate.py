@@ -336,7 +336,11 @@ def write_calibration(session: Session, cameras: list[Camera], report: Calibrati
     text = calibration_toml(cameras, error, report.metadata)
     backup = backup_and_write(session.calibration_path, lambda p: write_text_atomic(p, text))
     folder = session.folder / CALIBRATION_FOLDER
-    write_text_atomic(folder / "report.txt", "\n".join(report.lines) + "\n")
+    steps = ", ".join(report.metadata.get("steps", []))
+    head = f"chromocap calibrate, {report.metadata.get('when', '')}, steps: {steps}"
+    write_text_atomic(folder / "report.txt", "\n".join([head, *report.lines]) + "\n")
+    if not report.lenses and report.wand is None:
+        return backup  # a floor step alone: the picture of the lenses and the wand stays as it was
     picture = report_picture(cameras, report)
     ok, png = cv2.imencode(".png", picture)
     if ok:
@@ -371,7 +375,8 @@ def report_picture(cameras: Sequence[Camera], report: CalibrationReport) -> np.n
                                   (int((gx + 1) * cell_w) - 1, int((gy + 1) * cell_h) - 1), (level, level // 2, 0), -1)
         if report.wand is not None and report.wand_pixels is not None:
             # Where the fit puts each wand ball, and the way to where the camera saw it, 20x enlarged.
-            fitted = cam.project(report.wand.balls.reshape(-1, 3)).reshape(-1, 2)
+            # The wand's balls are in the frame the wand fit was made in (camera 1's).
+            fitted = report.wand.cameras[c].project(report.wand.balls.reshape(-1, 3)).reshape(-1, 2)
             seen = report.wand_pixels[c].reshape(-1, 2)
             ok = np.all(np.isfinite(fitted) & np.isfinite(seen), axis=1)
             for a, b in list(zip(fitted[ok], seen[ok], strict=True))[:: max(1, int(ok.sum()) // 600)]:
