@@ -96,12 +96,22 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
     from chromocap.progress import ProgressBar
-    from chromocap.session.calibrate import calibrate_session, write_calibration
+    from chromocap.session.calibrate import CalibrationReport, calibrate_session, refine_session, write_calibration
     from chromocap.session.session import load_session
 
-    session = load_session(args.session)
-    bar = ProgressBar(f"calibrating {session.name}")
-    cameras, report = calibrate_session(session, args.step, progress=bar)
+    words = args.session
+    refine = words[0] == "refine"
+    if len(words) != (2 if refine else 1):
+        raise UsageError("use: chromocap calibrate SESSION [--step STEP] or chromocap calibrate refine SESSION")
+    session = load_session(words[-1])
+    bar = ProgressBar(f"{'refining' if refine else 'calibrating'} {session.name}")
+    if refine:
+        if args.step:
+            raise UsageError("calibrate refine takes no --step")
+        cameras, lines, metadata = refine_session(session, progress=bar)
+        report = CalibrationReport(lines=lines, metadata=metadata)
+    else:
+        cameras, report = calibrate_session(session, args.step, progress=bar)
     bar.finish()
     for line in report.lines:
         print(line)
@@ -153,7 +163,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("calibrate", help="calibrate the rig from the footage in SESSION/calibration/ "
                        "(a board per camera, a two-ball wand, an L-frame on the floor)")
-    p.add_argument("session", help="session folder (or its session.toml)")
+    p.add_argument("session", nargs="+", metavar="SESSION",
+                   help="session folder; or 'refine SESSION' to refine the cameras from the session's own take")
     p.add_argument("--step", action="append", choices=("intrinsics", "extrinsics", "floor"),
                    help="run only this step (repeatable); default: every step whose footage exists")
     p.set_defaults(run=_cmd_calibrate)

@@ -153,3 +153,47 @@ def test_extrinsics_alone_keep_the_world_of_the_previous_calibration(filmed, tmp
     for ours, real in zip(cams[1:], truth[1:], strict=True):
         assert rotation_between_deg(ours.rotation, real.rotation) < 0.5
         assert np.linalg.norm(ours.position - real.position) < 25.0
+
+
+def test_refine_a_bumped_rig_from_the_take(demo_session, tmp_path, capsys):
+    import shutil
+
+    from chromocap.core.refine import _similarity
+    from chromocap.session.calibration import save_calibration
+    from chromocap.session.demo import GroundTruth
+    from chromocap.session.processing import open_session, process_session
+    from tests.core.test_refine import bumped
+
+    copy = tmp_path / "bumped"
+    shutil.copytree(demo_session.folder, copy)
+    truth = GroundTruth.load(copy)
+
+    def aligned_rms() -> float:
+        joints = process_session(open_session(load_session(copy))).track.joints.reshape(-1, 3)
+        balls = truth.balls.reshape(-1, 3)
+        ok = np.all(np.isfinite(joints), axis=1)
+        scale, rotation, shift = _similarity(joints[ok], balls[ok])
+        moved = scale * joints[ok] @ rotation.T + shift
+        return float(np.sqrt(np.mean(np.sum((moved - balls[ok]) ** 2, axis=1))))
+
+    exact = aligned_rms()
+    save_calibration(copy / "calibration.toml",
+                     bumped(load_calibration(copy / "calibration.toml"), np.random.default_rng(3)))
+    before = aligned_rms()
+    code = main(["calibrate", "refine", str(copy)])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    after = aligned_rms()
+    with capsys.disabled():
+        print(f"\n  calibrate refine: take RMS {before:.1f} mm bumped, {after:.2f} mm refined, {exact:.2f} mm true")
+        print("  " + out.strip().replace("\n", "\n  "))
+    assert out.count("refine cam") == 3 and (copy / "calibration.toml.bak").exists()
+    assert after <= 1.5 * exact + 1.0 and before > 3 * after
+    metadata = __import__("tomllib").loads((copy / "calibration.toml").read_text())["metadata"]
+    assert metadata["made_by"] == "chromocap calibrate refine"
+
+
+def test_calibrate_refine_needs_one_session(tmp_path, capsys):
+    code = main(["calibrate", "refine"])
+    _, err = capsys.readouterr()
+    assert code == 2 and "chromocap calibrate refine SESSION" in err

@@ -134,11 +134,13 @@ def initial_poses(cameras: Sequence[Camera], pixels: np.ndarray, length_mm: floa
             for c, cam in enumerate(cameras)]
 
 
-def _pose_vector(cameras: Sequence[Camera]) -> np.ndarray:
+def pose_vector(cameras: Sequence[Camera]) -> np.ndarray:
+    """The poses of every camera but the first, packed for `least_squares`: (6 (C - 1),) rvec, tvec each."""
     return np.concatenate([np.concatenate([cam.rotation, cam.translation]) for cam in cameras[1:]])
 
 
-def _with_poses(cameras: Sequence[Camera], vector: np.ndarray) -> list[Camera]:
+def with_poses(cameras: Sequence[Camera], vector: np.ndarray) -> list[Camera]:
+    """The cameras with the poses of `pose_vector`'s packing (the first camera unchanged)."""
     poses = vector.reshape(-1, 6)
     return [cameras[0]] + [replace(cam, rotation=p[:3], translation=p[3:]) for cam, p in zip(cameras[1:], poses,
                                                                                                strict=True)]
@@ -193,7 +195,7 @@ def adjust(cameras: Sequence[Camera], pixels: np.ndarray, length_mm: float, refi
     count_b = 2 * len(frame_index)
 
     def rig_of(vector: np.ndarray) -> list[Camera]:
-        rig = _with_poses(cameras, vector[:pose_count])
+        rig = with_poses(cameras, vector[:pose_count])
         if refine_lenses:
             lenses = vector[pose_count: pose_count + lens_count].reshape(count, 6)
             rig = [_with_intrinsics(cam, values) for cam, values in zip(rig, lenses, strict=True)]
@@ -207,7 +209,8 @@ def adjust(cameras: Sequence[Camera], pixels: np.ndarray, length_mm: float, refi
             mine = obs_c == c
             projected[mine] = cam.project(balls[ball_of_obs[mine]])
         length = np.linalg.norm(balls[0::2] - balls[1::2], axis=-1)
-        parts = [np.nan_to_num((projected - observed).ravel(), nan=1e3), (length - length_mm) / LENGTH_SIGMA_MM]
+        parts = [np.clip(np.nan_to_num((projected - observed).ravel(), nan=1e3), -1e3, 1e3),
+                 (length - length_mm) / LENGTH_SIGMA_MM]
         if refine_lenses:
             lenses = vector[pose_count: pose_count + lens_count].reshape(count, 6)
             parts.append(((lenses - lenses0) / sigma).ravel())
@@ -235,7 +238,7 @@ def adjust(cameras: Sequence[Camera], pixels: np.ndarray, length_mm: float, refi
     if refine_lenses:
         prior_rows = 2 * len(observed) + len(frame_index) + np.arange(lens_count)
         sparsity[prior_rows, pose_count + np.arange(lens_count)] = 1
-    start_vector = np.concatenate([_pose_vector(cameras), lenses0.ravel() if refine_lenses else np.empty(0),
+    start_vector = np.concatenate([pose_vector(cameras), lenses0.ravel() if refine_lenses else np.empty(0),
                                    ball_points[frame_index].ravel()])
     solution = least_squares(residuals, start_vector, jac_sparsity=sparsity.tocsr(), loss="huber",
                              f_scale=ROBUST_SCALE_PX, x_scale="jac", method="trf", max_nfev=200)

@@ -332,11 +332,13 @@ def _calibrate(session: Session, steps: Sequence[str] | None,
 
 def write_calibration(session: Session, cameras: list[Camera], report: CalibrationReport) -> Path | None:
     """Write calibration.toml (previous file kept as .bak) and the report; returns the backup path."""
-    error = float(np.nanmean(report.wand.rms_px)) if report.wand is not None else None
+    rms = report.metadata.get("rms_px", {})
+    error = float(np.mean(list(rms.values()))) if rms else None
     text = calibration_toml(cameras, error, report.metadata)
     backup = backup_and_write(session.calibration_path, lambda p: write_text_atomic(p, text))
     folder = session.folder / CALIBRATION_FOLDER
-    steps = ", ".join(report.metadata.get("steps", []))
+    folder.mkdir(exist_ok=True)
+    steps = ", ".join(report.metadata.get("steps", ["refine"]))
     head = f"chromocap calibrate, {report.metadata.get('when', '')}, steps: {steps}"
     write_text_atomic(folder / "report.txt", "\n".join([head, *report.lines]) + "\n")
     if not report.lenses and report.wand is None:
@@ -391,3 +393,31 @@ def report_picture(cameras: Sequence[Camera], report: CalibrationReport) -> np.n
         cv2.putText(out, text, (x0 + 6, 17), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (230, 230, 230), 1, cv2.LINE_AA)
     return out
 
+
+
+def refine_session(session: Session, progress: Progress | None = None) -> tuple[list[Camera], list[str], dict]:
+    """`chromocap calibrate refine`: the session's cameras refined from its own take.
+
+    The balls are named camera by camera with the thesis' rule (which needs no
+    calibration, but an upright actor), then `core.refine.refine_rig` adjusts
+    the poses. Returns (cameras, lines to print, metadata). Raises a
+    ChromocapError when the take cannot refine the rig.
+    """
+    from chromocap.core.refine import RefineError, refine_rig
+    from chromocap.session.processing import open_session, process_session
+
+    opened = open_session(session)
+    result = process_session(opened, progress=progress, labelling="paper")
+    pixels = np.stack([track.points for track in result.cameras])
+    try:
+        refined = refine_rig(opened.cameras, pixels)
+    except RefineError as exc:
+        raise CalibrationError(f"cannot refine from this take: {exc}", session.path) from None
+    lines = [f"refine {cam.name}: reprojection RMS {before:.2f} px -> {after:.2f} px"
+             for cam, before, after in zip(refined.cameras, refined.rms_before_px, refined.rms_after_px,
+                                           strict=True)]
+    lines.append(f"refined from {refined.points} joint-frames; segment lengths "
+                 + " ".join(f"{v:.0f}" for v in refined.segments_mm) + " mm")
+    metadata = {"made_by": "chromocap calibrate refine", "when": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                "rms_px": {cam.name: float(v) for cam, v in zip(refined.cameras, refined.rms_after_px, strict=True)}}
+    return list(refined.cameras), lines, metadata
