@@ -27,6 +27,7 @@ from PySide6.QtWidgets import (
 
 from chromocap.core.skeleton import COLOURS, JOINTS
 from chromocap.errors import ChromocapError
+from chromocap.gui.calibrate_panel import CalibratePanel
 from chromocap.gui.detection_panel import DetectionPanel
 from chromocap.gui.session_model import SessionModel
 from chromocap.gui.skeleton_view import SkeletonViews
@@ -39,6 +40,7 @@ from chromocap.session.preview import FramePreview, PreviewRequest
 from chromocap.session.processing import OpenedSession, ProcessResult, open_session
 from chromocap.session.results import load_outputs
 from chromocap.session.session import load_session
+from chromocap.workers.calibrate_worker import CalibrateWorker
 from chromocap.workers.demo_worker import DemoWorker
 from chromocap.workers.frame_worker import FrameWorker, WorkerThread
 from chromocap.workers.process_worker import ProcessWorker
@@ -65,6 +67,8 @@ class MainWindow(QMainWindow):
     unexpected_error = Signal(str)  # from any thread; shown as a dialog on the GUI thread
     _open_in_worker = Signal(object, object)
     _process_in_worker = Signal(object)
+    _calibrate_in_worker = Signal(object, object)
+    calibration_done = Signal(object)  # report lines, or None when cancelled or failed
     _render_demo = Signal(str, int)
 
     def __init__(self, settings: QSettings | None = None) -> None:
@@ -91,6 +95,13 @@ class MainWindow(QMainWindow):
         self.process_worker.cancelled.connect(self._on_process_cancelled)
         self.process_worker.errored.connect(self._on_process_failed)
         self._process_in_worker.connect(self.process_worker.run)
+        self.calibrate_worker = CalibrateWorker()
+        self.calibrate_thread = WorkerThread(self.calibrate_worker, "calibrate-worker")
+        self.calibrate_worker.progressed.connect(self._on_calibrate_progress)
+        self.calibrate_worker.finished.connect(self._on_calibrated)
+        self.calibrate_worker.cancelled.connect(self._on_calibrate_cancelled)
+        self.calibrate_worker.errored.connect(self._on_calibrate_failed)
+        self._calibrate_in_worker.connect(self.calibrate_worker.run)
 
         self.unexpected_error.connect(self._on_unexpected_error)
         self._build_ui()
@@ -143,6 +154,16 @@ class MainWindow(QMainWindow):
         dock.setObjectName("detection-dock")
         dock.setWidget(self.detection_panel)
         self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, dock)
+        self.calibrate_panel = CalibratePanel()
+        calibrate_dock = QDockWidget("Calibrate", self)
+        calibrate_dock.setObjectName("calibrate-dock")
+        calibrate_dock.setWidget(self.calibrate_panel)
+        self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, calibrate_dock)
+        self.tabifyDockWidget(dock, calibrate_dock)
+        dock.raise_()
+        self.calibrate_panel.requested.connect(self.start_calibration)
+        # Direct: the worker's own thread is busy calibrating and would never see a queued call.
+        self.calibrate_panel.cancel_requested.connect(self.calibrate_worker.cancel, Qt.ConnectionType.DirectConnection)
 
 
         self.progress = QProgressBar()
@@ -212,6 +233,7 @@ class MainWindow(QMainWindow):
         for a in (self.save_action, self.process_action, self.export_action):
             a.setEnabled(enabled)
         self.sync_button.setEnabled(enabled)
+        self.calibrate_panel.set_enabled(enabled)
 
     def _make_panes(self, opened: OpenedSession) -> None:
         for pane in self.panes:
@@ -423,6 +445,41 @@ class MainWindow(QMainWindow):
         self.export_action.setEnabled(self.model.session is not None)
         self._request_preview()
 
+    # ----- calibration ----------------------------------------------------------------------
+
+    def start_calibration(self, steps: tuple[str, ...] | None) -> None:
+        """Run calibration steps (or refine) on the open session off the GUI thread."""
+        if self.model.session is None or self.calibrate_panel.cancel.isEnabled():
+            return
+        if self.model.dirty and not self.save_session(backup=True):
+            return
+        self.calibrate_panel.set_running(True)
+        self.status("calibrating…")
+        self.calibrate_worker.reset()
+        self._calibrate_in_worker.emit(self.model.edited_session(), steps)
+
+    def _on_calibrate_progress(self, done: int, total: int) -> None:
+        self.calibrate_panel.show_progress(done, total)
+
+    def _on_calibrated(self, lines: list[str]) -> None:
+        self.calibrate_panel.set_running(False)
+        self.calibrate_panel.show_lines(lines)
+        self.status(lines[-1])
+        self.open_session(self.model.folder)  # the cameras have changed
+        self.calibration_done.emit(lines)
+
+    def _on_calibrate_cancelled(self) -> None:
+        self.calibrate_panel.set_running(False)
+        self.status("calibration cancelled; calibration.toml was left as it was")
+        self.calibration_done.emit(None)
+
+    def _on_calibrate_failed(self, message: str) -> None:
+        self.calibrate_panel.set_running(False)
+        self.calibrate_panel.show_lines([message])
+        self.status("calibration failed")
+        self.show_error(message, "Calibration failed")
+        self.calibration_done.emit(None)
+
     # ----- export ---------------------------------------------------------------------------
 
     def export(self) -> Path | None:
@@ -527,5 +584,7 @@ class MainWindow(QMainWindow):
             return
         self._stopped = True
         self.process_worker.cancel()
+        self.calibrate_worker.cancel()
         self.frame_thread.stop()
         self.process_thread.stop()
+        self.calibrate_thread.stop()

@@ -298,6 +298,9 @@ def _calibrate(session: Session, steps: Sequence[str] | None,
     for step in steps:
         if step not in STEPS:
             raise ChromocapError(f"unknown calibration step {step!r} (steps: {', '.join(STEPS)})")
+    if "intrinsics" in steps and not any(footage(session, n, "intrinsics") is not None for n in names):
+        raise VideoError("no board footage for any camera (<camera>.board.avi or an image folder)",
+                         session.folder / CALIBRATION_FOLDER)
     if previous is not None:
         cameras = previous
     else:
