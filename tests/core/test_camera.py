@@ -105,3 +105,13 @@ def test_ring_layout_with_tilt_aims_at_the_target():
     cams = ring_layout(560, count=4, radius_mm=2500, height_mm=1800, aim_height_mm=900)
     for cam in cams:
         assert np.allclose(cam.project(np.array([[0, 0, 900.0]])), [[319.5, 239.5]])
+
+
+def test_frustum_outlines_what_the_camera_sees():
+    cam = ring_layout(560, aim_height_mm=950, distortion=np.array([-0.12, 0.02, 0, 0, 0]))[0]
+    lines = cam.frustum(600.0)
+    assert lines.shape == (16, 3)
+    assert np.allclose(lines[0:8:2], cam.position)  # four spokes from the centre
+    corners = cam.project(lines[1:8:2])
+    assert np.allclose(corners, [[-0.5, -0.5], [639.5, -0.5], [639.5, 479.5], [-0.5, 479.5]], atol=0.05)
+    assert np.allclose(cam.to_camera(lines[1:8:2])[:, 2], 600.0)

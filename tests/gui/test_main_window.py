@@ -346,3 +346,16 @@ def test_demo_rendered_in_the_background_opens_on_the_gui_thread(window, qtbot, 
     assert not window.progress.isVisible()
     assert not (tmp_path / "demo.partial").exists()
     thread.stop()
+
+
+def test_the_skeleton_views_show_the_rig(opened):
+    window = opened
+    top = window.skeleton.projections[2]
+    x, y = top.cameras.getData()
+    assert len(x) == 3 * 16
+    spoke_starts = [16 * c + k for c in range(3) for k in (0, 2, 4, 6)]  # each frustum starts with 4 spokes
+    centres = {(round(float(x[i])), round(float(y[i]))) for i in spoke_starts}
+    expected = {(round(float(c.position[0])), round(float(c.position[1]))) for c in window.model.cameras}
+    assert centres == expected
+    (left, right), _ = top.plot.viewRange()
+    assert right > max(abs(c.position[0]) for c in window.model.cameras)

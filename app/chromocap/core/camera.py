@@ -167,6 +167,18 @@ class Camera:
             y = (yd - dy) / radial
         return np.stack([x, y], -1)
 
+    def frustum(self, depth_mm: float = 600.0) -> np.ndarray:
+        """(16, 3) world millimetres: 8 line segments (start, end pairs) outlining what the camera
+        sees out to `depth_mm`: from its centre to the image corners, and the corners' rectangle."""
+        w, h = self.size
+        corners = np.array([[-0.5, -0.5], [w - 0.5, -0.5], [w - 0.5, h - 0.5], [-0.5, h - 0.5]])
+        rays = np.concatenate([self.undistort_points(corners), np.ones((4, 1))], axis=1) * depth_mm
+        far = rays @ self.rotation_matrix + self.position  # R^T (d ray) + C
+        centre = np.repeat(self.position[None], 4, axis=0)
+        spokes = np.stack([centre, far], axis=1)
+        rim = np.stack([far, np.roll(far, -1, axis=0)], axis=1)
+        return np.concatenate([spokes, rim]).reshape(-1, 3)
+
     def in_image(self, pixels: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """(N,) bool: pixel coordinates inside the image, `margin` pixels from its edges."""
         w, h = self.size

@@ -259,6 +259,7 @@ class MainWindow(QMainWindow):
             return False
         self._make_panes(opened)
         self.skeleton.set_colours([COLOURS.index(session.markers[j]) + 1 for j in JOINTS])
+        self.skeleton.set_cameras(opened.cameras)
         self.frame_worker.set_result(None)
         self._open_in_worker.emit(session, opened.cameras)
         self.model.load(session, opened.cameras, opened.frame_counts)

@@ -31,11 +31,25 @@ class _Projection:
         self.bones = pg.PlotDataItem(connect="pairs", pen=pg.mkPen(220, 220, 220, width=2))
         self.joints = pg.ScatterPlotItem(size=10, pen=pg.mkPen(0, 0, 0))
         self.missing = pg.TextItem(color=(255, 120, 120), anchor=(0, 0))
+        self.cameras = pg.PlotDataItem(connect="pairs", pen=pg.mkPen(90, 170, 255, width=1))
+        self.plot.addItem(self.cameras)
         self.plot.addItem(self.bones)
         self.plot.addItem(self.joints)
         self.plot.addItem(self.missing)
         self.plot.setXRange(-1200, 1200)
         self.plot.setYRange(-100 if v == 2 else -1200, 2100 if v == 2 else 1200)
+
+    def show_cameras(self, lines: np.ndarray) -> None:
+        """lines : (N, 3) segment end points, millimetres (start, end pairs). Only the top view draws
+        them (widening to show the whole rig): seen from the front or side, a frustum's outline would
+        lie across the actor."""
+        if self.v == 2:
+            return
+        self.cameras.setData(x=lines[:, self.u], y=lines[:, self.v])
+        if len(lines):
+            reach = float(np.abs(lines[:, [self.u, self.v]]).max()) + 200.0
+            self.plot.setXRange(-reach, reach)
+            self.plot.setYRange(-reach, reach)
 
     def show(self, joints: np.ndarray, brushes: list) -> None:
         ok = np.all(np.isfinite(joints), axis=1)
@@ -66,6 +80,8 @@ def _gl_view() -> QWidget | None:
     grid.setSpacing(500, 500)
     view.addItem(grid)
     view.bones = gl.GLLinePlotItem(mode="lines", width=2, color=(0.9, 0.9, 0.9, 1), antialias=True)
+    view.cameras = gl.GLLinePlotItem(mode="lines", width=1, color=(0.35, 0.67, 1.0, 1), antialias=True)
+    view.addItem(view.cameras)
     view.joints = gl.GLScatterPlotItem(size=12)
     view.addItem(view.bones)
     view.addItem(view.joints)
@@ -93,6 +109,14 @@ class SkeletonViews(QWidget):
         """Colour class of each joint, from the session's [markers]."""
         self._brushes = [pg.mkBrush(class_rgb(c)) for c in class_ids]
         self._rgba = np.array([(*(v / 255 for v in class_rgb(c)), 1.0) for c in class_ids])
+
+    def set_cameras(self, cameras: list) -> None:
+        """Draw the rig: each camera's frustum (`core.camera.Camera.frustum`) in every view."""
+        lines = np.concatenate([cam.frustum() for cam in cameras]) if cameras else np.zeros((0, 3))
+        for p in self.projections:
+            p.show_cameras(lines)
+        if self.gl is not None:
+            self.gl.cameras.setData(pos=lines)
 
     def show_joints(self, joints: np.ndarray) -> None:
         """joints : (12, 3) millimetres, NaN where missing."""
