@@ -70,3 +70,28 @@ def test_cancel_leaves_the_calibration_alone(opened, qtbot, session_copy):
         qtbot.mouseClick(panel.cancel, LEFT_BUTTON)
     assert blocker.args[0] is None and "cancelled" in opened.status_label.text()
     assert (session_copy / "calibration.toml").read_text() == before
+
+
+def test_the_footage_view_shows_what_the_steps_find(window, footage_session, qtbot):
+    open_(qtbot, window, footage_session)
+    view = window.calibrate_panel.footage
+    assert view.camera.currentText() == "cam1" and view.kind.currentText() == "board"
+    found = []
+    for frame in range(12):  # slide through the board footage as an operator would
+        view.frame.setValue(frame)
+        found.append(len(view.marks.getData()[0]))
+    assert max(found) >= 8 and "board corners found" in view.found.text()
+    view.kind.setCurrentText("wand")
+    view.frame.setValue(40)
+    x, y = view.marks.getData()
+    assert len(x) == 2 and "every ball found" in view.found.text()
+    assert view.image.image.shape == (480, 640, 3)
+    view.kind.setCurrentText("floor")
+    assert len(view.marks.getData()[0]) == 3
+    view.camera.setCurrentText("cam3")
+    assert len(view.marks.getData()[0]) == 3
+
+
+def test_the_footage_view_without_footage_says_so(opened):
+    view = opened.calibrate_panel.footage
+    assert "no board footage for this camera" in view.found.text()

@@ -2,8 +2,20 @@
 
 from __future__ import annotations
 
-from PySide6.QtCore import Signal
-from PySide6.QtWidgets import QLabel, QPlainTextEdit, QProgressBar, QPushButton, QVBoxLayout, QWidget
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtWidgets import (
+    QComboBox,
+    QHBoxLayout,
+    QLabel,
+    QPlainTextEdit,
+    QProgressBar,
+    QPushButton,
+    QSlider,
+    QVBoxLayout,
+    QWidget,
+)
 
 STEP_BUTTONS = (
     ("Lenses (board)", ("intrinsics",)),
@@ -45,6 +57,8 @@ class CalibratePanel(QWidget):
         self.report.setReadOnly(True)
         self.report.setPlaceholderText("what each step measured appears here")
         layout.addWidget(self.report, 1)
+        self.footage = FootageView()
+        layout.addWidget(self.footage, 2)
         self.set_enabled(False)
 
     def set_enabled(self, enabled: bool) -> None:
@@ -64,3 +78,84 @@ class CalibratePanel(QWidget):
 
     def show_lines(self, lines: list[str]) -> None:
         self.report.setPlainText("\n".join(lines))
+
+
+class FootageView(QWidget):
+    """A frame of the calibration footage with what the steps find in it: board corners, wand or
+    L-frame balls. Pick the camera, the footage and the frame."""
+
+    def __init__(self, parent: QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.session = None
+        self.camera = QComboBox()
+        self.kind = QComboBox()
+        self.kind.addItems(["board", "wand", "floor"])
+        self.frame = QSlider(Qt.Orientation.Horizontal)
+        self.found = QLabel("")
+        self.graphics = pg.GraphicsLayoutWidget()
+        self.graphics.setMinimumHeight(160)
+        self.graphics.setBackground((0, 0, 0))
+        self.view = self.graphics.addViewBox(lockAspect=True, invertY=True, enableMenu=False)
+        self.image = pg.ImageItem()
+        self.image.setPos(-0.5, -0.5)
+        self.view.addItem(self.image)
+        self.marks = pg.ScatterPlotItem(size=9, pen=pg.mkPen(255, 200, 60, width=2), brush=None, symbol="o")
+        self.marks.setZValue(10)
+        self.view.addItem(self.marks)
+        row = QHBoxLayout()
+        row.addWidget(self.camera)
+        row.addWidget(self.kind)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addLayout(row)
+        layout.addWidget(self.graphics, 1)
+        layout.addWidget(self.frame)
+        layout.addWidget(self.found)
+        self.camera.currentIndexChanged.connect(self._on_choice)
+        self.kind.currentIndexChanged.connect(self._on_choice)
+        self.frame.valueChanged.connect(self.redraw)
+
+    def set_session(self, session) -> None:
+        self.session = session
+        self.camera.blockSignals(True)
+        self.camera.clear()
+        if session is not None:
+            self.camera.addItems([c.name for c in session.cameras])
+        self.camera.blockSignals(False)
+        self._on_choice()
+
+    def _on_choice(self) -> None:
+        self.frame.blockSignals(True)
+        self.frame.setValue(0)
+        self.frame.blockSignals(False)
+        self.redraw()
+
+    def redraw(self) -> None:
+        from chromocap.errors import ChromocapError
+        from chromocap.session.calibrate import footage_frame
+
+        shown = None
+        if self.session is not None and self.camera.currentText():
+            try:
+                shown = footage_frame(self.session, self.camera.currentText(), self.kind.currentText(),
+                                      self.frame.value())
+            except ChromocapError as exc:
+                self.found.setText(str(exc))
+                return
+        if shown is None:
+            self.image.clear()
+            self.marks.setData(x=[], y=[])
+            self.found.setText(f"no {self.kind.currentText()} footage for this camera")
+            return
+        self.frame.blockSignals(True)
+        self.frame.setRange(0, shown.frame_count - 1)
+        self.frame.blockSignals(False)
+        self.image.setImage(np.ascontiguousarray(shown.image[..., ::-1]), autoLevels=False, levels=(0, 255))
+        ok = np.all(np.isfinite(shown.points), axis=1)
+        self.marks.setData(x=shown.points[ok, 0], y=shown.points[ok, 1])
+        if self.kind.currentText() == "board":
+            self.found.setText(f"frame {self.frame.value()}: {int(ok.sum())} board corners found")
+        else:
+            missing = [n for n, k in zip(shown.names, ok, strict=True) if not k]
+            self.found.setText(f"frame {self.frame.value()}: " + (f"no clear {', '.join(missing)} ball"
+                                                                   if missing else "every ball found"))

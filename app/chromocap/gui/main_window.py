@@ -260,6 +260,7 @@ class MainWindow(QMainWindow):
         self._make_panes(opened)
         self.skeleton.set_colours([COLOURS.index(session.markers[j]) + 1 for j in JOINTS])
         self.skeleton.set_cameras(opened.cameras)
+        self.calibrate_panel.footage.set_session(session)
         self.frame_worker.set_result(None)
         self._open_in_worker.emit(session, opened.cameras)
         self.model.load(session, opened.cameras, opened.frame_counts)

@@ -424,3 +424,45 @@ def refine_session(session: Session, progress: Progress | None = None) -> tuple[
     metadata = {"made_by": "chromocap calibrate refine", "when": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                 "rms_px": {cam.name: float(v) for cam, v in zip(refined.cameras, refined.rms_after_px, strict=True)}}
     return list(refined.cameras), lines, metadata
+
+
+KINDS = {"board": "intrinsics", "wand": "extrinsics", "floor": "floor"}
+"""Footage kind -> the step it is for."""
+
+
+@dataclass(frozen=True)
+class FootageFrame:
+    """One frame of calibration footage with what the steps find in it.
+
+    image : (H, W, 3) uint8 BGR; points : (N, 2) raw pixels (board corners, or the
+    balls of the wand / L-frame, NaN for a ball not found); names : (N,) what each point is;
+    frame_count : frames in the footage.
+    """
+
+    image: np.ndarray
+    points: np.ndarray
+    names: tuple[str, ...]
+    frame_count: int
+
+
+def footage_frame(session: Session, camera: str, kind: str, frame: int) -> FootageFrame | None:
+    """Frame `frame` of a camera's calibration footage (`kind` board, wand or floor) with its
+    detections, or None when that footage does not exist. Raises VideoError for unreadable footage."""
+    path = footage(session, camera, KINDS[kind])
+    if path is None:
+        return None
+    settings = RigSettings.from_session(session)
+    with VideoSource(path) as video:
+        count = video.frame_count
+        image = video.read(min(max(frame, 0), count - 1))
+    if image is None:
+        raise VideoError(f"frame {frame} cannot be decoded", path)
+    if kind == "board":
+        view = find_corners(image, settings.board)
+        points = view.pixels if view is not None else np.empty((0, 2))
+        names = tuple(str(i) for i in view.ids) if view is not None else ()
+    else:
+        colours = settings.wand_colours if kind == "wand" else settings.floor_colours
+        points = _ball_centres(detect_blobs(image, session.detection), colours)
+        names = tuple(COLOURS[c - 1] for c in colours)
+    return FootageFrame(image, points, names, count)
