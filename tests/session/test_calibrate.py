@@ -62,6 +62,15 @@ def test_calibrate_from_nothing(calibrated, capsys):
     assert (folder / "calibration" / "report.txt").exists() and (folder / "calibration" / "report.png").exists()
     metadata = __import__("tomllib").loads((folder / "calibration.toml").read_text())["metadata"]
     assert metadata["made_by"] == "chromocap calibrate" and set(metadata["rms_px"]) == {"cam1", "cam2", "cam3"}
+    # aniposelib reads the file with the `toml` package, every table but [metadata] a camera.
+    import toml
+
+    tables = toml.load(folder / "calibration.toml")
+    cameras = [tables[k] for k in sorted(tables) if k != "metadata"]
+    assert [c["name"] for c in cameras] == ["cam1", "cam2", "cam3"]
+    for table in cameras:
+        assert np.array(table["matrix"]).shape == (3, 3) and len(table["distortions"]) == 5
+        assert len(table["rotation"]) == 3 and len(table["translation"]) == 3 and table["size"] == [640, 480]
 
 
 def test_a_take_processed_with_the_calibration_is_as_accurate_as_with_the_truth(calibrated, capsys):
