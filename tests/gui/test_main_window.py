@@ -51,6 +51,11 @@ def type_into(qtbot, spin, text):
     qtbot.keyClick(spin, Qt.Key.Key_Return)
 
 
+def click_box(qtbot, box):
+    """Click a check box on its indicator, where a person clicks (a wide box ignores clicks off its label)."""
+    qtbot.mouseClick(box, LEFT_BUTTON, pos=QPoint(8, box.height() // 2))
+
+
 def process(qtbot, window, timeout=120000):
     """Press Ctrl+P and wait until processing is done; returns the result (None if it failed)."""
     with qtbot.waitSignal(window.processing_done, timeout=timeout) as blocker:
@@ -200,16 +205,16 @@ def test_segmentation_view_and_overlay_toggles(opened, qtbot):
     window = opened
     panel = window.detection_panel
     with qtbot.waitSignal(window.frame_shown, timeout=10000):
-        qtbot.mouseClick(panel.segmentation, LEFT_BUTTON)
+        click_box(qtbot, panel.segmentation)
     assert panel.segmentation.isChecked()
     shown = window.panes[0].image.image.reshape(-1, 3)
     colours = {tuple(c) for c in np.unique(shown, axis=0)}
     assert colours <= {tuple(c) for c in SEGMENTATION_LUT}
     assert len(colours) >= 4
-    qtbot.mouseClick(panel.show_blobs, LEFT_BUTTON)
+    click_box(qtbot, panel.show_blobs)
     assert not any(t.isVisible() for t in window.panes[0].labels)
     assert len(window.panes[0].blobs.getData()[0]) == 0
-    qtbot.mouseClick(panel.skeleton, LEFT_BUTTON)
+    click_box(qtbot, panel.skeleton)
     bones_x, _ = window.panes[0].bones.getData()
     assert bones_x is None or len(bones_x) == 0
 

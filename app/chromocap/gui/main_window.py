@@ -51,6 +51,7 @@ log = logging.getLogger(__name__)
 pg.setConfigOptions(imageAxisOrder="row-major", antialias=True)
 
 RECENT_KEY = "recent_sessions"
+DOCK_WIDTH = 300
 MAX_RECENT = 8
 EXPORT_FORMATS = {
     "CSM — Character Studio markers along the actor's own axes (*.csm)": (".csm", "body"),
@@ -151,6 +152,7 @@ class MainWindow(QMainWindow):
 
         self.detection_panel = DetectionPanel(self.model)
         dock = QDockWidget("Detection", self)
+        self.detection_dock = dock
         dock.setObjectName("detection-dock")
         dock.setWidget(self.detection_panel)
         self.addDockWidget(Qt.DockWidgetArea.RightDockWidgetArea, dock)
@@ -552,6 +554,8 @@ class MainWindow(QMainWindow):
             self.resize(1500, 950)
         if state is not None:
             self.restoreState(state)
+        else:  # the panels' own size hints would take a third of the window from the video panes
+            self.resizeDocks([self.detection_dock], [DOCK_WIDTH], Qt.Orientation.Horizontal)
         if splitter is not None:
             self.splitter.restoreState(splitter)
         else:

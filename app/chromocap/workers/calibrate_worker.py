@@ -4,11 +4,10 @@ from __future__ import annotations
 
 from PySide6.QtCore import Signal, Slot
 
-from chromocap.errors import ChromocapError
 from chromocap.session.calibrate import CalibrationReport, calibrate_session, refine_session, write_calibration
 from chromocap.session.processing import Cancelled
 from chromocap.session.session import Session
-from chromocap.workers.cancellable import CancellableWorker, unexpected
+from chromocap.workers.cancellable import CancellableWorker
 
 
 class CalibrateWorker(CancellableWorker):
@@ -25,7 +24,7 @@ class CalibrateWorker(CancellableWorker):
 
     @Slot(object, object)
     def run(self, session: Session, steps: tuple[str, ...] | None) -> None:
-        try:
+        def job() -> list[str]:
             if steps == ("refine",):
                 cameras, lines, metadata = refine_session(session, progress=self._progress)
                 report = CalibrationReport(lines=lines, metadata=metadata)
@@ -34,12 +33,7 @@ class CalibrateWorker(CancellableWorker):
             if self._stop.is_set():
                 raise Cancelled("calibration cancelled")
             backup = write_calibration(session, cameras, report)
-        except Cancelled:
-            self.cancelled.emit()
-        except ChromocapError as exc:
-            self.errored.emit(str(exc))
-        except Exception as exc:  # noqa: BLE001 (the worker boundary: the window must hear of any failure)
-            self.errored.emit(unexpected(exc))
-        else:
             kept = f" (previous file kept as {backup.name})" if backup else ""
-            self.finished.emit([*report.lines, f"wrote {session.calibration_path}{kept}"])
+            return [*report.lines, f"wrote {session.calibration_path}{kept}"]
+
+        self.guarded(job, self.finished.emit, self.cancelled.emit)

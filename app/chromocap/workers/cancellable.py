@@ -4,8 +4,15 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections.abc import Callable
+from typing import TypeVar
 
 from PySide6.QtCore import QObject, Signal
+
+from chromocap.errors import ChromocapError
+from chromocap.session.processing import Cancelled
+
+Result = TypeVar("Result")
 
 log = logging.getLogger(__name__)
 
@@ -37,3 +44,19 @@ class CancellableWorker(QObject):
     def reset(self) -> None:
         """Clear an earlier cancel; call before queueing a new job."""
         self._stop.clear()
+
+    def guarded(self, job: Callable[[], Result], done: Callable[[Result], None],
+                cancelled: Callable[[], None] | None = None) -> None:
+        """Run `job` at the worker boundary: its result goes to `done`; a cancel to `cancelled`;
+        a user-facing error, or any other exception, to `errored` as one line (never out of the slot)."""
+        try:
+            value = job()
+        except Cancelled:
+            if cancelled is not None:
+                cancelled()
+        except ChromocapError as exc:
+            self.errored.emit(str(exc))
+        except Exception as exc:  # noqa: BLE001 (the worker boundary: the window must hear of any failure)
+            self.errored.emit(unexpected(exc))
+        else:
+            done(value)
