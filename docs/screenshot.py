@@ -2,6 +2,7 @@
 
     xvfb-run -s "-screen 0 1600x1000x24" python docs/screenshot.py SESSION docs/screenshot.png
     xvfb-run -s "-screen 0 1600x1000x24" python docs/screenshot.py SESSION docs/trajectory.png trajectory
+    xvfb-run -s "-screen 0 1600x1000x24" python docs/screenshot.py SESSION docs/calibrate.png calibrate
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from PySide6.QtCore import QSettings, QTimer
+from PySide6.QtCore import QSettings, Qt, QTimer
 from PySide6.QtWidgets import QApplication
 
 from chromocap.gui.main_window import MainWindow
@@ -36,6 +37,13 @@ def main() -> None:
             window.lower_tabs.setCurrentWidget(window.trajectory)
             window.splitter.setSizes([450, 480])
             window.trajectory.joint.setCurrentText("LWRI")
+        if sys.argv[3:] == ["calibrate"]:  # a session with calibration footage (demo --calibration-footage)
+            panel = window.calibrate_panel
+            window.calibrate_panel.parentWidget().raise_()
+            window.resizeDocks([window.detection_dock], [430], Qt.Orientation.Horizontal)
+            panel.show_lines((window.model.folder / "calibration" / "report.txt").read_text().splitlines()[1:])
+            panel.footage.kind.setCurrentText("wand")
+            panel.footage.frame.setValue(60)
         QTimer.singleShot(2500, shoot)
 
     window.processing_done.connect(processed)
