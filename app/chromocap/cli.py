@@ -121,6 +121,33 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sync(args: argparse.Namespace) -> int:
+    from chromocap.progress import ProgressBar
+    from chromocap.session.session import load_session
+    from chromocap.session.sync import estimate_offsets
+
+    session = load_session(args.session)
+    bar = ProgressBar(f"syncing {session.name}")
+    offsets, estimate = estimate_offsets(session, progress=bar)
+    bar.finish()
+    for c, entry in enumerate(session.cameras):
+        if c == 0:
+            print(f"{entry.name}: offset {offsets[c]} (the reference)")
+            continue
+        print(f"{entry.name}: offset {offsets[c]} (was {entry.offset}), {estimate.fraction[c]:+.2f} frame left over, "
+              f"error {estimate.errors_px[c]:.2f} px, confidence {estimate.confidence[c]:.2f}"
+              + ("" if estimate.sure[c] else " (low)"))
+    if not estimate.sure.all() and not args.force:
+        unsure = ", ".join(e.name for e, ok in zip(session.cameras, estimate.sure, strict=True) if not ok)
+        print(f"warning: sync: not sure of {unsure}; session.toml left as it was (use --force to write these "
+              "offsets anyway, or set them by hand with Sync here)", file=sys.stderr)
+        return 1
+    backup = session.with_offsets(offsets).save(backup=True)
+    kept = f" (previous file kept as {backup.name})" if backup else ""
+    print(f"wrote the offsets into {session.path}{kept}")
+    return 0
+
+
 def _cmd_gui(args: argparse.Namespace) -> int:
     from chromocap.gui.app import run_gui
 
@@ -160,6 +187,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fps", type=float, help="frame rate (default: from the time column)")
     p.add_argument("--csm-derivation", choices=DERIVATIONS, default="body")
     p.set_defaults(run=_cmd_export)
+
+    p = sub.add_parser("sync", help="estimate the camera offsets from the footage and write them into session.toml")
+    p.add_argument("session", help="session folder (or its session.toml)")
+    p.add_argument("--force", action="store_true", help="write the offsets even where the estimate is unsure")
+    p.set_defaults(run=_cmd_sync)
 
     p = sub.add_parser("calibrate", help="calibrate the rig from the footage in SESSION/calibration/ "
                        "(a board per camera, a two-ball wand, an L-frame on the floor)")

@@ -19,7 +19,7 @@ import numpy as np
 
 from chromocap.core.camera import Camera
 from chromocap.core.skeleton import BONE_INDEX
-from chromocap.core.triangulation import normalized_errors, triangulate_normalized
+from chromocap.core.sync import normalize, pair_error
 
 MAX_MEDIAN_ERROR_PX = 2.0
 """A calibrated rig reprojects ball centres within a pixel or so; twice that is suspect."""
@@ -76,27 +76,6 @@ def _segment_spread(joints: np.ndarray) -> tuple[float, float]:
     return float(np.median(spread)), float(np.median(median))
 
 
-def _pair_error(cameras: Sequence[Camera], normalized: np.ndarray, a: int, b: int, shift: int) -> float:
-    """Median two-view error (px) of cameras a and b with b's points taken `shift` frames later.
-
-    normalized : (C, F, J, 2) undistorted points.
-    """
-    frames = normalized.shape[1]
-    if abs(shift) >= frames - 10:
-        return np.inf
-    # Frame f of camera a against frame f + shift of camera b, where both exist.
-    first = normalized[a, max(0, -shift): frames - max(0, shift)]
-    second = normalized[b, max(0, shift): frames - max(0, -shift)]
-    pair = np.stack([first.reshape(-1, 2), second.reshape(-1, 2)])
-    both = np.all(np.isfinite(pair), axis=(0, 2))
-    if both.sum() < 20:
-        return np.inf
-    pair = pair[:, both]
-    two = [cameras[a], cameras[b]]
-    points = triangulate_normalized(two, pair)
-    return float(np.nanmedian(normalized_errors(two, pair, points)))
-
-
 def best_time_shifts(cameras: Sequence[Camera], pixels: np.ndarray, search: int = SYNC_SEARCH_FRAMES,
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For each camera against camera 0: the shift in frames that best fits the two in time.
@@ -105,14 +84,13 @@ def best_time_shifts(cameras: Sequence[Camera], pixels: np.ndarray, search: int 
     Returns (shifts (C,), error at the best shift (C,), error at shift 0 (C,)), errors in pixels;
     camera 0's entries are 0 / NaN.
     """
-    normalized = np.stack([cam.undistort_points(p.reshape(-1, 2)).reshape(p.shape)
-                           for cam, p in zip(cameras, pixels, strict=True)])
+    normalized = normalize(cameras, pixels)
     count = len(cameras)
     shifts = np.zeros(count, int)
     best = np.full(count, np.nan)
     at_zero = np.full(count, np.nan)
     for c in range(1, count):
-        errors = {s: _pair_error(cameras, normalized, 0, c, s) for s in range(-search, search + 1)}
+        errors = {s: pair_error(cameras, normalized, 0, c, s) for s in range(-search, search + 1)}
         shift = min(errors, key=errors.get)
         shifts[c], best[c], at_zero[c] = shift, errors[shift], errors[0]
     return shifts, best, at_zero
