@@ -18,8 +18,9 @@ import numpy as np
 from chromocap.core.camera import Camera
 from chromocap.core.triangulation import normalized_errors, triangulate_normalized
 
-COARSE_STEP = 3
-"""Frames between trial offsets of the coarse search; the error's dip at the true offset is wider."""
+COARSE_STEP = 1
+"""Frames between trial offsets of the first search. Fast motion makes the dip at the true offset one or two
+frames wide, so every offset is tried; a coarser grid let a cyclic motion's twin dip win."""
 
 MIN_SHARED = 20
 """Ball views two cameras must share at an offset for it to be judged."""
