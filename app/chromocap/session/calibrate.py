@@ -34,6 +34,8 @@ from chromocap.session.video import IMAGE_SUFFIXES, VideoSource
 
 CALIBRATION_FOLDER = "calibration"
 STEPS = ("intrinsics", "extrinsics", "floor")
+FOOTAGE_KINDS = {"intrinsics": "board", "extrinsics": "wand", "floor": "floor"}
+"""Step -> the footage it reads: calibration/<camera>.<kind>.avi (or an image folder)."""
 VIDEO_SUFFIXES = (".avi", ".mp4", ".mov", ".mkv", ".m4v", ".webm")
 BOARD_FRAME_STEP = 1
 """Every board frame is looked at (near-duplicates of a kept view are dropped afterwards)."""
@@ -88,7 +90,7 @@ class RigSettings:
 
 def footage(session: Session, camera: str, step: str) -> Path | None:
     """The footage of one camera for one step: calibration/<camera>.<kind>.<video or image folder>."""
-    kind = {"intrinsics": "board", "extrinsics": "wand", "floor": "floor"}[step]
+    kind = FOOTAGE_KINDS[step]
     folder = session.folder / CALIBRATION_FOLDER
     if not folder.is_dir():
         return None
@@ -96,8 +98,7 @@ def footage(session: Session, camera: str, step: str) -> Path | None:
     for path in sorted(folder.iterdir()):
         if path.name == stem and path.is_dir() and any(p.suffix.lower() in IMAGE_SUFFIXES for p in path.iterdir()):
             return path
-        if path.is_file() and path.name.lower().startswith(stem.lower() + ".") and \
-                path.suffix.lower() in VIDEO_SUFFIXES and path.stem == stem:
+        if path.is_file() and path.stem == stem and path.suffix.lower() in VIDEO_SUFFIXES:
             return path
     return None
 
@@ -182,7 +183,7 @@ def _observe(session: Session, cameras: list[Camera], step: str, colours: Sequen
         path = footage(session, cam.name, step)
         if path is None:
             raise VideoError(f"no {step} footage for camera {cam.name} (calibration/{cam.name}."
-                             f"{'wand' if step == 'extrinsics' else 'floor'}.avi or an image folder)",
+                             f"{FOOTAGE_KINDS[step]}.avi or an image folder)",
                              session.folder / CALIBRATION_FOLDER)
         paths.append(path)
     offsets = session.offsets
@@ -426,7 +427,7 @@ def refine_session(session: Session, progress: Progress | None = None) -> tuple[
     return list(refined.cameras), lines, metadata
 
 
-KINDS = {"board": "intrinsics", "wand": "extrinsics", "floor": "floor"}
+KINDS = {kind: step for step, kind in FOOTAGE_KINDS.items()}
 """Footage kind -> the step it is for."""
 
 
