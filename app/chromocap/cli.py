@@ -124,23 +124,18 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
 def _cmd_sync(args: argparse.Namespace) -> int:
     from chromocap.progress import ProgressBar
     from chromocap.session.session import load_session
-    from chromocap.session.sync import estimate_offsets
+    from chromocap.session.sync import estimate_lines, estimate_offsets, unsure_cameras
 
     session = load_session(args.session)
     bar = ProgressBar(f"syncing {session.name}")
     offsets, estimate = estimate_offsets(session, progress=bar)
     bar.finish()
-    for c, entry in enumerate(session.cameras):
-        if c == 0:
-            print(f"{entry.name}: offset {offsets[c]} (the reference)")
-            continue
-        print(f"{entry.name}: offset {offsets[c]} (was {entry.offset}), {estimate.fraction[c]:+.2f} frame left over, "
-              f"error {estimate.errors_px[c]:.2f} px, confidence {estimate.confidence[c]:.2f}"
-              + ("" if estimate.sure[c] else " (low)"))
-    if not estimate.sure.all() and not args.force:
-        unsure = ", ".join(e.name for e, ok in zip(session.cameras, estimate.sure, strict=True) if not ok)
-        print(f"warning: sync: not sure of {unsure}; session.toml left as it was (use --force to write these "
-              "offsets anyway, or set them by hand with Sync here)", file=sys.stderr)
+    for line in estimate_lines(session, offsets, estimate):
+        print(line)
+    unsure = unsure_cameras(session, estimate)
+    if unsure and not args.force:
+        print(f"warning: sync: not sure of {', '.join(unsure)}; session.toml left as it was (use --force to write "
+              "these offsets anyway, or set them by hand with Sync here)", file=sys.stderr)
         return 1
     backup = session.with_offsets(offsets).save(backup=True)
     kept = f" (previous file kept as {backup.name})" if backup else ""

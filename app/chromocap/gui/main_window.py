@@ -40,10 +40,12 @@ from chromocap.session.preview import FramePreview, PreviewRequest
 from chromocap.session.processing import OpenedSession, ProcessResult, open_session
 from chromocap.session.results import load_outputs
 from chromocap.session.session import load_session
+from chromocap.session.sync import estimate_lines, unsure_cameras
 from chromocap.workers.calibrate_worker import CalibrateWorker
 from chromocap.workers.demo_worker import DemoWorker
 from chromocap.workers.frame_worker import FrameWorker, WorkerThread
 from chromocap.workers.process_worker import ProcessWorker
+from chromocap.workers.sync_worker import SyncWorker
 
 log = logging.getLogger(__name__)
 
@@ -71,6 +73,8 @@ class MainWindow(QMainWindow):
     _calibrate_in_worker = Signal(object, object)
     calibration_done = Signal(object)  # report lines, or None when cancelled or failed
     _render_demo = Signal(str, int)
+    _sync_in_worker = Signal(object)
+    sync_done = Signal(object)  # the offsets found, or None when cancelled or failed
 
     def __init__(self, settings: QSettings | None = None) -> None:
         super().__init__()
@@ -103,6 +107,14 @@ class MainWindow(QMainWindow):
         self.calibrate_worker.cancelled.connect(self._on_calibrate_cancelled)
         self.calibrate_worker.errored.connect(self._on_calibrate_failed)
         self._calibrate_in_worker.connect(self.calibrate_worker.run)
+        self.sync_worker = SyncWorker()
+        self.sync_thread = WorkerThread(self.sync_worker, "sync-worker")
+        self.sync_worker.progressed.connect(self._on_progress)
+        self.sync_worker.finished.connect(self._on_synced)
+        self.sync_worker.cancelled.connect(self._on_sync_cancelled)
+        self.sync_worker.errored.connect(self._on_sync_failed)
+        self._sync_in_worker.connect(self.sync_worker.run)
+        self.question: QMessageBox | None = None  # the latest yes/no question, kept for tests
 
         self.unexpected_error.connect(self._on_unexpected_error)
         self._build_ui()
@@ -140,9 +152,13 @@ class MainWindow(QMainWindow):
         self.sync_button = QPushButton("Sync here")
         self.sync_button.setToolTip("the panes show the same instant now: keep these offsets (saved to session.toml)")
         self.sync_button.clicked.connect(self.sync_here)
+        self.auto_sync_button = QPushButton("Auto-sync")
+        self.auto_sync_button.setToolTip("find the offsets from the footage: the views of the balls agree best when "
+                                         "the recordings are lined up")
         bottom = QHBoxLayout()
         bottom.addWidget(self.timeline, 1)
         bottom.addWidget(self.sync_button)
+        bottom.addWidget(self.auto_sync_button)
         central = QWidget()
         column = QVBoxLayout(central)
         column.setContentsMargins(4, 4, 4, 4)
@@ -188,7 +204,10 @@ class MainWindow(QMainWindow):
         self.save_action = action("Save", self.save_session, "Ctrl+S", "save offsets and detection settings")
         self.process_action = action("Process", self.start_processing, "Ctrl+P",
                                      "detect, label and triangulate every frame")
-        self.cancel_action = action("Cancel", self.cancel_processing, None, "stop processing")
+        self.auto_sync_action = action("Auto-sync", self.start_auto_sync, "Ctrl+Shift+A",
+                                       "find the camera offsets from the footage")
+        self.auto_sync_button.clicked.connect(self.auto_sync_action.trigger)
+        self.cancel_action = action("Cancel", self.cancel_processing, None, "stop processing or auto-sync")
         self.export_action = action("Export…", self.export, "Ctrl+E", "export the processed take")
         self.quit_action = action("Quit", self.close, "Ctrl+Q")
         self.cancel_action.setEnabled(False)
@@ -203,6 +222,7 @@ class MainWindow(QMainWindow):
         file_menu.addAction(self.quit_action)
         process_menu = self.process_menu = self.menuBar().addMenu("&Process")
         process_menu.addAction(self.process_action)
+        process_menu.addAction(self.auto_sync_action)
         process_menu.addAction(self.cancel_action)
         toolbar = self.addToolBar("Main")
         toolbar.setObjectName("main-toolbar")
@@ -232,9 +252,10 @@ class MainWindow(QMainWindow):
             self.timeline.step(frames)
 
     def _enable_session_actions(self, enabled: bool) -> None:
-        for a in (self.save_action, self.process_action, self.export_action):
+        for a in (self.save_action, self.process_action, self.export_action, self.auto_sync_action):
             a.setEnabled(enabled)
         self.sync_button.setEnabled(enabled)
+        self.auto_sync_button.setEnabled(enabled)
         self.calibrate_panel.set_enabled(enabled)
 
     def _make_panes(self, opened: OpenedSession) -> None:
@@ -318,8 +339,17 @@ class MainWindow(QMainWindow):
         from chromocap.gui.new_session import NewSessionDialog
 
         dialog = NewSessionDialog(self)
-        dialog.created.connect(self.open_session)
+        dialog.created.connect(self._open_new_session)
         dialog.open()
+
+    def _open_new_session(self, folder: str) -> None:
+        """A session made from recordings started separately: open it and offer to line them up."""
+        if not self.open_session(folder) or len(self.model.offsets) < 2:
+            return
+        self._ask("Line up the recordings?",
+                  "These recordings were started separately. Find their offsets from the footage now (Auto-sync)? "
+                  "You can fine-tune them with the pane sliders and Sync here afterwards.",
+                  "Auto-sync", self.auto_sync_action.trigger, "Not now")
 
     def save_session(self, backup: bool = False) -> bool:
         """Write session.toml (keeping the previous file as .bak with `backup`); False on failure."""
@@ -343,6 +373,75 @@ class MainWindow(QMainWindow):
         offsets = ", ".join(str(o) for o in self.model.offsets)
         kept = f" (previous file kept as {backup.name})" if backup else ""
         self.status(f"synced: offsets {offsets} saved to session.toml{kept}")
+
+    def start_auto_sync(self) -> None:
+        """Estimate the offsets from the footage in the background (as `chromocap sync`)."""
+        if self.model.session is None or self.cancel_action.isEnabled():
+            return
+        self._set_busy(True)
+        self.status("auto-sync: naming each camera's balls and matching the cameras…")
+        self.sync_worker.reset()
+        self._sync_in_worker.emit(self.model.edited_session())
+
+    def _set_busy(self, busy: bool) -> None:
+        """Processing or auto-sync is running: one at a time, with Cancel."""
+        for a in (self.process_action, self.auto_sync_action):
+            a.setEnabled(not busy)
+        self.auto_sync_button.setEnabled(not busy)
+        self.cancel_action.setEnabled(busy)
+        self.progress.setRange(0, 0)
+        self.progress.setVisible(busy)
+
+    def _on_synced(self, offsets: tuple[int, ...], estimate) -> None:
+        self._set_busy(False)
+        session = self.model.edited_session()
+        lines = estimate_lines(session, offsets, estimate)
+        unsure = unsure_cameras(session, estimate)
+        if not unsure:
+            self._keep_synced(offsets, lines)
+            self.sync_done.emit(offsets)
+            return
+        self.status(f"auto-sync: not sure of {', '.join(unsure)}; the offsets were left as they were")
+        self._ask("Auto-sync is not sure",
+                  f"Not sure of {', '.join(unsure)}: another offset fits the footage almost as well, or none fits "
+                  "(a wrong calibration, or too little motion).\n\n" + "\n".join(lines),
+                  "Apply anyway", lambda: self._keep_synced(offsets, lines), "Keep the offsets")
+        self.sync_done.emit(offsets)
+
+    def _keep_synced(self, offsets: tuple[int, ...], lines: list[str]) -> None:
+        self.model.set_offsets(tuple(offsets))
+        try:
+            backup = self.model.save(backup=True)
+        except ChromocapError as exc:
+            self.show_error(str(exc), "Cannot save the offsets")
+            return
+        kept = f" (previous file kept as {backup.name})" if backup else ""
+        self.status(f"auto-synced: offsets {', '.join(str(o) for o in offsets)} saved to session.toml{kept}")
+        self.show_message("\n".join(lines) + "\n\nFine-tune with the pane sliders and Sync here if needed.",
+                          "Auto-sync")
+
+    def _on_sync_cancelled(self) -> None:
+        self._set_busy(False)
+        self.status("auto-sync cancelled; the offsets were left as they were")
+        self.sync_done.emit(None)
+
+    def _on_sync_failed(self, message: str) -> None:
+        self._set_busy(False)
+        self.status("auto-sync failed")
+        self.show_error(message, "Auto-sync failed")
+        self.sync_done.emit(None)
+
+    def _ask(self, title: str, text: str, yes: str, on_yes, no: str) -> QMessageBox:
+        """A non-blocking question with two buttons; `on_yes` runs when the first is chosen."""
+        box = QMessageBox(QMessageBox.Icon.Question, title, text, QMessageBox.StandardButton.NoButton, self)
+        accept = box.addButton(yes, QMessageBox.ButtonRole.AcceptRole)
+        box.addButton(no, QMessageBox.ButtonRole.RejectRole)
+        box.setWindowModality(Qt.WindowModality.WindowModal)
+        box.buttonClicked.connect(lambda button: on_yes() if button is accept else None)
+        self.last_message = text
+        self.question = box
+        box.open()
+        return box
 
     def _remember_recent(self, folder: Path) -> None:
         recent = [str(folder)] + [p for p in self._recent() if p != str(folder)]
@@ -406,16 +505,14 @@ class MainWindow(QMainWindow):
             return
         if self.model.dirty and not self.save_session(backup=True):
             return
-        self.process_action.setEnabled(False)
-        self.cancel_action.setEnabled(True)
-        self.progress.setRange(0, 0)
-        self.progress.show()
+        self._set_busy(True)
         self.status("processing…")
         self.process_worker.reset()
         self._process_in_worker.emit(self.model.edited_session())
 
     def cancel_processing(self) -> None:
         self.process_worker.cancel()
+        self.sync_worker.cancel()
         self.status("cancelling…")
 
     def _on_progress(self, done: int, total: int) -> None:
@@ -423,9 +520,7 @@ class MainWindow(QMainWindow):
         self.progress.setValue(done)
 
     def _finish_processing(self, message: str) -> None:
-        self.progress.hide()
-        self.cancel_action.setEnabled(False)
-        self.process_action.setEnabled(True)
+        self._set_busy(False)
         self.status(message)
 
     def _on_processed(self, result: ProcessResult, written: list[Path]) -> None:
@@ -589,8 +684,7 @@ class MainWindow(QMainWindow):
         if self._stopped:
             return
         self._stopped = True
-        self.process_worker.cancel()
-        self.calibrate_worker.cancel()
-        self.frame_thread.stop()
-        self.process_thread.stop()
-        self.calibrate_thread.stop()
+        for worker in (self.process_worker, self.calibrate_worker, self.sync_worker):
+            worker.cancel()
+        for thread in (self.frame_thread, self.process_thread, self.calibrate_thread, self.sync_thread):
+            thread.stop()
