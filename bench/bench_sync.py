@@ -1,6 +1,6 @@
 """Benchmark: `chromocap sync` on sessions with random start offsets.
 
-Renders sessions of varied rigs, motions and colour assignments, each camera
+Renders sessions of varied rigs, motions (random runs of the real CSM takes) and colour assignments, each camera
 starting up to 150 frames apart, forgets the offsets, and runs the sync
 estimate: prints how many came out exact, how many wrong answers were flagged
 unsure, and the time for a 300-frame session. Asserts nothing about time.
@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+CSM_FOLDER = Path(__file__).parents[1] / "tests" / "data" / "csm"
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -28,19 +30,15 @@ def main() -> None:
 
     from chromocap.core.camera import Camera, ring_layout
     from chromocap.core.csm import read_csm
-    from chromocap.paths import demo_motion_path
+    from chromocap.core.skeleton import COLOURS, JOINTS
+    from chromocap.core.synth import chain_takes
     from chromocap.session.demo import DemoSpec, demo_cameras, write_demo_session
     from chromocap.session.session import load_session
     from chromocap.session.sync import estimate_offsets
 
     root = args.folder or Path(tempfile.mkdtemp(prefix="chromocap-bench-sync-"))
-    motions = {"jog": read_csm(demo_motion_path())}
-    sit = demo_motion_path().with_name("sit2stand.csm")
-    if sit.exists():
-        motions["sit to stand"] = read_csm(sit)
-    shuffled = {"LSHO": "blue", "RHIP": "blue", "RSHO": "yellow", "LHIP": "yellow", "LELB": "magenta",
-                "RKNE": "magenta", "RELB": "red", "LANK": "red", "LWRI": "cyan", "RANK": "cyan", "RWRI": "green",
-                "LKNE": "green"}
+    takes = {path.stem: read_csm(path) for path in sorted(CSM_FOLDER.glob("*.csm")) if path.stem != "meshpose"}
+    colour_pairs = [c for c in COLOURS for _ in range(2)]
 
     def tilted() -> list[Camera]:
         return [Camera.looking_at(f"cam{i + 1}", [3300 * np.cos(np.deg2rad(a)), 3300 * np.sin(np.deg2rad(a)), h],
@@ -54,12 +52,16 @@ def main() -> None:
     timings = []
     for case in range(args.cases):
         rig_name = list(rigs)[case % len(rigs)]
-        motion_name = list(motions)[case % len(motions)]
         cameras = rigs[rig_name]()
+        # A real take never loops: a random run of different moves, each facing its own way.
+        order = rng.permutation(list(takes))
+        motion_name = ">".join(order[:3]) + ("…" if len(order) > 3 else "")
+        motion = chain_takes([takes[t] for t in order], args.frames, facings_deg=rng.uniform(-180, 180, len(order)))
         offsets = [0, *rng.integers(-150, 151, len(cameras) - 1).tolist()]
         frames = 300 if case == 0 else args.frames
-        spec = DemoSpec(frames=frames, cameras=cameras, offsets=offsets, motion=motions[motion_name],
-                        markers=shuffled if case % 2 else DemoSpec().markers, seed=100 + case)
+        markers = dict(zip(JOINTS, rng.permutation(colour_pairs).tolist(), strict=True))
+        spec = DemoSpec(frames=frames, cameras=cameras, offsets=offsets, motion=motion,
+                        markers=markers if case % 2 else DemoSpec().markers, seed=100 + case)
         folder = root / f"case{case}"
         write_demo_session(folder, spec)
         session = load_session(folder)
@@ -77,7 +79,7 @@ def main() -> None:
                 wrong += 1
             else:
                 flagged += 1
-        print(f"case {case:2d} {rig_name:12s} {motion_name:12s} {frames} frames: true {truth} found {list(found)} "
+        print(f"case {case:2d} {rig_name:12s} {motion_name:28s} {frames} frames: true {truth} found {list(found)} "
               f"{'exact' if right else ('flagged unsure' if not estimate.sure.all() else 'WRONG')} ({took:.1f} s)",
               flush=True)
     print(f"\n{exact} of {args.cases} exact, {flagged} wrong but flagged unsure, {wrong} wrong and sure")

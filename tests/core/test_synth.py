@@ -10,6 +10,7 @@ from chromocap.core.skeleton import JOINTS
 from chromocap.core.synth import (
     Renderer,
     actor_from_markers,
+    chain_takes,
     drop_reference_pose,
     ping_pong,
     place_in_volume,
@@ -41,6 +42,26 @@ def test_reference_pose_is_dropped_and_ping_pong_is_continuous():
 
     assert fastest(long.points) <= fastest(m.points) + 1e-9  # no jump where it turns back
     assert fastest(m.points) < 0.5 * fastest(raw.points)  # the reference pose's jump is gone
+
+
+def test_chained_takes_never_repeat_and_blend_without_jumps():
+    from pathlib import Path
+
+    folder = Path(__file__).parents[1] / "data" / "csm"
+    takes = [read_csm(folder / f"{name}.csm") for name in ("jog", "skip", "hoponeleg", "sit2stand")]
+    chain = chain_takes(takes, 400, blend_frames=12, facings_deg=(0, 90, -60, 180))
+    assert chain.points.shape[:2] == (400, len(chain.markers)) and "LSHO" in chain.markers
+    pelvis = np.nanmean(chain.points, axis=1)
+    # No frame is the pose of a frame more than a second away (a looped take would be).
+    flat = chain.points.reshape(400, -1)
+    distance = np.sqrt(np.nanmean((flat[:, None] - flat[None]) ** 2, axis=-1))
+    far = np.abs(np.arange(400)[:, None] - np.arange(400)[None]) > 30
+    assert distance[far].min() > 10.0  # millimetres RMS over the markers; a loop would give 0
+    # The blend between takes moves the body no faster than the takes' own motion allows.
+    step = np.linalg.norm(np.diff(pelvis, axis=0), axis=-1)
+    own = max(np.nanmax(np.linalg.norm(np.diff(np.nanmean(place_in_volume(drop_reference_pose(t)).points, 1),
+                                                       axis=0), axis=-1)) for t in takes)
+    assert np.nanmax(step) < max(own, 60.0)
 
 
 def test_tip_over_lays_the_actor_on_the_floor():

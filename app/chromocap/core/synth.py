@@ -10,6 +10,7 @@ sensor noise and small coloured specks.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -201,6 +202,31 @@ def ping_pong(motion: MarkerMotion, frame_count: int) -> MarkerMotion:
         idx = np.where(k < n, k, period - k)
     return MarkerMotion(motion.markers, motion.frames[0] + np.arange(frame_count),
                         motion.points[idx], motion.rate)
+
+
+def chain_takes(motions: Sequence[MarkerMotion], frame_count: int, blend_frames: int = 12,
+                facings_deg: Sequence[float] | None = None) -> MarkerMotion:
+    """One long take that never repeats: `motions` played one after another, each
+    moved to the centre of the volume (facing `facings_deg[i]`, default 0) and
+    blended into the next over `blend_frames` frames, as an actor going from one
+    move to the next. Markers are those every take has, in the first take's order.
+    Only when the takes together are shorter than `frame_count` does it loop
+    (forwards and backwards).
+    """
+    shared = [m for m in motions[0].markers if all(m in other.markers for other in motions[1:])]
+    facings = list(facings_deg) if facings_deg is not None else [0.0] * len(motions)
+    pieces: list[np.ndarray] = []
+    for motion, facing in zip(motions, facings, strict=True):
+        placed = place_in_volume(drop_reference_pose(motion), facing)
+        points = placed.points[:, [placed.markers.index(m) for m in shared]]
+        if pieces:
+            weights = np.linspace(0.0, 1.0, blend_frames + 2)[1:-1, None, None]
+            pieces.append((1 - weights) * pieces[-1][-1] + weights * points[0])
+        pieces.append(points)
+    chained = np.concatenate(pieces)
+    base = motions[0]
+    motion = MarkerMotion(tuple(shared), base.frames[0] + np.arange(len(chained)), chained, base.rate)
+    return ping_pong(motion, frame_count)
 
 
 @dataclass(frozen=True)
