@@ -54,3 +54,19 @@ def test_a_wrong_view_is_dropped(rng):
     assert result.views[100:].all()
     assert np.sqrt(np.mean(err**2)) < 3.0
     assert np.nanmax(result.errors) < 2.0
+
+
+def test_a_hopeless_first_guess_does_not_stop_the_others():
+    """Found by bench_sync: one two-view point whose first guess lay 11 m away made the whole batch's
+    solve singular (LinAlgError), and processing stopped."""
+    from chromocap.core.camera import Camera
+    from chromocap.core.triangulation import _refine
+
+    cameras = [Camera.looking_at(f"cam{i + 1}", [3300 * np.cos(np.deg2rad(a)), 3300 * np.sin(np.deg2rad(a)), h],
+                                 [0, 0, 950], f, (640, 480), np.array([-0.2, 0.05, 0, 0, 0]))
+               for i, (a, h, f) in enumerate(((10, 1900, 600), (135, 1300, 650), (245, 2300, 560)))]
+    pixels = np.array([[[297.1743622243621, 402.8313974880457]], [[np.nan, np.nan]],
+                       [[278.1821622265913, 315.4487805131045]]])
+    start = np.array([[8385.987875759707, 7667.714196990135, 581.9901129075988]])
+    refined = _refine(cameras, pixels, np.array([[1.0], [0.0], [1.0]]), start)
+    assert refined.shape == (1, 3) and np.isfinite(refined).all()

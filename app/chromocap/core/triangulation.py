@@ -76,7 +76,13 @@ def _refine(
         jac *= weight[..., None]
         jtj = np.einsum("cnki,cnkj->nij", jac, jac) + 1e-9 * np.eye(3)
         jtr = np.einsum("cnki,cnk->ni", jac, residual)
-        delta = np.linalg.solve(jtj, -jtr[..., None])[..., 0]
+        # A point projecting to infinity (on a camera's focal plane) takes no step rather than stopping everything.
+        unusable = ~(np.isfinite(jtj).all(axis=(1, 2)) & np.isfinite(jtr).all(axis=1))
+        jtj[unusable], jtr[unusable] = np.eye(3), 0.0
+        try:
+            delta = np.linalg.solve(jtj, -jtr[..., None])[..., 0]
+        except np.linalg.LinAlgError:  # an exactly singular system: its least-squares step
+            delta = (np.linalg.pinv(jtj) @ -jtr[..., None])[..., 0]
         points = points + np.where(np.isfinite(delta), delta, 0.0)
         if np.nanmax(np.abs(delta), initial=0.0) < 1e-3:
             break
