@@ -143,6 +143,59 @@ def _cmd_sync(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_size(text: str | None) -> tuple[int, int] | None:
+    if text is None:
+        return None
+    width, _, height = text.lower().partition("x")
+    if not (width.isdigit() and height.isdigit()) or int(width) == 0 or int(height) == 0:
+        raise UsageError(f"--size must be WIDTHxHEIGHT in pixels, like 640x480, not {text!r}")
+    return int(width), int(height)
+
+
+def _cmd_capture(args: argparse.Namespace) -> int:
+    from chromocap.progress import ProgressBar
+    from chromocap.session.capture import Recorder
+
+    if args.seconds is not None and args.seconds <= 0:
+        raise UsageError(f"--seconds must be above 0, not {args.seconds:g}")
+    preparing = ProgressBar("preparing the simulated cameras (first use only)")
+    recorder = Recorder(args.session, args.camera, args.fps, _parse_size(args.size), args.calibration,
+                        progress=preparing)
+    preparing.finish()
+    told: set[str] = set()
+    shown = [-1.0]
+
+    def show(statuses) -> None:
+        for status in statuses:
+            if recorder.died(status) and status.name not in told:
+                told.add(status.name)
+                print(f"warning: {status.name} ({status.source}) stopped delivering at {status.stopped_s:.1f} s; "
+                      "the other cameras go on" + (f" ({status.problem})" if status.problem else ""),
+                      file=sys.stderr)
+        line = "  ".join(f"{s.name} {'stopped' if s.stopped_s is not None else f'{s.fps:4.1f} fps'} "
+                         f"{s.written} frames {s.dropped} dropped" for s in statuses)
+        now = recorder.clock.now()
+        if sys.stderr.isatty():
+            print(f"\r{now:5.1f} s  {line}", end="", file=sys.stderr, flush=True)
+        elif now >= shown[0] + 1.0:  # a log: one line a second
+            shown[0] = now
+            print(f"{now:5.1f} s  {line}", file=sys.stderr, flush=True)
+
+    recorder.start()
+    how = f"for {args.seconds:g} s" if args.seconds else "until Ctrl+C"
+    print(f"recording {len(args.camera)} cameras into {recorder.folder} {how}", file=sys.stderr)
+    try:
+        recorder.wait(args.seconds, show)
+    except KeyboardInterrupt:
+        recorder.stop("stopped by Ctrl+C")
+    report = recorder.finish()
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    for line in report.lines:
+        print(line)
+    return 0
+
+
 def _cmd_gui(args: argparse.Namespace) -> int:
     from chromocap.gui.app import run_gui
 
@@ -195,6 +248,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--step", action="append", choices=("intrinsics", "extrinsics", "floor"),
                    help="run only this step (repeatable); default: every step whose footage exists")
     p.set_defaults(run=_cmd_calibrate)
+
+    p = sub.add_parser("capture", help="record a take from live cameras into a new session folder")
+    p.add_argument("session", help="new session folder")
+    p.add_argument("--camera", action="append", required=True, metavar="SOURCE",
+                   help="a device index (0), a device path (/dev/video2), a stream URL, a video file played live, "
+                   "or sim:N[?drop=P&die=S&jitter=MS&start=S], camera N of the simulated demo rig; once per camera")
+    p.add_argument("--seconds", type=float, help="stop after this many seconds (default: at Ctrl+C)")
+    p.add_argument("--fps", type=float, help="frame rate to request and of the session (default 30)")
+    p.add_argument("--size", help="frame size to request from devices, WIDTHxHEIGHT")
+    p.add_argument("--calibration", help="calibration.toml of this rig, copied into the session "
+                   "(default for sim: cameras: the demo rig's)")
+    p.set_defaults(run=_cmd_capture)
 
     p = sub.add_parser("demo", help="write a synthetic demo session with ground truth")
     p.add_argument("dir", help="folder to write the session into")

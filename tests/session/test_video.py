@@ -46,7 +46,7 @@ def test_session_frames_follow_the_offsets(tmp_path):
     for name in ("a", "b", "c"):
         paths.append(tmp_path / f"{name}.avi")
         write_video(paths[-1], numbered_frames(20), 30.0)
-    with SessionVideos(paths, [0, 5, -3]) as videos:
+    with SessionVideos(paths, [0, 5, -3], 30.0) as videos:
         assert videos.frame_count == 23
         first = videos.frame(0)
         assert band(first[0]) == 0 and band(first[1]) == 5 and first[2] is None
@@ -60,7 +60,7 @@ def test_session_videos_report_the_bad_file(tmp_path):
     good = tmp_path / "good.avi"
     write_video(good, numbered_frames(3), 30.0)
     with pytest.raises(VideoError, match="missing.avi"):
-        SessionVideos([good, tmp_path / "missing.avi"], [0, 0])
+        SessionVideos([good, tmp_path / "missing.avi"], [0, 0], 30.0)
 
 
 def test_image_folder_is_a_recording(tmp_path):

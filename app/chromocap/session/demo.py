@@ -95,7 +95,7 @@ def prepare_motion(motion: MarkerMotion, frames: int, facing_deg: float = 0.0) -
     return ping_pong(place_in_volume(drop_reference_pose(motion), facing_deg), frames)
 
 
-def _style_for(markers: dict[str, str], style: RenderStyle | None) -> RenderStyle:
+def style_for_markers(markers: dict[str, str], style: RenderStyle | None) -> RenderStyle:
     base = style or RenderStyle()
     colours = tuple(tuple(float(v) for v in COLOUR_BGR[markers[j]]) for j in JOINTS)
     return RenderStyle(**{**base.__dict__, "ball_colours": colours})
@@ -143,7 +143,7 @@ def write_demo_session(
     actor: Actor = actor_from_markers(motion)
     cameras = list(spec.cameras) if spec.cameras is not None else demo_cameras()
     offsets = list(spec.offsets)[: len(cameras)] + [0] * max(0, len(cameras) - len(spec.offsets))
-    style = _style_for(spec.markers, spec.style)
+    style = style_for_markers(spec.markers, spec.style)
     rng = np.random.default_rng(spec.seed)
     count = spec.frames
     pixels = np.full((len(cameras), count, len(JOINTS), 2), np.nan)

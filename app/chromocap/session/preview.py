@@ -73,7 +73,7 @@ class Previewer:
         self.session = session
         self.cameras = cameras
         self._videos = SessionVideos([session.video_path(i) for i in range(len(session.cameras))],
-                                     session.offsets)
+                                     session.offsets, session.fps)
         self._colour_joints = session.colour_joints()
         self._last_known = np.full((len(cameras), len(JOINTS), 2), np.nan)
         self.result: ProcessResult | None = None

@@ -28,7 +28,7 @@ from chromocap.core.triangulation import triangulate
 from chromocap.errors import ChromocapError, SessionError, VideoError
 from chromocap.session.outputs import JointTrack
 from chromocap.session.session import Session
-from chromocap.session.video import VideoSource
+from chromocap.session.video import open_recording
 
 DEFAULT_CLEANUP = CleanupSettings()
 
@@ -123,7 +123,7 @@ def open_session(session: Session) -> OpenedSession:
     counts = []
     warnings = []
     for i, (entry, cam) in enumerate(zip(session.cameras, cameras, strict=True)):
-        with VideoSource(session.video_path(i)) as video:
+        with open_recording(session.video_path(i), session.fps) as video:
             if video.size != cam.size:
                 raise VideoError(
                     f"frames are {video.width}x{video.height} but calibration camera {entry.name!r} "
@@ -145,7 +145,7 @@ def _detect_camera(
     session = opened.session
     entry = session.cameras[index]
     found: list[Blobs | None] = [None] * frame_count
-    with VideoSource(session.video_path(index)) as video:
+    with open_recording(session.video_path(index), session.fps) as video:
         for video_index, frame in video.frames(max(0, entry.offset)):
             if stop.is_set():
                 raise Cancelled("processing cancelled")

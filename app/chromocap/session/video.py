@@ -227,21 +227,122 @@ def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float, qual
     return count
 
 
+TIMESTAMPS_SUFFIX = ".timestamps.csv"
+
+
+def timestamps_path(video: str | Path) -> Path:
+    """Where a live recording keeps its frame times: cam1.avi -> cam1.timestamps.csv."""
+    video = Path(video)
+    return video.with_name(video.stem + TIMESTAMPS_SUFFIX)
+
+
+def read_timestamps(path: Path) -> np.ndarray:
+    """(N,) seconds of each written frame from a `frame,time_s` CSV; VideoError naming the file if it is not one."""
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as exc:
+        raise VideoError(f"cannot read the frame times ({exc.strerror})", path) from None
+    if not lines or lines[0].replace(" ", "") != "frame,time_s":
+        raise VideoError("not a frame-times file: the first line must be 'frame,time_s'", path)
+    try:
+        rows = np.array([[float(v) for v in line.split(",")] for line in lines[1:] if line.strip()]).reshape(-1, 2)
+    except ValueError:
+        raise VideoError("a row of the frame times is not two numbers", path) from None
+    if len(rows) and (np.any(rows[:, 0] != np.arange(len(rows))) or np.any(np.diff(rows[:, 1]) <= 0)):
+        raise VideoError("the frames must be numbered 0, 1, 2, ... with increasing times", path)
+    return rows[:, 1]
+
+
+def frame_slots(times_s: np.ndarray, fps: float) -> np.ndarray:
+    """(N,) int: the frame period each recorded frame falls in, counted from the first frame.
+
+    A camera that dropped frames skips periods; a camera running a little
+    slower than `fps` skips one now and then. Two frames never share a period.
+    """
+    slots = np.round((times_s - times_s[0]) * fps).astype(int)
+    steps = np.arange(len(slots))
+    return np.maximum.accumulate(slots - steps) + steps
+
+
+class TimedRecording:
+    """A live recording read on its own clock: frame k is the k-th frame period since its first frame,
+    and a period in which the camera delivered nothing (a dropped frame) has no image.
+
+    Behaves as a VideoSource whose `frame_count` counts periods.
+    """
+
+    def __init__(self, video: VideoSource, slots: np.ndarray) -> None:
+        self.video = video
+        self.slots = slots[: video.frame_count]
+        self.frame_count = int(self.slots[-1]) + 1
+        self._by_slot = np.full(self.frame_count, -1)
+        self._by_slot[self.slots] = np.arange(len(self.slots))
+        self.path, self.width, self.height, self.fps = video.path, video.width, video.height, video.fps
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.video.size
+
+    @property
+    def dropped(self) -> int:
+        """Frame periods with no frame."""
+        return self.frame_count - len(self.slots)
+
+    def problems(self) -> list[str]:
+        return self.video.problems()
+
+    def read(self, index: int) -> np.ndarray | None:
+        if index < 0 or index >= self.frame_count or self._by_slot[index] < 0:
+            return None
+        return self.video.read(int(self._by_slot[index]))
+
+    def frames(self, start: int = 0) -> Iterator[tuple[int, np.ndarray]]:
+        first = int(np.searchsorted(self.slots, max(start, 0)))
+        for index, frame in self.video.frames(first):
+            yield int(self.slots[index]), frame
+
+    def close(self) -> None:
+        self.video.close()
+
+    def __enter__(self) -> TimedRecording:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def open_recording(path: str | Path, fps: float) -> VideoSource | TimedRecording:
+    """One camera's recording as a session reads it: through its frame times when a live
+    capture left them beside the video (`timestamps_path`), else frame by frame."""
+    video = VideoSource(path)
+    times = timestamps_path(video.path)
+    if not times.exists() or video.path.is_dir():
+        return video
+    try:
+        stamps = read_timestamps(times)
+        if len(stamps) < video.frame_count:
+            raise VideoError(f"holds {len(stamps)} frame times but the video has {video.frame_count} frames", times)
+    except BaseException:
+        video.close()
+        raise
+    return TimedRecording(video, frame_slots(stamps, fps))
+
+
 class SessionVideos:
     """Every camera's video of a session, read at session frames through the offsets.
 
-    Session frame f of camera c is video frame ``f + offsets[c]``; where that
-    falls outside the video there is no image (None).
+    Session frame f of camera c is frame ``f + offsets[c]`` of its recording (see
+    `open_recording`); where that falls outside the video there is no image (None).
     """
 
-    def __init__(self, paths: Sequence[str | Path], offsets: Sequence[int]) -> None:
+    def __init__(self, paths: Sequence[str | Path], offsets: Sequence[int], fps: float) -> None:
         if len(paths) != len(offsets):
             raise ValueError("one offset per video")
         self.offsets = list(offsets)
-        self.sources: list[VideoSource] = []
+        self.sources: list[VideoSource | TimedRecording] = []
         try:
             for path in paths:
-                self.sources.append(VideoSource(path))
+                self.sources.append(open_recording(path, fps))
         except BaseException:
             self.close()
             raise
