@@ -3,6 +3,7 @@
     xvfb-run -s "-screen 0 1600x1000x24" python docs/screenshot.py SESSION docs/screenshot.png
     xvfb-run -s "-screen 0 1600x1000x24" python docs/screenshot.py SESSION docs/trajectory.png trajectory
     xvfb-run -s "-screen 0 1600x1000x24" python docs/screenshot.py SESSION docs/calibrate.png calibrate
+    xvfb-run -s "-screen 0 1600x1000x24" python docs/screenshot.py NEW-FOLDER docs/capture.png capture
 """
 
 from __future__ import annotations
@@ -24,6 +25,24 @@ def main() -> None:
     window = MainWindow(settings)
     window.setGeometry(0, 0, 1600, 1000)
     window.show()
+    if sys.argv[3:] == ["capture"]:  # capture mode recording the simulated rig, one camera dying
+        window.capture_action.trigger()
+        dialog = window.capture_dialog
+        dialog.folder.setText(str(session))
+        dialog.sources.setPlainText("sim:1\nsim:2?drop=0.05\nsim:3?die=3")
+        dialog.record.click()
+
+        def shoot_when_recording() -> None:
+            if dialog.record.text() != "Stop":
+                QTimer.singleShot(500, shoot_when_recording)
+                return
+            QTimer.singleShot(4500, lambda: (subprocess.run(["import", "-window", "root", str(output)], check=True),
+                                             dialog.record.click(), QTimer.singleShot(2000, app.quit)))
+
+        shoot_when_recording()
+        app.exec()
+        window.shutdown()
+        return
     window.open_session(session)
 
     def shoot() -> None:

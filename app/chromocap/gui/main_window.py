@@ -201,6 +201,8 @@ class MainWindow(QMainWindow):
 
         self.new_action = action("New…", self.new_session, "Ctrl+N", "new session from videos")
         self.open_action = action("Open…", self.choose_session, "Ctrl+O", "open a session folder")
+        self.capture_action = action("Capture…", self.capture, "Ctrl+R",
+                                     "record a take from live cameras into a new session")
         self.save_action = action("Save", self.save_session, "Ctrl+S", "save offsets and detection settings")
         self.process_action = action("Process", self.start_processing, "Ctrl+P",
                                      "detect, label and triangulate every frame")
@@ -213,7 +215,7 @@ class MainWindow(QMainWindow):
         self.cancel_action.setEnabled(False)
         self.file_menu = self.menuBar().addMenu("&File")
         file_menu = self.file_menu
-        for a in (self.new_action, self.open_action, self.save_action):
+        for a in (self.new_action, self.open_action, self.capture_action, self.save_action):
             file_menu.addAction(a)
         self.recent = file_menu.addMenu("Open recent")
         file_menu.addSeparator()
@@ -341,6 +343,23 @@ class MainWindow(QMainWindow):
         dialog = NewSessionDialog(self)
         dialog.created.connect(self._open_new_session)
         dialog.open()
+
+    def capture(self) -> None:
+        """Capture mode: record from live cameras; the new session opens here for review."""
+        from chromocap.gui.capture_dialog import CaptureDialog
+
+        start = self.model.folder.parent if self.model.folder is not None else Path.home()
+        self.capture_dialog = CaptureDialog(self, start)
+        self.capture_dialog.captured.connect(self._open_captured)
+        self.capture_dialog.open()
+
+    def _open_captured(self, folder: str) -> None:
+        report = self.capture_dialog.report
+        self.capture_dialog.accept()
+        if self.open_session(folder) and report is not None:
+            self.status(f"captured {folder}: {report.stop_reason}")
+            if any("STOPPED" in line or "left out" in line for line in report.lines):
+                self.show_warning("\n".join(report.lines), "A camera stopped during the take")
 
     def _open_new_session(self, folder: str) -> None:
         """A session made from recordings started separately: open it and offer to line them up."""

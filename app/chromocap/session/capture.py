@@ -63,6 +63,17 @@ class CameraStatus:
 
 
 @dataclass(frozen=True)
+class CaptureRequest:
+    """What the operator asked to record: a new session folder, one SOURCE per camera, and what to request."""
+
+    folder: Path
+    sources: tuple[str, ...]
+    fps: float | None = None
+    size: tuple[int, int] | None = None
+    calibration: Path | None = None
+
+
+@dataclass(frozen=True)
 class CapturePreview:
     """The latest frame of a camera with its blobs, for the live panes (None before the first frame)."""
 
@@ -232,6 +243,8 @@ class Recorder:
         self.clock = TakeClock()
         self._stop_reason = ""
         self._stop_at: float | None = None
+        self._finish_lock = threading.Lock()
+        self._report: CaptureReport | None = None
         self._stopped = threading.Event()
         _prepare_simulated(specs, progress)
         opened = []
@@ -346,7 +359,14 @@ class Recorder:
                 self.stop(f"the disk is nearly full ({left // (1024 * 1024)} MB left); every file was closed")
 
     def finish(self) -> CaptureReport:
-        """Stop if still running, close every file, and write session.toml (and calibration.toml)."""
+        """Stop if still running, close every file, and write session.toml (and calibration.toml).
+        Safe to call again (from any thread): the take is written once."""
+        with self._finish_lock:
+            if self._report is None:
+                self._report = self._finish()
+            return self._report
+
+    def _finish(self) -> CaptureReport:
         self.stop(self._stop_reason or "stopped")
         for camera in self.cameras:
             camera.reader.join()
