@@ -93,27 +93,15 @@ class MainWindow(QMainWindow):
         self.frame_worker.frame_analysed.connect(self._on_frame_analysed)
         self.frame_worker.errored.connect(self.show_error)
         self._open_in_worker.connect(self.frame_worker.open_session)
-        self.process_worker = ProcessWorker()
-        self.process_thread = WorkerThread(self.process_worker, "process-worker")
-        self.process_worker.progressed.connect(self._on_progress)
-        self.process_worker.finished.connect(self._on_processed)
-        self.process_worker.cancelled.connect(self._on_process_cancelled)
-        self.process_worker.errored.connect(self._on_process_failed)
-        self._process_in_worker.connect(self.process_worker.run)
-        self.calibrate_worker = CalibrateWorker()
-        self.calibrate_thread = WorkerThread(self.calibrate_worker, "calibrate-worker")
-        self.calibrate_worker.progressed.connect(self._on_calibrate_progress)
-        self.calibrate_worker.finished.connect(self._on_calibrated)
-        self.calibrate_worker.cancelled.connect(self._on_calibrate_cancelled)
-        self.calibrate_worker.errored.connect(self._on_calibrate_failed)
-        self._calibrate_in_worker.connect(self.calibrate_worker.run)
-        self.sync_worker = SyncWorker()
-        self.sync_thread = WorkerThread(self.sync_worker, "sync-worker")
-        self.sync_worker.progressed.connect(self._on_progress)
-        self.sync_worker.finished.connect(self._on_synced)
-        self.sync_worker.cancelled.connect(self._on_sync_cancelled)
-        self.sync_worker.errored.connect(self._on_sync_failed)
-        self._sync_in_worker.connect(self.sync_worker.run)
+        self.process_worker, self.process_thread = self._start_worker(
+            ProcessWorker(), "process-worker", self._process_in_worker, self._on_progress, self._on_processed,
+            self._on_process_cancelled, self._on_process_failed)
+        self.calibrate_worker, self.calibrate_thread = self._start_worker(
+            CalibrateWorker(), "calibrate-worker", self._calibrate_in_worker, self._on_calibrate_progress,
+            self._on_calibrated, self._on_calibrate_cancelled, self._on_calibrate_failed)
+        self.sync_worker, self.sync_thread = self._start_worker(
+            SyncWorker(), "sync-worker", self._sync_in_worker, self._on_progress, self._on_synced,
+            self._on_sync_cancelled, self._on_sync_failed)
         self.question: QMessageBox | None = None  # the latest yes/no question, kept for tests
 
         self.unexpected_error.connect(self._on_unexpected_error)
@@ -129,6 +117,17 @@ class MainWindow(QMainWindow):
         app = QApplication.instance()
         if app is not None:
             app.aboutToQuit.connect(self.shutdown)
+
+    @staticmethod
+    def _start_worker(worker, name: str, request: Signal, progressed, finished, cancelled, failed):
+        """Move a cancellable worker to its own thread, wired to the window's handlers; `request` runs its job."""
+        thread = WorkerThread(worker, name)
+        worker.progressed.connect(progressed)
+        worker.finished.connect(finished)
+        worker.cancelled.connect(cancelled)
+        worker.errored.connect(failed)
+        request.connect(worker.run)
+        return worker, thread
 
     # ----- building -------------------------------------------------------------------------
 
