@@ -10,6 +10,7 @@ session.toml whose offsets come from the timestamps.
 
 from __future__ import annotations
 
+import contextlib
 import queue
 import shutil
 import threading
@@ -176,10 +177,8 @@ class _Camera:
             if writer is not None:
                 writer.release()
             if times is not None:
-                try:
+                with contextlib.suppress(OSError):  # a full disk: the rows written so far stay
                     times.close()
-                except OSError:
-                    pass
 
     def status(self) -> CameraStatus:
         with self.lock:

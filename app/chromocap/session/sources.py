@@ -190,7 +190,7 @@ def sim_footage(camera: int, progress: Callable[[int, int], None] | None = None)
     from chromocap.core.csm import read_csm
     from chromocap.core.synth import Renderer, actor_from_markers, drop_reference_pose
     from chromocap.paths import demo_motion_path
-    from chromocap.session.demo import DemoSpec, style_for_markers, demo_cameras, prepare_motion
+    from chromocap.session.demo import DemoSpec, demo_cameras, prepare_motion, style_for_markers
 
     motion_file = demo_motion_path()
     digest = hashlib.sha1(motion_file.read_bytes()).hexdigest()[:12]
