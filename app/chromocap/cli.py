@@ -12,7 +12,7 @@ from chromocap import __version__
 from chromocap.core.cleanup import CleanupSettings
 from chromocap.core.csm import DERIVATIONS
 from chromocap.core.tracking import LABELLINGS
-from chromocap.errors import ChromocapError, OutputError, UsageError
+from chromocap.errors import ChromocapError, UsageError
 
 log = logging.getLogger(__name__)
 
@@ -55,18 +55,11 @@ def _cmd_process(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from chromocap.session.files import write_text_atomic
-    from chromocap.session.outputs import csm_text, read_joints_csv
+    from chromocap.session.exchange import ExportOptions, export_file
 
-    output = Path(args.output)
-    suffix = output.suffix.lower()
-    if suffix != ".csm":
-        raise OutputError(f"unknown export format {suffix or '(no extension)'!r}; use .csm", output)
-    if not output.parent.is_dir():
-        raise OutputError("the folder does not exist (create it first)", output.parent)
-    track = read_joints_csv(args.joints_csv, args.fps)
-    write_text_atomic(output, csm_text(track, args.csm_derivation, output.name))
-    print(f"wrote {output} ({len(track.frames)} frames, {args.csm_derivation} derivation)")
+    options = ExportOptions(markers=args.markers, derivation=args.csm_derivation, y_up=args.y_up,
+                            bvh_unit=args.bvh_unit, fps=args.fps)
+    print(export_file(args.input, args.output, options))
     return 0
 
 
@@ -229,11 +222,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="zero-phase low-pass cut-off in Hz (0 = off, the default)")
     p.set_defaults(run=_cmd_process)
 
-    p = sub.add_parser("export", help="write a joints.csv as CSM")
-    p.add_argument("joints_csv")
-    p.add_argument("output", help="output file; the format follows the extension (.csm)")
-    p.add_argument("--fps", type=float, help="frame rate (default: from the time column)")
-    p.add_argument("--csm-derivation", choices=DERIVATIONS, default="body")
+    p = sub.add_parser("export", help="convert a take between joints.csv, CSM, C3D and TRC, or write it as BVH")
+    p.add_argument("input", help="joints.csv, .csm, .c3d or .trc")
+    p.add_argument("output", help="output file; the format follows the extension (.csv .csm .c3d .trc .bvh)")
+    p.add_argument("--fps", type=float, help="frame rate (default: from the file)")
+    p.add_argument("--csm-derivation", choices=DERIVATIONS, default="body",
+                   help="how the thirty CSM markers are placed around the joints (SPEC section 3)")
+    p.add_argument("--markers", choices=("joints", "csm"), default="joints",
+                   help="C3D and TRC from joints: the twelve joints, or the thirty CSM markers")
+    p.add_argument("--y-up", action="store_true", help="TRC: Y up, as OpenSim expects (default: Chromocap's Z up)")
+    p.add_argument("--bvh-unit", choices=("m", "cm", "mm"), default="m",
+                   help="BVH length unit (m: right-sized in Blender; cm for MotionBuilder and Maya)")
     p.set_defaults(run=_cmd_export)
 
     p = sub.add_parser("sync", help="estimate the camera offsets from the footage and write them into session.toml")

@@ -58,12 +58,14 @@ class MarkerMotion:
     frames : (F,) int frame numbers.
     points : (F, M, 3) float64 millimetres, NaN where a marker dropped out.
     rate : frames per second.
+    residuals : (F, M) how far off each point may be (Chromocap: reprojection error, pixels), or None.
     """
 
     markers: tuple[str, ...]
     frames: np.ndarray
     points: np.ndarray
     rate: float
+    residuals: np.ndarray | None = None
 
     def marker(self, name: str) -> np.ndarray:
         """(F, 3) trajectory of the marker called `name`."""
@@ -135,6 +137,32 @@ def derive_markers(joints: np.ndarray, derivation: str = "body") -> np.ndarray:
         offset = np.einsum("k,fkd->fd", coeff, axes) * scale[:, None]
         out[:, m] = base + offset
     return out
+
+
+JOINT_MARKERS: dict[str, tuple[tuple[str, ...], ...]] = {
+    **{joint: ((joint,),) for joint in ("LSHO", "LELB", "RSHO", "RELB", "LKNE", "LANK", "RKNE", "RANK")},
+    "LWRI": (("LWRI",), ("LWRA", "LWRB")), "RWRI": (("RWRI",), ("RWRA", "RWRB")),
+    "LHIP": (("LHIP",), ("LFWT", "LBWT")), "RHIP": (("RHIP",), ("RFWT", "RBWT")),
+}
+"""Where each of the twelve joints is in a marker set: the first of these groups of markers present, averaged
+(a joint's own name, then the Vicon / Character Studio markers around it)."""
+
+
+def joints_from_markers(motion: MarkerMotion) -> np.ndarray:
+    """(F, 12, 3) millimetres of the twelve joints in `skeleton.JOINTS` order from a marker recording
+    (see `JOINT_MARKERS`); ValueError naming the joints no marker group gives."""
+    from chromocap.core.skeleton import JOINTS
+
+    columns, missing = [], []
+    for joint in JOINTS:
+        group = next((g for g in JOINT_MARKERS[joint] if all(n in motion.markers for n in g)), None)
+        if group is None:
+            missing.append(f"{joint} ({' or '.join('+'.join(g) for g in JOINT_MARKERS[joint])})")
+            continue
+        columns.append(np.mean([motion.marker(n) for n in group], axis=0))
+    if missing:
+        raise ValueError(f"no markers for the joints {', '.join(missing)}")
+    return np.stack(columns, axis=1)
 
 
 def _format_number(value: float) -> str:

@@ -17,20 +17,12 @@ import cv2
 import numpy as np
 
 from chromocap.core.camera import Camera
-from chromocap.core.csm import MarkerMotion
+from chromocap.core.csm import MarkerMotion, joints_from_markers
 from chromocap.core.skeleton import COLOUR_BGR, COLOURS, JOINTS
 
 BALL_RADIUS_MM = 25.0
 
 # Ball joint -> the markers whose mean is the ball centre.
-_BALL_MARKERS: dict[str, tuple[str, ...]] = {
-    "LSHO": ("LSHO",), "LELB": ("LELB",), "LWRI": ("LWRI",),
-    "RSHO": ("RSHO",), "RELB": ("RELB",), "RWRI": ("RWRI",),
-    "LHIP": ("LFWT", "LBWT"), "LKNE": ("LKNE",), "LANK": ("LANK",),
-    "RHIP": ("RFWT", "RBWT"), "RKNE": ("RKNE",), "RANK": ("RANK",),
-}
-
-
 @dataclass(frozen=True)
 class Actor:
     """A moving actor: ball centres and body primitives per frame.
@@ -85,7 +77,7 @@ def actor_from_markers(motion: MarkerMotion) -> Actor:
     """
     check_actor_markers(motion)
     m = motion.marker
-    balls = np.stack([np.mean([m(n) for n in _BALL_MARKERS[j]], axis=0) for j in JOINTS], axis=1)
+    balls = joints_from_markers(motion)
     pelvis = np.mean([m("LFWT"), m("LBWT"), m("RFWT"), m("RBWT")], axis=0)
     neck = (m("C7") + m("CLAV")) / 2
     head = np.mean([m("LFHD"), m("LBHD"), m("RFHD"), m("RBHD")], axis=0)
