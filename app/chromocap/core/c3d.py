@@ -1,14 +1,16 @@
-"""C3D files (the biomechanics standard) through ezc3d: points in millimetres with residuals, no analogs.
+"""C3D files (the biomechanics standard) through the `c3d` package: points in millimetres with residuals,
+no analogs.
 
-Readers expect a residual of -1 for a missing point and a residual of 0 or
-more for a measured one; Chromocap writes the reprojection error in pixels
-there (0 where not known). The first frame number is kept: C3D counts from 1.
+C3D keeps a point's residual in one byte, in steps of |POINT:SCALE|: Chromocap
+writes the reprojection error in steps of `RESIDUAL_STEP_PX` pixels (so up to
+255 steps, 5.1 px), 0 where it is not known, and -1 for a missing point, as
+readers expect. The first frame number is kept (C3D counts from 1).
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
+import io
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -17,37 +19,33 @@ from chromocap.core.csm import MarkerMotion
 from chromocap.errors import FormatError
 
 UNIT_SCALE = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
+RESIDUAL_STEP_PX = 0.02
+"""Resolution of the residuals written (POINT:SCALE = -this: floats, with residuals in these steps)."""
 
 
 def c3d_bytes(motion: MarkerMotion) -> bytes:
     """The bytes of a C3D file holding `motion` (frames numbered as in `motion.frames`, from 1)."""
-    import ezc3d
+    import c3d
 
+    writer = c3d.Writer(point_rate=float(motion.rate), point_scale=-RESIDUAL_STEP_PX, point_units="mm")
+    writer.set_point_labels(list(motion.markers))
+    writer.set_start_frame(max(int(motion.frames[0]), 1) if len(motion.frames) else 1)
     count, markers = motion.points.shape[:2]
-    c3d = ezc3d.c3d()
-    point = c3d["parameters"]["POINT"]
-    point["RATE"]["value"] = [float(motion.rate)]
-    point["LABELS"]["value"] = tuple(motion.markers)
-    point["DESCRIPTIONS"]["value"] = tuple("" for _ in motion.markers)
-    point["UNITS"]["value"] = ["mm"]
-    data = np.ones((4, markers, count))
-    data[:3] = motion.points.transpose(2, 1, 0)
-    missing = ~np.isfinite(motion.points).all(axis=-1).T  # (M, F)
-    data[:3, missing] = np.nan
-    residuals = np.zeros((1, markers, count))
-    if motion.residuals is not None:
-        residuals[0] = np.nan_to_num(motion.residuals.T, nan=0.0)
-    residuals[0, missing] = -1.0
-    c3d["data"]["points"] = data
-    c3d["data"]["meta_points"] = {"residuals": residuals}
-    c3d["header"]["points"]["first_frame"] = max(int(motion.frames[0]) - 1, 0) if count else 0
-    handle, name = tempfile.mkstemp(suffix=".c3d")
-    os.close(handle)
-    try:
-        c3d.write(name)
-        return Path(name).read_bytes()
-    finally:
-        os.unlink(name)
+    seen = np.isfinite(motion.points).all(axis=-1)
+    residuals = np.zeros((count, markers)) if motion.residuals is None else np.nan_to_num(motion.residuals, nan=0.0)
+    # A residual beyond the byte's range is kept at its largest value rather than wrapping round.
+    residuals = np.clip(residuals, 0.0, 255 * RESIDUAL_STEP_PX)
+    analog = np.zeros((0, 0), np.float32)
+    for f in range(count):
+        rows = np.zeros((markers, 5), np.float32)
+        rows[:, :3] = np.where(seen[f, :, None], motion.points[f], 0.0)
+        rows[:, 3] = np.where(seen[f], residuals[f], -1.0)
+        writer.add_frames((rows, analog))
+    handle = io.BytesIO()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "no analog data found": none is meant to be there
+        writer.write(handle)
+    return handle.getvalue()
 
 
 def _missing_bytes(path: Path) -> int:
@@ -72,7 +70,7 @@ def _missing_bytes(path: Path) -> int:
 
 def read_c3d(path: str | Path) -> MarkerMotion:
     """Read the points of a C3D file into millimetres; FormatError naming the file if it cannot be read."""
-    import ezc3d
+    import c3d
 
     path = Path(path)
     if not path.is_file():
@@ -81,27 +79,24 @@ def read_c3d(path: str | Path) -> MarkerMotion:
     if short:
         raise FormatError(f"cut short: {short} bytes of the frames its header promises are missing", path)
     try:
-        c3d = ezc3d.c3d(str(path))
-    except Exception as exc:  # noqa: BLE001 (ezc3d raises plain RuntimeError/IndexError on a damaged file)
-        raise FormatError(f"not a readable C3D file ({exc or type(exc).__name__}: cut short or damaged?)",
-                          path) from None
-    point = c3d["parameters"]["POINT"]
-    labels = tuple(str(v).strip() for v in point["LABELS"]["value"])
-    data = np.asarray(c3d["data"]["points"], float)
-    count = data.shape[2]
-    expected = c3d["header"]["points"]["last_frame"] - c3d["header"]["points"]["first_frame"] + 1
-    if count == 0 or count < expected:
-        raise FormatError(f"holds {count} of the {expected} frames its header promises (cut short?)", path)
-    units = str(point["UNITS"]["value"][0]).strip().lower() if point["UNITS"]["value"] else "mm"
+        with warnings.catch_warnings(), open(path, "rb") as handle:
+            warnings.simplefilter("ignore")  # "no analog data found": none is expected
+            reader = c3d.Reader(handle)
+            labels = tuple(str(label).strip() for label in reader.point_labels)
+            units_param = reader.get("POINT:UNITS")
+            units = units_param.string_value.strip().lower() if units_param is not None else "mm"
+            rate, first = float(reader.point_rate), int(reader.first_frame)
+            frames = [points[:, :4].copy() for _, points, _ in reader.read_frames()]
+    except Exception as exc:  # noqa: BLE001 (the reader raises assertions and struct errors on a damaged file)
+        raise FormatError(f"not a readable C3D file ({exc or type(exc).__name__}; damaged?)", path) from None
+    if not frames:
+        raise FormatError("holds no frames", path)
     scale = UNIT_SCALE.get(units)
     if scale is None:
         raise FormatError(f"POINT:UNITS is {units!r}; mm, cm or m expected", path)
-    points = data[:3].transpose(2, 1, 0)[:, : len(labels)] * scale
-    residuals = np.asarray(c3d["data"]["meta_points"]["residuals"], float)[0].T[:, : len(labels)]
-    points[residuals < 0] = np.nan
-    residuals = np.where(residuals < 0, np.nan, residuals)
-    rate = float(point["RATE"]["value"][0]) if len(point["RATE"]["value"]) else float(
-        c3d["header"]["points"]["frame_rate"])
-    rate = round(rate, 3)  # stored as a 32-bit float: 30 comes back as 29.99999
-    first = int(c3d["header"]["points"]["first_frame"]) + 1
-    return MarkerMotion(labels, first + np.arange(count), points, rate, residuals)
+    data = np.stack(frames)[:, : len(labels)]
+    missing = data[..., 3] < 0
+    points = data[..., :3] * scale
+    points[missing] = np.nan
+    residuals = np.where(missing, np.nan, data[..., 3])
+    return MarkerMotion(labels, first + np.arange(len(data)), points, round(rate, 3), residuals)
