@@ -86,8 +86,37 @@ def test_export_writes_the_take_in_the_chosen_derivation(opened, qtbot, tmp_path
     assert len(motion.markers) == 30 and len(motion.frames) == window.model.frame_count
     expected = derive_markers(result.track.joints, derivation)
     assert np.allclose(motion.points, expected, atol=1e-3, equal_nan=True)
-    assert str(written) in window.last_message and derivation in window.last_message
+    axes = "actor's own axes" if derivation == "body" else "world axes"
+    assert str(written) in window.last_message and axes in window.last_message
     assert not [d for d in window.dialogs if d.icon() == QMessageBox.Icon.Critical]
+
+
+def test_the_export_dialog_offers_every_format_and_each_reads_back(opened, qtbot, tmp_path, monkeypatch):
+    from chromocap.gui.main_window import EXPORT_FORMATS
+    from chromocap.session.exchange import read_motion
+    from tests.session.test_exchange import bvh_forward_kinematics
+
+    window = opened
+    result = process(qtbot, window)
+    suffixes = {suffix for suffix, _ in EXPORT_FORMATS.values()}
+    assert suffixes == {".csm", ".c3d", ".trc", ".bvh", ".csv"}
+    for index, (chosen, (suffix, options)) in enumerate(EXPORT_FORMATS.items()):
+        target = tmp_path / f"take{index}"
+        answer_save_dialog(monkeypatch, target, index)
+        qtbot.keyClick(window, Qt.Key.Key_E, CTRL)
+        written = target.with_suffix(suffix)
+        assert written.exists(), (chosen, window.last_message)
+        assert not [d for d in window.dialogs if d.icon() == QMessageBox.Icon.Critical], window.last_message
+        for box in list(window.dialogs):  # the "Wrote ..." message, closed as a person would
+            qtbot.keyClick(box, Qt.Key.Key_Return)
+        if suffix == ".bvh":
+            positions, parsed = bvh_forward_kinematics(written)
+            assert parsed.nframes == window.model.frame_count and "LeftForeArm" in positions
+            continue
+        motion = read_motion(written)
+        assert len(motion.frames) == window.model.frame_count, chosen
+        if suffix in (".c3d", ".trc") and options.markers == "joints" and not options.y_up:
+            assert np.allclose(motion.points, result.track.joints, atol=1e-3, equal_nan=True), chosen
 
 
 def test_export_into_a_missing_folder_is_a_dialog(opened, qtbot, tmp_path, monkeypatch):

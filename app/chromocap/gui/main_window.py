@@ -34,8 +34,7 @@ from chromocap.gui.skeleton_view import SkeletonViews
 from chromocap.gui.timeline import Timeline
 from chromocap.gui.trajectory_panel import TrajectoryPanel
 from chromocap.gui.video_pane import VideoPane
-from chromocap.session.files import write_text_atomic
-from chromocap.session.outputs import csm_text
+from chromocap.session.exchange import ExportOptions, motion_from_track, write_motion
 from chromocap.session.preview import FramePreview, PreviewRequest
 from chromocap.session.processing import OpenedSession, ProcessResult, open_session
 from chromocap.session.results import load_outputs
@@ -56,10 +55,19 @@ RECENT_KEY = "recent_sessions"
 DOCK_WIDTH = 300
 MAX_RECENT = 8
 EXPORT_FORMATS = {
-    "CSM — Character Studio markers along the actor's own axes (*.csm)": (".csm", "body"),
-    "CSM — Character Studio markers along the world axes, as in the thesis (*.csm)": (".csm", "paper"),
+    "CSM — Character Studio markers along the actor's own axes (*.csm)": (".csm", ExportOptions()),
+    "CSM — Character Studio markers along the world axes, as in the thesis (*.csm)": (
+        ".csm", ExportOptions(derivation="paper")),
+    "C3D — the twelve joints, with reprojection residuals (*.c3d)": (".c3d", ExportOptions()),
+    "C3D — the thirty CSM markers (*.c3d)": (".c3d", ExportOptions(markers="csm")),
+    "TRC — the twelve joints for OpenSim, Y up (*.trc)": (".trc", ExportOptions(y_up=True)),
+    "TRC — the twelve joints, Z up as in Chromocap (*.trc)": (".trc", ExportOptions()),
+    "BVH — a skeleton for Blender, in metres (*.bvh)": (".bvh", ExportOptions(bvh_unit="m")),
+    "BVH — a skeleton for MotionBuilder, Maya and 3ds Max, in centimetres (*.bvh)": (
+        ".bvh", ExportOptions(bvh_unit="cm")),
+    "joints.csv — the twelve joints as Chromocap writes them (*.csv)": (".csv", ExportOptions()),
 }
-"""Save-dialog filter -> (extension, CSM marker derivation)."""
+"""Save-dialog filter -> (extension, how to write it)."""
 
 
 class MainWindow(QMainWindow):
@@ -600,8 +608,8 @@ class MainWindow(QMainWindow):
     # ----- export ---------------------------------------------------------------------------
 
     def export(self) -> Path | None:
-        """Ask for a file and a format (CSM with the body or the thesis marker derivation)
-        and write the processed take there; returns the path written."""
+        """Ask for a file and a format (`EXPORT_FORMATS`: CSM, C3D, TRC, BVH, joints.csv, each with its
+        options) and write the processed take there; returns the path written."""
         if self.model.result is None:
             self.show_error("Process the session first: there is no take to export yet.", "Nothing to export")
             return None
@@ -610,16 +618,16 @@ class MainWindow(QMainWindow):
         if not path:
             return None
         target = Path(path)
-        suffix, derivation = EXPORT_FORMATS.get(chosen, next(iter(EXPORT_FORMATS.values())))
+        suffix, options = EXPORT_FORMATS.get(chosen, next(iter(EXPORT_FORMATS.values())))
         if target.suffix.lower() != suffix:
             target = target.with_name(target.name + suffix)
+        result = self.model.result
         try:
-            write_text_atomic(target, csm_text(self.model.result.track, derivation, target.name))
+            written = write_motion(motion_from_track(result.track, result.errors), target, options)
         except ChromocapError as exc:
             self.show_error(str(exc), "Export failed")
             return None
-        self.show_message(f"Wrote {target} ({len(self.model.result.track.frames)} frames, {derivation} "
-                          f"marker derivation)", "Exported")
+        self.show_message(f"Wrote {target} ({written}; {chosen.split(' (')[0]})", "Exported")
         return target
 
     # ----- messages -------------------------------------------------------------------------
