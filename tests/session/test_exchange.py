@@ -258,3 +258,17 @@ def test_export_refuses_unknown_formats_and_overwriting_its_input(processed, tmp
     shutil.copy(processed / "joints.csv", copy)
     assert main(["export", str(copy), str(copy)]) == 2
     assert "would overwrite the input" in capsys.readouterr().err
+
+
+def test_dropouts_survive_c3d_and_trc(processed, tmp_path, capsys):
+    original = read_csm(processed / "capture.csm")
+    dropped = ~np.isfinite(original.points).all(-1)
+    assert dropped.any()  # the demo take has a few joints no camera pair saw
+    for there in ("t.c3d", "t.trc"):
+        assert main(["export", str(processed / "capture.csm"), str(tmp_path / there)]) == 0
+        assert main(["export", str(tmp_path / there), str(tmp_path / f"{there}.csm")]) == 0
+        again = read_csm(tmp_path / f"{there}.csm")
+        assert np.array_equal(~np.isfinite(again.points).all(-1), dropped)
+        assert np.nanmax(np.abs(again.points - original.points)) <= CSM_PRECISION_MM
+    assert "DROPOUT" in (tmp_path / "t.trc.csm").read_text()
+    capsys.readouterr()
