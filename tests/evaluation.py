@@ -39,12 +39,16 @@ class Score:
                 f"longest swap {self.longest_swap} frames")
 
 
-def score(result: ProcessResult, truth: GroundTruth, colour_of_joint: np.ndarray, tolerance_px: float = 6.0) -> Score:
+def score(result: ProcessResult, truth: GroundTruth, colour_of_joint: np.ndarray, tolerance_px: float = 6.0,
+          cameras: list | None = None) -> Score:
     """Compare a result with ground truth.
 
     colour_of_joint : (12,) colour class id of each joint (from the session's markers).
     A labelled detection of joint j is right when j's true ball is the nearest
-    true ball of that colour and lies within `tolerance_px`.
+    true ball of that colour and lies within `tolerance_px`. With `cameras`, a
+    ball seen large (near a camera) may be off by up to its own image radius:
+    the visible sliver of a mostly hidden ball is centred off the ball's centre,
+    and it is still that ball.
     """
     visible = truth.visible >= VISIBLE_SHARE  # (C, F, 12)
     seen_twice = visible.sum(0) >= 2  # (F, 12)
@@ -64,7 +68,15 @@ def score(result: ProcessResult, truth: GroundTruth, colour_of_joint: np.ndarray
     dist = np.linalg.norm(all_true - p[:, None, :], axis=-1)
     same_colour = colour_of_joint[None, :] == colour_of_joint[j_idx][:, None]
     dist = np.where(same_colour & np.isfinite(dist), dist, np.inf)
-    right = (np.argmin(dist, axis=1) == j_idx) & (dist[np.arange(len(j_idx)), j_idx] <= tolerance_px)
+    allowed = np.full(len(j_idx), tolerance_px)
+    if cameras is not None:
+        from chromocap.core.synth import BALL_RADIUS_MM
+
+        for c, cam in enumerate(cameras):
+            mine = c_idx == c
+            depth = cam.to_camera(truth.balls[f_idx[mine], j_idx[mine]])[:, 2]
+            allowed[mine] = np.maximum(tolerance_px, cam.matrix[0, 0] * BALL_RADIUS_MM / depth)
+    right = (np.argmin(dist, axis=1) == j_idx) & (dist[np.arange(len(j_idx)), j_idx] <= allowed)
     accuracy = float(right.mean()) if len(right) else float("nan")
     wrong = np.zeros(labelled.shape, bool)
     wrong[c_idx[~right], f_idx[~right], j_idx[~right]] = True

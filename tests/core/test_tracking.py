@@ -104,6 +104,21 @@ def test_initialise_names_a_colour_from_all_views_with_its_mirror():
     assert all(mirror.labels[(c, E)] == 1 for c in range(3))
 
 
+def test_a_lone_ball_is_named_by_its_height_while_the_actor_stands():
+    """Found on a jog across the thesis ring, whose long lens never shows the feet: with the ankle out of
+    every view, the wrist was as likely to be named LANK as LWRI, and the name stuck for 30 frames."""
+    cams = ring_layout(560, aim_height_mm=950)
+    pose = standing_pose()
+    wrist, ankle = JOINT_INDEX["LWRI"], JOINT_INDEX["LANK"]
+    for joints in ([wrist, ankle], [ankle, wrist]):  # whichever order the colour lists them in
+        blobs, normalized = views_of(cams, pose[[wrist]])
+        best = _initialise(cams, blobs, normalized, [[0]] * 3, joints)[0]
+        assert set(best.points) == {wrist} and np.allclose(best.points[wrist], pose[wrist], atol=1.0)
+        blobs, normalized = views_of(cams, pose[[ankle]])
+        best = _initialise(cams, blobs, normalized, [[0]] * 3, joints)[0]
+        assert set(best.points) == {ankle}
+
+
 def test_initialise_finds_nothing_where_the_views_disagree():
     cams = ring_layout(560, aim_height_mm=950)
     pose = standing_pose()
@@ -175,3 +190,17 @@ def test_swapped_runs_finds_a_run_followed_under_swapped_names():
     fresh[10, E] = fresh[30, K] = True
     assert swapped_runs(seen, fresh, {2: (E, K)}) == [(E, K, 10, 30)]
     assert swapped_runs(walk, fresh, {2: (E, K)}) == []
+
+
+def test_a_run_is_not_swapped_just_because_the_other_joint_is_hidden():
+    """Found on a jog across the thesis ring: near a camera the hip went unseen with its knee and its
+    twin, while the same-coloured shoulder was followed; swapping shoulder onto hip left fewer segments
+    to measure, which looked steadier, and named the shoulder LHIP for nine frames."""
+    shoulder, hip = JOINT_INDEX["LSHO"], JOINT_INDEX["LHIP"]
+    walk = swinging_walk(40)
+    seen = walk.copy()
+    seen[:, [hip, JOINT_INDEX["LKNE"], JOINT_INDEX["RHIP"]]] = np.nan  # out of every view but one
+    seen[:, JOINT_INDEX["LELB"]] += np.random.default_rng(3).normal(0, 60, (40, 3))  # a shaky elbow
+    fresh = np.zeros((40, 12), bool)
+    fresh[0, shoulder] = True
+    assert swapped_runs(seen, fresh, {1: (shoulder, hip)}) == []

@@ -57,6 +57,18 @@ joint; this ranking generalises that rule to any pairing in `[markers]`.
 """
 
 
+UPRIGHT_HEIGHT_MM: dict[str, float] = {
+    "SHO": 1450.0, "ELB": 1150.0, "HIP": 950.0, "WRI": 850.0, "KNE": 500.0, "ANK": 100.0,
+}
+"""About how high above the floor each joint is when a typical adult stands with the arms hanging
+(the same order as `UPRIGHT_HEIGHT_RANK`)."""
+
+
+def upright_height_mm(joint: str) -> float:
+    """Typical height of a joint above the floor in an upright pose, millimetres."""
+    return UPRIGHT_HEIGHT_MM[joint[1:]]
+
+
 def upright_rank(joint: str) -> int:
     """Height rank of a joint in an upright pose (larger is higher)."""
     return UPRIGHT_HEIGHT_RANK[joint[1:]]

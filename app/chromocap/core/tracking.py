@@ -24,7 +24,7 @@ import numpy as np
 
 from chromocap.core.blobs import Blobs
 from chromocap.core.camera import Camera
-from chromocap.core.skeleton import BONE_INDEX, BONE_LENGTHS_MM, JOINTS, upright_rank
+from chromocap.core.skeleton import BONE_INDEX, BONE_LENGTHS_MM, JOINTS, upright_height_mm, upright_rank
 from chromocap.core.triangulation import normalized_errors, triangulate_normalized
 
 LABELLINGS = ("tracking", "paper")
@@ -66,6 +66,9 @@ SWAP_GAIN = 0.5
 """A run is swapped back when swapping makes its segments at least this much steadier ..."""
 SWAP_MIN_GAIN = 0.1
 """... and by at least this much in summed relative spread (so that steady runs are left alone)."""
+SWAP_BOTH_SEEN = 0.5
+"""... and only when both joints are triangulated in at least this share of the run's frames: swapping a
+followed joint onto one that is hidden leaves fewer segments to measure, which only looks steadier."""
 
 
 @dataclass(frozen=True)
@@ -129,7 +132,10 @@ def _uprightness(
     assignment from its mirror image (the colour's two joints swapped everywhere).
 
     +2 when both joints are triangulated and the higher-ranked one is higher in
-    3D; +1 for each camera showing both where it is higher in the image.
+    3D; +1 for each camera showing both where it is higher in the image; when
+    only one is triangulated, +1 when its height above the floor is nearer that
+    joint's standing height than the other's (a lone ball at hip height is a
+    wrist, not an ankle, while the actor stands).
     """
     out = np.zeros(len(hypotheses))
     if len(joints) != 2:
@@ -138,9 +144,14 @@ def _uprightness(
     if ranks[0] == ranks[1]:
         return out
     upper, lower = (0, 1) if ranks[0] > ranks[1] else (1, 0)
+    heights = [upright_height_mm(JOINTS[j]) for j in joints]
     for h, hypothesis in enumerate(hypotheses):
         if solved[h].all():
             out[h] += 2.0 if points[h, upper, 2] > points[h, lower, 2] else -2.0
+        elif solved[h].any():
+            slot = int(np.argmax(solved[h]))
+            z = points[h, slot, 2]
+            out[h] += 1.0 if abs(z - heights[slot]) < abs(z - heights[1 - slot]) else -1.0
         for c, option in enumerate(hypothesis):
             if option[upper] >= 0 and option[lower] >= 0:
                 above = frame_blobs[c].centres[option[upper], 1] < frame_blobs[c].centres[option[lower], 1]
@@ -451,6 +462,9 @@ def swapped_runs(
             if stop - start < min_frames:
                 continue
             run = points[start:stop]
+            seen = np.isfinite(run[:, [j, k]]).all(axis=-1)  # (frames, 2)
+            if not (seen.all(axis=1).mean() >= SWAP_BOTH_SEEN):
+                continue  # with one joint unseen, its segments say nothing of which is which
             swapped = run.copy()
             swapped[:, [j, k]] = swapped[:, [k, j]]
             keep, swap = _rigidity(run, (j, k)), _rigidity(swapped, (j, k))

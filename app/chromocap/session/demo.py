@@ -67,6 +67,8 @@ class DemoSpec:
     name: str = "demo"
     video_quality: int = 85
     motion_path: Path | None = None  # where `motion` was read from, for error messages
+    travel_mm: np.ndarray | None = None
+    """(frames, 3) added to the centred take: the path the actor jogs or walks across the volume."""
 
 
 @dataclass(frozen=True)
@@ -140,6 +142,9 @@ def write_demo_session(
     except ValueError as exc:
         raise FormatError(str(exc), spec.motion_path or demo_motion_path()) from None
     motion = prepare_motion(motion, spec.frames, spec.facing_deg)
+    if spec.travel_mm is not None:
+        motion = MarkerMotion(motion.markers, motion.frames, motion.points + np.asarray(spec.travel_mm)[:, None],
+                              motion.rate)
     actor: Actor = actor_from_markers(motion)
     cameras = list(spec.cameras) if spec.cameras is not None else demo_cameras()
     offsets = list(spec.offsets)[: len(cameras)] + [0] * max(0, len(cameras) - len(spec.offsets))
