@@ -110,6 +110,9 @@ def test_a_source_that_cannot_be_opened_is_named_and_nothing_is_written(tmp_path
     assert not folder.exists()
     assert main(["capture", str(folder), "--camera", "sim:1?jiter=3"]) == 2
     assert "unknown option 'jiter'" in capsys.readouterr().err
+    assert main(["capture", str(folder), "--camera", "rtsp://127.0.0.1:9/none"]) == 2
+    assert "rtsp://127.0.0.1:9/none: cannot open this stream" in capsys.readouterr().err
+    assert not folder.exists()
 
 
 def test_two_sources_of_different_sizes_each_keep_their_own(tmp_path, capsys):

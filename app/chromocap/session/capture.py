@@ -245,15 +245,22 @@ class Recorder:
         self._finish_lock = threading.Lock()
         self._report: CaptureReport | None = None
         self._stopped = threading.Event()
-        _prepare_simulated(specs, progress)
-        opened = []
+        # Real sources first: a camera that cannot be opened is named before the simulated ones render.
+        slots: list = [None] * len(specs)
         try:
-            for spec in specs:
-                opened.append(open_source(spec, fps, size, self.clock))
+            for i, spec in enumerate(specs):
+                if spec.kind != "sim":
+                    slots[i] = open_source(spec, fps, size, self.clock)
+            _prepare_simulated(specs, progress)
+            for i, spec in enumerate(specs):
+                if spec.kind == "sim":
+                    slots[i] = open_source(spec, fps, size, self.clock)
         except BaseException:
-            for source in opened:
-                source.close()
+            for source in slots:
+                if source is not None:
+                    source.close()
             raise
+        opened = slots
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
         except OSError as exc:

@@ -130,7 +130,8 @@ class DeviceCamera(_Waiter):
         if not self._capture.isOpened():
             self._capture.release()
             what = "camera device" if spec.kind == "device" else "stream"
-            raise VideoError(f"cannot open this {what} (not connected, in use, or no such address)", spec.text)
+            # The source goes into the message, not as a path: a path would fold rtsp:// into rtsp:/.
+            raise VideoError(f"{spec.text}: cannot open this {what} (not connected, in use, or no such address)")
         if spec.kind == "device":
             self._capture.set(cv2.CAP_PROP_FOURCC, cv2.VideoWriter_fourcc(*"MJPG"))
             if size is not None:
@@ -196,8 +197,6 @@ def sim_footage(camera: int, progress: Callable[[int, int], None] | None = None)
     digest = hashlib.sha1(motion_file.read_bytes()).hexdigest()[:12]
     path = cache_folder() / "sim" / f"v{SIM_FOOTAGE_VERSION}-{digest}" / f"cam{camera}.avi"
     if path.exists():
-        if progress is not None:
-            progress(1, 1)
         return path
     motion = drop_reference_pose(read_csm(motion_file))
     loop = 2 * (len(motion.frames) - 1)  # forwards and back: the last frame leads into the first
