@@ -23,6 +23,7 @@ class Score:
     detections : number of labelled detections.
     worst_mm : largest 3D error among the scored joint-frames.
     longest_swap : most consecutive frames one camera named a joint wrongly.
+    recall : share of the visible ball views (at least `VISIBLE_SHARE` of the disk) found and rightly named.
     """
 
     rms_mm: float
@@ -31,12 +32,14 @@ class Score:
     detections: int
     worst_mm: float
     longest_swap: int
+    recall: float = float("nan")
 
     def summary(self) -> str:
         return (f"RMS {self.rms_mm:.2f} mm (worst {self.worst_mm:.1f}), "
                 f"{100 * self.completeness:.2f} % triangulated, "
                 f"{100 * self.label_accuracy:.2f} % of {self.detections} detections labelled right, "
-                f"longest swap {self.longest_swap} frames")
+                f"longest swap {self.longest_swap} frames, {100 * self.recall:.1f} % of visible ball views found "
+                f"and named")
 
 
 def score(result: ProcessResult, truth: GroundTruth, colour_of_joint: np.ndarray, tolerance_px: float = 6.0,
@@ -80,7 +83,10 @@ def score(result: ProcessResult, truth: GroundTruth, colour_of_joint: np.ndarray
     accuracy = float(right.mean()) if len(right) else float("nan")
     wrong = np.zeros(labelled.shape, bool)
     wrong[c_idx[~right], f_idx[~right], j_idx[~right]] = True
-    return Score(rms, completeness, accuracy, int(len(right)), worst, _longest_run(wrong))
+    named_right = np.zeros(labelled.shape, bool)
+    named_right[c_idx[right], f_idx[right], j_idx[right]] = True
+    recall = float(named_right[visible].mean()) if visible.any() else float("nan")
+    return Score(rms, completeness, accuracy, int(len(right)), worst, _longest_run(wrong), recall)
 
 
 def _longest_run(flags: np.ndarray) -> int:

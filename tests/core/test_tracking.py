@@ -204,3 +204,25 @@ def test_a_run_is_not_swapped_just_because_the_other_joint_is_hidden():
     fresh = np.zeros((40, 12), bool)
     fresh[0, shoulder] = True
     assert swapped_runs(seen, fresh, {1: (shoulder, hip)}) == []
+
+
+def test_a_ball_only_one_camera_sees_keeps_its_name_there():
+    """A wrist that the other cameras lose (the actor near one camera) is followed in that camera's image."""
+    from chromocap.core.tracking import track_labels
+
+    cams = ring_layout(560, aim_height_mm=950)
+    pose = standing_pose()
+    wrist = JOINT_INDEX["LWRI"]
+    frames = []
+    for f in range(12):
+        moved = pose + [0.0, 0.0, 4.0 * f]  # rising slowly
+        per_camera = []
+        for c, cam in enumerate(cams):
+            shown = [wrist] if (c == 0 or f < 4) else []  # after frame 3 only camera 0 sees it
+            pixels = cam.project(moved[shown]) if shown else np.empty((0, 2))
+            per_camera.append(blobs_at(pixels, np.full(len(shown), 5.0), np.full(len(shown), 80)))
+        frames.append(per_camera)
+    tracked = track_labels(cams, frames, {1: (wrist, JOINT_INDEX["LANK"])})
+    assert (tracked.assignment[:4, :, wrist] == 0).all()
+    assert (tracked.assignment[4:, 0, wrist] == 0).all()  # still named in camera 0 alone
+    assert (tracked.assignment[:, :, JOINT_INDEX["LANK"]] == -1).all()

@@ -33,6 +33,7 @@ def check(result: Score, capsys, label: str) -> None:
     assert result.rms_mm <= 5.0
     assert result.completeness >= 0.98
     assert result.label_accuracy >= 0.99
+    assert result.recall >= 0.95
 
 
 def test_demo_session_accuracy(demo_session, capsys):

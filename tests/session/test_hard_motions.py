@@ -81,6 +81,7 @@ def test_tracking_keeps_identity_through_hard_motions(hard_session, capsys):
         print(f"\n  {name}: {result.summary()}")
     assert result.label_accuracy >= 0.995
     assert result.longest_swap <= LONGEST_SWAP.get(name, 1)
+    assert result.recall >= 0.95  # balls seen by one camera alone are followed in its image
     assert result.completeness >= 0.99
     assert result.rms_mm <= 6.0
 

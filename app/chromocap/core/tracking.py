@@ -46,6 +46,9 @@ AGREEMENT_PX = 4.0
 DISAGREEMENT_PX = 3 * AGREEMENT_PX
 """A followed joint whose views miss their point by more than this is dropped for the frame:
 the labels are wrong somewhere, and a wrong point would mislead the next prediction."""
+MAX_VIEW_AGE = 6
+"""Frames a joint may go unnamed in one camera and still be followed there in the image alone
+(while no two cameras see it, there is nothing to follow in 3D)."""
 MAX_EXTRAPOLATION_FRAMES = 3
 """Velocity is carried at most this many frames ahead; a joint unseen longer has likely changed course."""
 LONE_VIEW_WEIGHT = 0.5
@@ -359,6 +362,9 @@ def track_labels(
     age = np.full(len(JOINTS), 10**6)
     gates = [GATE_FRACTION * cam.size[0] for cam in cameras]
     normalized = _undistort_all(cameras, blobs)
+    last_view = np.full((count_c, len(JOINTS), 2), np.nan)  # where each camera last named each joint
+    view_velocity = np.zeros((count_c, len(JOINTS), 2))
+    view_age = np.full((count_c, len(JOINTS)), 10**6)
     colours = {int(k): list(v) for k, v in colour_joints.items()}
     for f in range(frames):
         frame_blobs = blobs[f]
@@ -415,6 +421,8 @@ def track_labels(
                     if _fits_skeleton(pose, j):
                         assignment[f, c, j] = blob
                         fresh[f, j] = True
+        _follow_in_views(frame_blobs, assignment[f], flags[f], colours, fresh[f],
+                         last_view, view_velocity, view_age, gates)
         # This frame's joints in 3D, for the next prediction.
         points = _frame_points(cameras, assignment[f], normalized[f])
         seen = np.all(np.isfinite(points), axis=1)
@@ -423,6 +431,57 @@ def track_labels(
         last = np.where(seen[:, None], points, last)
         age = np.where(seen, 0, age + 1)
     return TrackedLabels(assignment, flags, fresh)
+
+
+def _follow_in_views(
+    frame_blobs: Sequence[Blobs | None], assignment: np.ndarray, flags: np.ndarray,
+    colours: Mapping[int, list[int]], named_afresh: np.ndarray, last_view: np.ndarray,
+    view_velocity: np.ndarray, view_age: np.ndarray, gates: list[float],
+) -> None:
+    """Name, in each camera, the joints still unnamed there this frame by where that camera saw them
+    last (a ball only one camera sees, near it or at the edge of the volume, has no 3D to follow);
+    then update every camera's record of where it named each joint. Changes the arrays in place.
+
+    assignment, flags : (C, 12) this frame's. named_afresh : (12,) joints just named from all views.
+    last_view, view_velocity : (C, 12, 2) pixels; view_age : (C, 12) frames since last named there.
+    """
+    for c, b in enumerate(frame_blobs):
+        if b is None or not len(b):
+            continue
+        reach = np.minimum(view_age[c] + 1, MAX_EXTRAPOLATION_FRAMES)[:, None]
+        predicted = np.where((view_age[c] <= MAX_VIEW_AGE)[:, None], last_view[c] + view_velocity[c] * reach,
+                             np.nan)
+        for colour, joints in colours.items():
+            wanted = [j for j in joints if assignment[c, j] < 0 and not named_afresh[j] and not flags[c, j]
+                      and np.all(np.isfinite(predicted[j]))]
+            if not wanted:
+                continue
+            taken = set(assignment[c][assignment[c] >= 0].tolist())
+            candidates = np.array([i for i in np.nonzero(b.colours == colour)[0] if int(i) not in taken], int)
+            if not len(candidates):
+                continue
+            # A joint of this colour named elsewhere in the image still competes for its blob.
+            rivals = [j for j in joints if j not in wanted and assignment[c, j] >= 0]
+            for j in rivals:
+                predicted[j] = b.centres[assignment[c, j]]
+            matched, _ = _match_predictions(b, np.concatenate([candidates, assignment[c, rivals]]).astype(int),
+                                            wanted + rivals, predicted, gates[c])
+            for j, blob in matched.items():
+                if j in wanted:
+                    assignment[c, j] = blob
+    named = assignment >= 0
+    for c, b in enumerate(frame_blobs):
+        if b is None:
+            continue
+        for j in np.nonzero(named[c])[0]:
+            xy = b.centres[assignment[c, j]]
+            if view_age[c, j] <= MAX_VIEW_AGE:
+                view_velocity[c, j] = (xy - last_view[c, j]) / (view_age[c, j] + 1)
+            else:
+                view_velocity[c, j] = 0.0
+            last_view[c, j] = xy
+    view_age[named] = 0
+    view_age[~named] += 1
 
 
 def _rigidity(points: np.ndarray, joints: tuple[int, int]) -> float:
