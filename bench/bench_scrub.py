@@ -6,7 +6,8 @@ each step is a request to the frame worker (decode three frames, detect,
 label, triangulate) and a repaint of the three panes with blobs, labels and
 the reprojected skeleton, plus the skeleton views. Also times random jumps,
 and how long the event loop goes unserved while the whole session is processed.
-Prints frames per second; asserts nothing about time.
+Also plays at 1x for four seconds: frames shown per second, and whether the
+timeline kept to the wall clock. Prints frames per second; asserts nothing about time.
 
     python bench/bench_scrub.py [--session DIR] [--steps 120]
 """
@@ -67,11 +68,26 @@ def main() -> None:
             if int(frame) != window.model.frame:
                 show(int(frame))
         jump_fps = count / (time.perf_counter() - start)
+        # Playing at 1x: frames shown per second, and how far the timeline got against the wall clock.
+        window.model.set_frame(0)
+        seen: set[int] = set()
+        window.frame_shown.connect(lambda preview: seen.add(preview.frame))
+        start = time.perf_counter()
+        window.timeline.toggle_play()
+        while window.timeline.playing and time.perf_counter() - start < 4.0:
+            app.processEvents()
+        played = time.perf_counter() - start
+        reached = window.model.frame
+        if window.timeline.playing:
+            window.timeline.toggle_play()
+        play_fps = len(seen) / played
         gaps = event_loop_gaps_while_processing(app, window)
         window.shutdown()
     print(f"session: {folder} ({len(window.panes)} cameras, overlays on)")
     print(f"scrubbing frame by frame : {step_fps:6.1f} frames/s (all panes updated)")
     print(f"random jumps             : {jump_fps:6.1f} frames/s")
+    print(f"playing at 1x            : {play_fps:6.1f} frames/s shown; the timeline reached frame {reached} "
+          f"in {played:.2f} s (real time: {played * 30:.0f})")
     print(f"while processing         : event loop gaps median {np.median(gaps) * 1000:.0f} ms, "
           f"max {max(gaps) * 1000:.0f} ms (a 10 ms timer)")
 

@@ -165,6 +165,31 @@ def test_play_and_pause_by_key_and_button(opened, qtbot):
     assert not window.timeline.playing and window.timeline.play.text() == "Play"
 
 
+def test_playback_keeps_to_the_wall_clock(opened, qtbot, monkeypatch):
+    """A tick that comes late (a busy machine) shows the frame that is due, not the next one."""
+    import chromocap.gui.timeline as timeline_module
+
+    window = opened
+    now = [1000.0]
+    monkeypatch.setattr(timeline_module.time, "monotonic", lambda: now[0])
+    window.model.set_frame(10)
+    qtbot.keyClick(window, Qt.Key.Key_Space)
+    window.timeline.timer.stop()  # the test drives the ticks
+    now[0] += 1.0  # a second later, at 30 fps and 1x
+    window.timeline.timer.timeout.emit()
+    assert window.model.frame == 40
+    now[0] += 0.001  # an early tick still moves on by one
+    window.timeline.timer.timeout.emit()
+    assert window.model.frame == 41
+    window.model.set_frame(5)  # dragged back by hand while playing: play on from there
+    now[0] += 0.5
+    window.timeline.timer.timeout.emit()
+    assert window.model.frame == 6
+    now[0] += 0.5
+    window.timeline.timer.timeout.emit()
+    assert window.model.frame == 5 + 15
+
+
 def test_typing_an_offset_updates_the_pane_at_once(opened, qtbot):
     window = opened
     type_into(qtbot, window.panes[2].offset, "5")

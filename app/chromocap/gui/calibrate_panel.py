@@ -150,7 +150,7 @@ class FootageView(QWidget):
         self.frame.blockSignals(True)
         self.frame.setRange(0, shown.frame_count - 1)
         self.frame.blockSignals(False)
-        self.image.setImage(np.ascontiguousarray(shown.image[..., ::-1]), autoLevels=False, levels=(0, 255))
+        self.image.setImage(np.ascontiguousarray(shown.image[..., ::-1]), autoLevels=False)
         ok = np.all(np.isfinite(shown.points), axis=1)
         self.marks.setData(x=shown.points[ok, 0], y=shown.points[ok, 1])
         if self.kind.currentText() == "board":

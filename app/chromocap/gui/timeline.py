@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 from PySide6.QtCore import Qt, QTimer
 from PySide6.QtWidgets import QComboBox, QHBoxLayout, QLabel, QSlider, QSpinBox, QToolButton, QWidget
 
@@ -17,7 +19,10 @@ class Timeline(QWidget):
         super().__init__(parent)
         self.model = model
         self.timer = QTimer(self)
+        self.timer.setTimerType(Qt.TimerType.PreciseTimer)
         self.timer.timeout.connect(self._on_tick)
+        self._clock_start = (0.0, 0)  # (wall time, frame) playback started from
+        self._played_to = 0  # the frame playback last showed
 
         def button(text: str, tip: str, slot) -> QToolButton:
             b = QToolButton()
@@ -68,6 +73,8 @@ class Timeline(QWidget):
             if self.model.frame >= self.model.frame_count - 1:
                 self.model.set_frame(0)
             self._on_speed()
+            self._clock_start = (time.monotonic(), self.model.frame)
+            self._played_to = self.model.frame
             self.timer.start()
         self.play.setText("Pause" if self.playing else "Play")
 
@@ -81,14 +88,28 @@ class Timeline(QWidget):
         self.model.set_frame(self.model.frame_count - 1)
 
     def _on_tick(self) -> None:
+        """Play on the wall clock: a late tick (a busy machine) skips to the frame that is due, so that
+        playback at 1x takes as long as the take did."""
         if self.model.frame >= self.model.frame_count - 1:
             self.toggle_play()
-        else:
-            self.step(1)
+            return
+        if self.model.frame != self._played_to:  # moved by hand while playing: play on from there
+            self._clock_start = (time.monotonic(), self.model.frame)
+        started, first = self._clock_start
+        due = first + int((time.monotonic() - started) * self._rate())
+        self._played_to = min(max(due, self.model.frame + 1), self.model.frame_count - 1)
+        self.model.set_frame(self._played_to)
+
+    def _rate(self) -> float:
+        """Session frames per second of wall time at the chosen speed."""
+        fps = self.model.session.fps if self.model.session is not None else 30.0
+        return fps * self.speed.currentData()
 
     def _on_speed(self) -> None:
-        fps = self.model.session.fps if self.model.session is not None else 30.0
-        self.timer.setInterval(max(1, int(round(1000.0 / (fps * self.speed.currentData())))))
+        self.timer.setInterval(max(1, int(round(1000.0 / self._rate()))))
+        if self.playing:
+            self._clock_start = (time.monotonic(), self.model.frame)
+            self._played_to = self.model.frame
 
     def _on_session(self) -> None:
         last = max(self.model.frame_count - 1, 0)

@@ -154,7 +154,7 @@ class VideoPane(QWidget):
                 rgb = SEGMENTATION_LUT[preview.segmentation]
             else:
                 rgb = cv2.cvtColor(preview.image, cv2.COLOR_BGR2RGB)
-            self.image.setImage(rgb, autoLevels=False, levels=(0, 255))
+            self.image.setImage(rgb, autoLevels=False)  # uint8 RGB, no levels: shown as is, not rescaled
         blobs = preview.blobs
         if show_blobs and len(blobs):
             self.blobs.setData(
