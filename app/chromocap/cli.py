@@ -136,23 +136,14 @@ def _cmd_sync(args: argparse.Namespace) -> int:
     return 0
 
 
-def _parse_size(text: str | None) -> tuple[int, int] | None:
-    if text is None:
-        return None
-    width, _, height = text.lower().partition("x")
-    if not (width.isdigit() and height.isdigit()) or int(width) == 0 or int(height) == 0:
-        raise UsageError(f"--size must be WIDTHxHEIGHT in pixels, like 640x480, not {text!r}")
-    return int(width), int(height)
-
-
 def _cmd_capture(args: argparse.Namespace) -> int:
     from chromocap.progress import ProgressBar
-    from chromocap.session.capture import Recorder
+    from chromocap.session.capture import Recorder, parse_size
 
     if args.seconds is not None and args.seconds <= 0:
         raise UsageError(f"--seconds must be above 0, not {args.seconds:g}")
     preparing = ProgressBar("preparing the simulated cameras (first use only)")
-    recorder = Recorder(args.session, args.camera, args.fps, _parse_size(args.size), args.calibration,
+    recorder = Recorder(args.session, args.camera, args.fps, parse_size(args.size), args.calibration,
                         progress=preparing)
     preparing.finish()
     told: set[str] = set()

@@ -50,3 +50,19 @@ def test_a_source_that_cannot_be_opened_is_named_and_nothing_recorded(window, qt
     assert "add at least one camera" in dialog.state.text()
     qtbot.mouseClick(dialog.close_button, LEFT_BUTTON)
     assert not dialog.isVisible()
+
+
+def test_browse_picks_the_folder_and_a_bad_frame_size_is_named(window, qtbot, tmp_path, monkeypatch):
+    from PySide6.QtWidgets import QFileDialog
+
+    dialog = open_capture(window, qtbot, tmp_path / "x", ["sim:1"])
+    monkeypatch.setattr(QFileDialog, "getExistingDirectory", lambda *a, **k: str(tmp_path / "chosen"))
+    (browse,) = [b for b in dialog.findChildren(type(dialog.record)) if b.text() == "Browse…"]
+    qtbot.mouseClick(browse, LEFT_BUTTON)
+    assert dialog.folder.text() == str(tmp_path / "chosen")
+    dialog.size.setText("")
+    qtbot.keyClicks(dialog.size, "1280x0")
+    qtbot.mouseClick(dialog.record, LEFT_BUTTON)
+    assert "frame size must be WIDTHxHEIGHT" in dialog.state.text() and dialog.record.text() == "Record"
+    assert not (tmp_path / "chosen").exists()
+    qtbot.mouseClick(dialog.close_button, LEFT_BUTTON)

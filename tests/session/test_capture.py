@@ -169,3 +169,12 @@ def test_capture_refuses_a_folder_that_holds_a_session(demo_session, capsys):
     assert main(["capture", str(demo_session.folder), "--camera", "sim:1", "--seconds", "1"]) == 2
     assert "a session is already here" in capsys.readouterr().err
     assert (demo_session.folder / "session.toml").read_text() == before
+
+
+def test_a_frame_size_is_width_by_height(tmp_path, capsys):
+    from chromocap.session.capture import parse_size
+
+    assert parse_size(" 1280 x 720 ") == (1280, 720) and parse_size(None) is None
+    assert main(["capture", str(tmp_path / "s"), "--camera", "sim:1", "--size", "640"]) == 2
+    assert "--size must be WIDTHxHEIGHT in pixels" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()

@@ -21,10 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from chromocap.core.csm import MM_PER_UNIT
 from chromocap.core.skeleton import JOINT_INDEX, JOINTS
 from chromocap.core.trc import Z_UP_TO_Y_UP
 
-UNITS_PER_MM = {"m": 0.001, "cm": 0.1, "mm": 1.0}
+UNITS_PER_MM = {unit: 1.0 / mm for unit, mm in MM_PER_UNIT.items()}
 STRAIGHT_LIMB_DEG = 20.0
 """Below this bend a limb's hinge axis comes partly from the body's forward direction."""
 
@@ -253,19 +254,3 @@ def format_bvh(take: BvhTake) -> str:
     for position, frame_angles in zip(take.positions, angles, strict=True):
         lines.append(" ".join(f"{v:.5f}" for v in np.concatenate([position, frame_angles.ravel()])))
     return "\n".join(lines) + "\n"
-
-
-def forward_kinematics(take: BvhTake) -> dict[str, np.ndarray]:
-    """Each joint's position (F, 3) in millimetres, Chromocap's world (Z up), from the take's own values."""
-    count = len(take.positions)
-    rotation = [np.empty((count, 3, 3))] * len(take.joints)
-    position = [np.empty((count, 3))] * len(take.joints)
-    for k, joint in enumerate(take.joints):
-        if joint.parent < 0:
-            rotation[k], position[k] = take.rotations[:, k], take.positions + joint.offset
-        else:
-            parent_rotation = rotation[joint.parent]
-            position[k] = position[joint.parent] + parent_rotation @ joint.offset
-            rotation[k] = parent_rotation @ take.rotations[:, k]
-    back = Z_UP_TO_Y_UP / UNITS_PER_MM[take.unit]  # Y up back to Z up: the inverse of a rotation is its transpose
-    return {joint.name: position[k] @ back for k, joint in enumerate(take.joints)}

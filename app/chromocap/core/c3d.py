@@ -15,10 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from chromocap.core.csm import MarkerMotion
+from chromocap.core.csm import MM_PER_UNIT, MarkerMotion
 from chromocap.errors import FormatError
 
-UNIT_SCALE = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
 RESIDUAL_STEP_PX = 0.02
 """Resolution of the residuals written (POINT:SCALE = -this: floats, with residuals in these steps)."""
 
@@ -91,7 +90,7 @@ def read_c3d(path: str | Path) -> MarkerMotion:
         raise FormatError(f"not a readable C3D file ({exc or type(exc).__name__}; damaged?)", path) from None
     if not frames:
         raise FormatError("holds no frames", path)
-    scale = UNIT_SCALE.get(units)
+    scale = MM_PER_UNIT.get(units)
     if scale is None:
         raise FormatError(f"POINT:UNITS is {units!r}; mm, cm or m expected", path)
     data = np.stack(frames)[:, : len(labels)]

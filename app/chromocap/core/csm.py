@@ -49,6 +49,9 @@ _FINGERS: dict[str, tuple[str, str]] = {"LFIN": ("LWRI", "LELB"), "RFIN": ("RWRI
 
 DERIVATIONS = ("body", "paper")
 
+MM_PER_UNIT: dict[str, float] = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
+"""Millimetres in each length unit marker files are written in (C3D POINT:UNITS, TRC Units, BVH)."""
+
 
 @dataclass(frozen=True)
 class MarkerMotion:

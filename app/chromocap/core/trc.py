@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from chromocap.core.csm import MarkerMotion
+from chromocap.core.csm import MM_PER_UNIT, MarkerMotion
 from chromocap.errors import FormatError
 
 HEADER_KEYS = ("DataRate", "CameraRate", "NumFrames", "NumMarkers", "Units", "OrigDataRate",
@@ -65,7 +65,7 @@ def parse_trc(text: str, source: str | Path = "<trc>") -> MarkerMotion:
         count = int(header["NumMarkers"])
     except ValueError:
         raise FormatError("line 3: DataRate and NumMarkers must be numbers", source) from None
-    scale = {"mm": 1.0, "m": 1000.0, "cm": 10.0}.get(header["Units"].lower())
+    scale = MM_PER_UNIT.get(header["Units"].lower())
     if scale is None:
         raise FormatError(f"line 3: unknown Units {header['Units']!r} (mm, cm or m)", source)
     names = [n.strip() for n in lines[3].split("\t")[2:] if n.strip()]

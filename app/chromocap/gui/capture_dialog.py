@@ -26,7 +26,14 @@ from PySide6.QtWidgets import (
 
 from chromocap.core.skeleton import COLOUR_BGR, COLOURS
 from chromocap.errors import UsageError
-from chromocap.session.capture import CameraStatus, CapturePreview, CaptureReport, CaptureRequest, Recorder
+from chromocap.session.capture import (
+    CameraStatus,
+    CapturePreview,
+    CaptureReport,
+    CaptureRequest,
+    Recorder,
+    parse_size,
+)
 from chromocap.workers.capture_worker import CaptureWorker
 from chromocap.workers.frame_worker import WorkerThread
 
@@ -167,12 +174,7 @@ class CaptureDialog(QDialog):
             raise UsageError("add at least one camera: a device index, /dev/videoN, a URL, a video file or sim:N")
         if not self.folder.text().strip():
             raise UsageError("choose a folder for the new session")
-        size = None
-        if self.size.text().strip():
-            width, _, height = self.size.text().lower().partition("x")
-            if not (width.strip().isdigit() and height.strip().isdigit()):
-                raise UsageError(f"frame size must be WIDTHxHEIGHT, like 1280x720, not {self.size.text()!r}")
-            size = (int(width), int(height))
+        size = parse_size(self.size.text(), "frame size")
         calibration = Path(self.calibration.text().strip()) if self.calibration.text().strip() else None
         return CaptureRequest(Path(self.folder.text().strip()), sources, self.fps.value(), size, calibration)
 

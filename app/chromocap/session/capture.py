@@ -18,7 +18,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from chromocap.core.blobs import Blobs, detect_blobs
@@ -28,7 +27,7 @@ from chromocap.session.calibration import load_calibration, save_calibration
 from chromocap.session.files import write_text_atomic
 from chromocap.session.session import SESSION_FILE, CameraEntry, Session, default_markers
 from chromocap.session.sources import SIM_RATE, SourceSpec, TakeClock, open_source, parse_source, sim_footage
-from chromocap.session.video import TIMESTAMPS_SUFFIX
+from chromocap.session.video import TIMESTAMPS_SUFFIX, mjpg_writer
 
 MIN_FREE_BYTES = 200 * 1024 * 1024
 """Stop recording when the disk has less than this left, so every file can still be closed properly."""
@@ -38,6 +37,17 @@ QUEUE_SECONDS = 1.0
 
 VIDEO_QUALITY = 90
 PREVIEW_INTERVAL_S = 0.1
+
+
+def parse_size(text: str | None, what: str = "--size") -> tuple[int, int] | None:
+    """(width, height) from "WIDTHxHEIGHT" (None for no text); UsageError naming `what` otherwise."""
+    if text is None or not text.strip():
+        return None
+    width, _, height = text.lower().partition("x")
+    width, height = width.strip(), height.strip()
+    if not (width.isdigit() and height.isdigit()) or int(width) == 0 or int(height) == 0:
+        raise UsageError(f"{what} must be WIDTHxHEIGHT in pixels, like 1280x720, not {text!r}")
+    return int(width), int(height)
 
 
 def free_bytes(folder: Path) -> int:
@@ -152,11 +162,7 @@ class _Camera:
                 frame, stamp = item
                 if writer is None:
                     height, width = frame.shape[:2]
-                    writer = cv2.VideoWriter(str(self.video_path), cv2.CAP_OPENCV_MJPEG,
-                                             cv2.VideoWriter_fourcc(*"MJPG"), self.fps, (width, height))
-                    if not writer.isOpened():
-                        raise OutputError("cannot write a video here", self.video_path)
-                    writer.set(cv2.VIDEOWRITER_PROP_QUALITY, VIDEO_QUALITY)
+                    writer = mjpg_writer(self.video_path, self.fps, (width, height), VIDEO_QUALITY)
                     times = open(self.timestamps_path, "w", encoding="utf-8", newline="\n")  # noqa: SIM115
                     times.write("frame,time_s\n")
                 if frame.shape[:2] != (height, width):
@@ -199,11 +205,10 @@ def gap_drops(times: Sequence[float], fps: float) -> int:
     return int(np.sum(np.where(gaps > 1.5, np.round(gaps) - 1, 0)))
 
 
-def offsets_from_timestamps(first_times: Sequence[float | None], fps: float) -> tuple[int, ...]:
-    """The session offset of each camera from the time of its first frame: camera frames nearest
-    in time share a session frame (session frame 0 is the first camera's first frame)."""
-    reference = next(t for t in first_times if t is not None)
-    return tuple(0 if t is None else int(round((reference - t) * fps)) for t in first_times)
+def offsets_from_timestamps(first_times: Sequence[float], fps: float) -> tuple[int, ...]:
+    """The session offset of each camera from the time of its first frame (take seconds): camera
+    frames nearest in time share a session frame (session frame 0 is the first camera's first frame)."""
+    return tuple(int(round((first_times[0] - t) * fps)) for t in first_times)
 
 
 def _prepare_simulated(specs: Sequence[SourceSpec], progress: Callable[[int, int], None] | None) -> None:
@@ -255,18 +260,16 @@ class Recorder:
             for i, spec in enumerate(specs):
                 if spec.kind == "sim":
                     slots[i] = open_source(spec, fps, size, self.clock)
+            try:
+                self.folder.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise OutputError(f"cannot create the folder ({exc.strerror})", self.folder) from None
         except BaseException:
             for source in slots:
                 if source is not None:
                     source.close()
             raise
         opened = slots
-        try:
-            self.folder.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            for source in opened:
-                source.close()
-            raise OutputError(f"cannot create the folder ({exc.strerror})", self.folder) from None
         self.detection = DetectionSettings(min_area=12) if all(s.kind == "sim" for s in specs) else DetectionSettings()
         self.cameras = [_Camera(n, spec, source, self.folder, self.fps, self.clock, self._on_failure)
                         for n, spec, source in zip(self.names, specs, opened, strict=True)]

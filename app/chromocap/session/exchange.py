@@ -27,7 +27,7 @@ from chromocap.core.skeleton import JOINTS
 from chromocap.core.trc import format_trc, read_trc
 from chromocap.errors import FormatError, OutputError, UsageError
 from chromocap.session.files import atomic_write, write_text_atomic
-from chromocap.session.outputs import JointTrack, joints_csv_text, read_joints_csv
+from chromocap.session.outputs import JointTrack, csm_text, joints_csv_text, read_joints_csv
 
 READ_SUFFIXES = (".csv", ".csm", ".c3d", ".trc")
 WRITE_SUFFIXES = (".csv", ".csm", ".c3d", ".trc", ".bvh")
@@ -138,7 +138,11 @@ def write_motion(motion: MarkerMotion, output: str | Path, options: ExportOption
         track = JointTrack(motion.frames - 1, _joints(motion, source), motion.rate)
         write_text_atomic(output, joints_csv_text(track))
         return f"{len(motion.frames)} frames of the twelve joints"
-    if is_joints and (suffix == ".csm" or options.markers == "csm"):
+    if is_joints and suffix == ".csm":  # as processing writes capture.csm
+        track = JointTrack(motion.frames - 1, motion.points, motion.rate)
+        write_text_atomic(output, csm_text(track, options.derivation, output.name))
+        return f"{len(motion.frames)} frames, {len(CSM_MARKERS)} markers"
+    if is_joints and options.markers == "csm":
         motion = MarkerMotion(CSM_MARKERS, motion.frames, derive_markers(motion.points, options.derivation),
                               motion.rate)
     if suffix == ".csm":

@@ -173,9 +173,6 @@ class FileCamera(_Waiter):
         self._index += 1
         return frame
 
-    def close(self) -> None:
-        super().close()
-
 
 def cache_folder() -> Path:
     """Where Chromocap keeps what it can make again (the simulated cameras' footage)."""
@@ -264,9 +261,6 @@ class SimulatedCamera(_Waiter):
                 return None
             return frame
         return None
-
-    def close(self) -> None:
-        super().close()
 
 
 def open_source(spec: SourceSpec, fps: float | None, size: tuple[int, int] | None, clock: TakeClock,

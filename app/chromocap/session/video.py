@@ -198,6 +198,18 @@ class VideoSource:
         self.close()
 
 
+def mjpg_writer(path: Path, fps: float, size: tuple[int, int], quality: int, named: Path | None = None,
+                ) -> cv2.VideoWriter:
+    """An open MJPG AVI writer of (width, height) frames at JPEG `quality`; VideoError naming
+    `named` (default `path`) when the file cannot be written."""
+    # OpenCV's own MJPEG writer honours the quality setting; FFmpeg's ignores it.
+    writer = cv2.VideoWriter(str(path), cv2.CAP_OPENCV_MJPEG, cv2.VideoWriter_fourcc(*"MJPG"), fps, size)
+    if not writer.isOpened():
+        raise VideoError("cannot write a video here", named or path)
+    writer.set(cv2.VIDEOWRITER_PROP_QUALITY, quality)
+    return writer
+
+
 def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float, quality: int = 85) -> int:
     """Write BGR frames to an MJPG AVI under a temporary name, then rename it.
 
@@ -212,11 +224,7 @@ def write_video(path: str | Path, frames: Iterable[np.ndarray], fps: float, qual
         for frame in frames:
             if writer is None:
                 h, w = frame.shape[:2]
-                # OpenCV's own MJPEG writer honours the quality setting; FFmpeg's ignores it.
-                writer = cv2.VideoWriter(str(tmp), cv2.CAP_OPENCV_MJPEG, cv2.VideoWriter_fourcc(*"MJPG"), fps, (w, h))
-                if not writer.isOpened():
-                    raise VideoError("cannot write a video here", path)
-                writer.set(cv2.VIDEOWRITER_PROP_QUALITY, quality)
+                writer = mjpg_writer(tmp, fps, (w, h), quality, named=path)
             writer.write(frame)
             count += 1
     finally:
