@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from chromocap.core.blobs import find_blobs
+from chromocap.core.blobs import detect_blobs, detect_blobs_in_frames, find_blobs
 from chromocap.core.colour import ColourPixels, DetectionSettings, coloured_pixels
 
 
@@ -108,3 +108,23 @@ def test_partly_hidden_ball_keeps_its_centre(rng):
     blobs = find_blobs(coloured_pixels(image, DetectionSettings()), 10, image)
     assert len(blobs) == 1
     assert np.linalg.norm(blobs.centres[0] - [100.3, 100.7]) < 0.6 * np.linalg.norm(blobs.centroids[0] - [100.3, 100.7])
+
+
+def test_frames_detected_together_give_each_frame_its_own_blobs(rng):
+    """Batched detection equals frame-by-frame detection, whatever each frame holds (nothing,
+    shaded balls, a ball cut by the bottom edge beside another class at the top of the next plane)."""
+    frames = [shaded_balls([(40 + 70 * k + rng.uniform(0, 1), 30 + 15 * k) for k in range(n)], 6 + n,
+                           np.array([40.0, 200.0, 230.0]) if n % 2 else np.array([230.0, 40.0, 40.0]),
+                           (0.3, -1.0, 0.5), 0.3, 0.6, rng, size=(120, 400)) for n in (3, 0, 5, 1, 4)]
+    frames[3][-6:, 100:110] = (30, 30, 230)  # red along the bottom row
+    frames[3][:6, 100:110] = (30, 220, 230)  # yellow, the next class, along the top row
+    settings = DetectionSettings()
+    together = detect_blobs_in_frames(frames, settings)
+    assert len(together) == len(frames)
+    for frame, batched in zip(frames, together, strict=True):
+        alone = detect_blobs(frame, settings)
+        for field in ("centres", "centroids", "areas", "colours", "bboxes", "radii"):
+            assert np.array_equal(getattr(alone, field), getattr(batched, field)), field
+    assert [len(b) for b in together][:3] == [3, 0, 5]
+    strips = together[3].areas == 60
+    assert strips.sum() == 2 and sorted(together[3].colours[strips].tolist()) == [1, 2]  # they stay apart

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from chromocap.core.camera import (
+    Rig,
     PAPER_DISTANCES_MM,
     PAPER_HEIGHT_PX,
     PAPER_OBJECT_HEIGHT_MM,
@@ -115,3 +116,16 @@ def test_frustum_outlines_what_the_camera_sees():
     corners = cam.project(lines[1:8:2])
     assert np.allclose(corners, [[-0.5, -0.5], [639.5, -0.5], [639.5, 479.5], [-0.5, 479.5]], atol=0.05)
     assert np.allclose(cam.to_camera(lines[1:8:2])[:, 2], 600.0)
+
+
+def test_a_rig_projects_as_each_of_its_cameras(rng):
+    cams = [random_camera(rng, lens) for lens in LENSES]
+    points = rng.uniform([-1500, -1500, 0], [1500, 1500, 2000], (200, 3))
+    points[:5] = cams[0].position + cams[0].rotation_matrix.T @ [0, 0, -500.0]  # behind camera 0
+    rig = Rig.of(cams)
+    projected = rig.project(points)
+    assert projected.shape == (3, 200, 2)
+    for c, cam in enumerate(cams):
+        assert np.allclose(projected[c], cam.project(points), equal_nan=True)
+    assert np.allclose(rig.positions, [cam.position for cam in cams])
+    assert Rig.of(rig) is rig and len(rig) == 3

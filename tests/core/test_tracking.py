@@ -226,3 +226,30 @@ def test_a_ball_only_one_camera_sees_keeps_its_name_there():
     assert (tracked.assignment[:4, :, wrist] == 0).all()
     assert (tracked.assignment[4:, 0, wrist] == 0).all()  # still named in camera 0 alone
     assert (tracked.assignment[:, :, JOINT_INDEX["LANK"]] == -1).all()
+
+
+def test_a_tracker_fed_a_few_frames_at_a_time_labels_as_one_fed_all(rng):
+    """Processing feeds the tracker frames as the videos decode; the labels must not depend on how."""
+    from chromocap.core.tracking import LabelTracker, track_labels
+
+    cams = ring_layout(560, aim_height_mm=950)
+    pose = standing_pose()
+    colour_joints = {1 + k: (k, k + 6) for k in range(6)}
+    frames = []
+    for f in range(40):
+        moved = pose + [8.0 * f, 3.0 * f, 20 * np.sin(f / 5)]
+        per_camera = []
+        for cam in cams:
+            shown = [j for j in range(12) if not (f % 9 == 0 and j == f % 12)]  # now and then one ball hidden
+            pixels = cam.project(moved[shown]) + rng.normal(0, 0.3, (len(shown), 2))
+            per_camera.append(Blobs(pixels, pixels, np.full(len(shown), 80), np.array([1 + j % 6 for j in shown],
+                                    np.uint8), np.zeros((len(shown), 4), np.int32), np.full(len(shown), 5.0)))
+        frames.append(per_camera if f != 17 else [per_camera[0], None, per_camera[2]])
+    whole = track_labels(cams, frames, colour_joints)
+    tracker = LabelTracker(cams, colour_joints, len(frames))
+    for start, stop in ((0, 1), (1, 7), (7, 8), (8, 33), (33, 40)):
+        tracker.add(frames[start:stop])
+    parts = tracker.result()
+    assert np.array_equal(whole.assignment, parts.assignment)
+    assert np.array_equal(whole.flags, parts.flags) and np.array_equal(whole.fresh, parts.fresh)
+    assert (whole.assignment >= 0).mean() > 0.9

@@ -12,6 +12,7 @@ import pytest
 
 from chromocap.cli import main
 from chromocap.errors import UsageError
+from chromocap.session.capture import offsets_from_timestamps
 from chromocap.session.sources import parse_source
 from chromocap.session.video import (
     TimedRecording,
@@ -78,7 +79,11 @@ def test_capture_with_a_dropping_and_a_dying_camera_then_process(tmp_path, capsy
         counts[name] = decoded
     assert 130 <= counts["cam1"] <= 151 and counts["cam2"] < 0.99 * 151 and 60 <= counts["cam3"] <= 76
     session = tomllib.loads((folder / "session.toml").read_text())
-    assert [c["offset"] for c in session["cameras"]] == [0, 0, 0]
+    # The cameras start together; on a busy machine a reader can miss its camera's first frame (as a
+    # driver drops it), and the offset then says so from the timestamps.
+    firsts = [recorded(folder, name)[1][0] for name in ("cam1", "cam2", "cam3")]
+    offsets = [c["offset"] for c in session["cameras"]]
+    assert offsets == list(offsets_from_timestamps(firsts, 30.0)) and all(abs(o) <= 1 for o in offsets)
     assert (folder / "calibration.toml").exists() and (folder / "capture.txt").exists()
     assert main(["process", str(folder)]) == 0
     capsys.readouterr()

@@ -14,11 +14,12 @@ is the ball's silhouette, whose centre is unbiased by shading.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from chromocap.core.colour import ColourPixels, DetectionSettings, coloured_pixels
+from chromocap.core.colour import ColourPixels, DetectionSettings, coloured_pixels_of_frames
 
 _FIT_ITERATIONS = 5
 _TERMINATOR_TOLERANCE_PX = 0.4
@@ -66,19 +67,26 @@ def _neighbour_index(keys: np.ndarray, wanted: np.ndarray) -> np.ndarray:
     return np.where(keys[pos] == wanted, pos, -1)
 
 
-def _component_labels(pixels: ColourPixels) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    """Label 8-connected same-class components of sparse pixels.
+def _component_labels(
+    xs: np.ndarray, ys: np.ndarray, classes: np.ndarray, frame_ids: np.ndarray, shape: tuple[int, int],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Label 8-connected same-class components of sparse pixels of one or more frames.
 
-    Returns the pixel order used (sorted by class, then raster), the component
-    id of each pixel in that order (0..M-1), and for the four 4-neighbours
-    (+x, -x, +y, -y) of each pixel whether it is in the same component, as a
-    (4, K) boolean array, and M.
+    xs, ys, classes, frame_ids : (K,) the pixels, in raster order within each frame,
+    frames in increasing order. shape : (height, width) shared by the frames.
+    Returns the pixel order used (sorted by frame, class, then raster), the
+    component id of each pixel in that order (0..M-1, in the order of each
+    component's first pixel), and for the four 4-neighbours (+x, -x, +y, -y)
+    of each pixel whether it is in the same component, as a (4, K) boolean
+    array, and M.
     """
-    height, width = pixels.shape
+    height, width = shape
     # Pixels arrive in raster order; a stable sort by class keeps that within a class.
-    order = np.argsort(pixels.classes, kind="stable")
-    xs = pixels.xs[order]
-    keys = (pixels.classes[order].astype(np.int64) * height + pixels.ys[order]) * width + xs
+    plane = frame_ids.astype(np.int64) * 8 + classes
+    order = np.argsort(plane, kind="stable")
+    xs = xs[order]
+    # One spare row per class plane, so that no pixel's neighbour below is the next plane's top row.
+    keys = (plane[order] * (height + 1) + ys[order]) * width + xs
     count = len(keys)
     same_4 = np.zeros((4, count), bool)
     heads, tails = [], []
@@ -175,13 +183,27 @@ def find_blobs(pixels: ColourPixels, min_area: float, frame: np.ndarray) -> Blob
     Blobs, with `centres` from the silhouette fit where it is trustworthy and
     the centroid elsewhere (blobs under 12 pixels, merged blobs).
     """
-    if len(pixels.xs) == 0:
-        return Blobs.empty()
-    order, labels, same_4, count = _component_labels(pixels)
+    return find_blobs_in_frames([pixels], min_area, [frame])[0]
+
+
+def find_blobs_in_frames(pixels: Sequence[ColourPixels], min_area: float, frames: Sequence[np.ndarray]) -> list[Blobs]:
+    """`find_blobs` for several frames of one size at once: the same blobs, one Blobs per frame,
+    at a fraction of the cost per frame (every step runs once over all the frames' pixels)."""
+    if not pixels:
+        return []
+    height, width = pixels[0].shape
+    sizes = np.array([len(p.xs) for p in pixels])
+    if sizes.sum() == 0:
+        return [Blobs.empty() for _ in pixels]
+    all_xs = np.concatenate([p.xs for p in pixels])
+    all_ys = np.concatenate([p.ys for p in pixels])
+    all_classes = np.concatenate([p.classes for p in pixels])
+    frame_ids = np.repeat(np.arange(len(pixels)), sizes)
+    order, labels, same_4, count = _component_labels(all_xs, all_ys, all_classes, frame_ids, (height, width))
     areas = np.bincount(labels, minlength=count)
     keep = areas >= min_area
     if not keep.any():
-        return Blobs.empty()
+        return [Blobs.empty() for _ in pixels]
     new_id = np.cumsum(keep) - 1
     n_blobs = int(new_id[-1] + 1)
     on = keep[labels]
@@ -190,14 +212,15 @@ def find_blobs(pixels: ColourPixels, min_area: float, frame: np.ndarray) -> Blob
     pick = np.nonzero(on)[0][by_blob]
     blob = new_id[labels[pick]]
     src = order[pick]
-    px, py = pixels.xs[src], pixels.ys[src]
+    px, py = all_xs[src], all_ys[src]
     same = same_4[:, pick]
     starts = np.searchsorted(blob, np.arange(n_blobs))
     areas = areas[keep]
+    blob_frame = frame_ids[src[starts]]
     xs = px.astype(np.float64)
     ys = py.astype(np.float64)
     centroids = np.stack([np.add.reduceat(xs, starts), np.add.reduceat(ys, starts)], -1) / areas[:, None]
-    colours = pixels.classes[src[starts]]
+    colours = all_classes[src[starts]]
     bboxes = np.stack([
         np.minimum.reduceat(px, starts), np.minimum.reduceat(py, starts),
         np.maximum.reduceat(px, starts), np.maximum.reduceat(py, starts),
@@ -208,19 +231,23 @@ def find_blobs(pixels: ColourPixels, min_area: float, frame: np.ndarray) -> Blob
     # (sub-pixel, and independent of how bright that part of the ball is),
     # weighted by the contrast across it (sharp at a silhouette, soft at a
     # shading terminator).
-    height, width = pixels.shape
     side, point = np.nonzero(~same)
     resort = np.argsort(point, kind="stable")
     side, point = side[resort], point[resort]
     step_x = np.array([1, -1, 0, 0])[side]
     step_y = np.array([0, 0, 1, -1])[side]
     bx, by = px[point], py[point]
+    edge_blob = blob[point]
 
     steps = np.arange(_PROFILE_INNER, _PROFILE_OUTER + 1)
     xs_profile = np.clip(bx[:, None] + steps * step_x[:, None], 0, width - 1)
     ys_profile = np.clip(by[:, None] + steps * step_y[:, None], 0, height - 1)
+    # Edge points come sorted by blob, and blobs by frame: each frame's points are one run.
+    edge_frame = blob_frame[edge_blob]
+    bounds = np.searchsorted(edge_frame, np.arange(len(frames) + 1))
     # Luma, not the max channel: video codecs keep luma sharp but blur chroma.
-    profile = frame[ys_profile, xs_profile] @ _LUMA_BGR  # (P, S)
+    runs = zip(bounds[:-1], bounds[1:], strict=True)
+    profile = np.concatenate([frames[i][ys_profile[a:b], xs_profile[a:b]] for i, (a, b) in enumerate(runs)]) @ _LUMA_BGR
     inner = -_PROFILE_INNER  # column of the boundary pixel itself
     # The ball just inside its edge: further in, shading may be brighter.
     v_ball = profile[:, inner - 1 : inner + 1].max(axis=1)
@@ -240,7 +267,6 @@ def find_blobs(pixels: ColourPixels, min_area: float, frame: np.ndarray) -> Blob
     # A silhouette falls within a pixel or two; a shading terminator slowly.
     sharpness = np.clip(2.0 * drop / np.maximum(v_ball - v_dark, 1.0), 0.0, 1.0)
     weight = np.where(has_fall, (contrast * sharpness) ** 2, 0.0)
-    edge_blob = blob[point]
     u = bx + shift * step_x - centroids[edge_blob, 0]
     v = by + shift * step_y - centroids[edge_blob, 1]
     z = u * u + v * v
@@ -251,10 +277,22 @@ def find_blobs(pixels: ColourPixels, min_area: float, frame: np.ndarray) -> Blob
     fitted &= areas >= _MIN_FIT_AREA_PX
     centres = np.where(fitted[:, None], centroids + offsets, centroids)
     radii = np.where(fitted, radii, area_radius)
-    return Blobs(centres, centroids, areas, colours, bboxes, radii)
+    cuts = np.searchsorted(blob_frame, np.arange(len(pixels) + 1))
+    return [
+        Blobs(centres[a:b], centroids[a:b], areas[a:b], colours[a:b], bboxes[a:b], radii[a:b])
+        for a, b in zip(cuts[:-1], cuts[1:], strict=True)
+    ]
 
 
 def detect_blobs(frame: np.ndarray, settings: DetectionSettings) -> Blobs:
     """Blobs of a BGR frame with the session's detection settings (gates and noise threshold)."""
-    height, width = frame.shape[:2]
-    return find_blobs(coloured_pixels(frame, settings), settings.min_area_for(width, height), frame)
+    return detect_blobs_in_frames([frame], settings)[0]
+
+
+def detect_blobs_in_frames(frames: Sequence[np.ndarray], settings: DetectionSettings) -> list[Blobs]:
+    """`detect_blobs` for several BGR frames of one size at once, one Blobs per frame (cheaper per frame)."""
+    if not frames:
+        return []
+    height, width = frames[0].shape[:2]
+    pixels = coloured_pixels_of_frames(frames, settings)
+    return find_blobs_in_frames(pixels, settings.min_area_for(width, height), frames)

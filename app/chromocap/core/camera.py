@@ -8,6 +8,7 @@ top-left pixel.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -184,6 +185,63 @@ class Camera:
         w, h = self.size
         x, y = pixels[..., 0], pixels[..., 1]
         return (x >= -0.5 + margin) & (x <= w - 0.5 - margin) & (y >= -0.5 + margin) & (y <= h - 0.5 - margin)
+
+
+@dataclass(frozen=True)
+class Rig:
+    """Several cameras' parameters stacked, to project into all of them in one pass.
+
+    rotations : (C, 3, 3) world to camera; translations : (C, 3) mm;
+    matrices : (C, 3, 3) intrinsics in pixels; distortions : (C, 5) k1 k2 p1 p2 k3.
+    """
+
+    rotations: np.ndarray
+    translations: np.ndarray
+    matrices: np.ndarray
+    distortions: np.ndarray
+
+    @classmethod
+    def of(cls, cameras: Sequence[Camera] | Rig) -> Rig:
+        """The rig of `cameras` (a Rig is returned as it is)."""
+        if isinstance(cameras, Rig):
+            return cameras
+        return cls(
+            np.stack([cam.rotation_matrix for cam in cameras]), np.stack([cam.translation for cam in cameras]),
+            np.stack([cam.matrix for cam in cameras]), np.stack([cam.distortion for cam in cameras]),
+        )
+
+    def __len__(self) -> int:
+        return len(self.rotations)
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(C, 3) camera centres in world millimetres."""
+        return -np.einsum("cji,cj->ci", self.rotations, self.translations)
+
+    @property
+    def poses(self) -> np.ndarray:
+        """(C, 3, 4) [R | t] of each camera."""
+        return np.concatenate([self.rotations, self.translations[:, :, None]], axis=2)
+
+    def to_cameras(self, points: np.ndarray) -> np.ndarray:
+        """(N, 3) world millimetres -> (C, N, 3) each camera's coordinates."""
+        return np.einsum("cij,nj->cni", self.rotations, np.asarray(points, float)) + self.translations[:, None, :]
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """(N, 3) world millimetres -> (C, N, 2) raw pixels, as `Camera.project` in each camera."""
+        local = self.to_cameras(points)
+        z = local[..., 2:3]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xy = np.where(z > 1e-6, local[..., :2] / z, np.nan)
+        k1, k2, p1, p2, k3 = (self.distortions[:, i, None] for i in range(5))
+        x, y = xy[..., 0], xy[..., 1]
+        r2 = x * x + y * y
+        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        m = self.matrices
+        return np.stack([m[:, 0, 0, None] * xd + m[:, 0, 1, None] * yd + m[:, 0, 2, None],
+                         m[:, 1, 1, None] * yd + m[:, 1, 2, None]], -1)
 
 
 def fit_paper_focal_length(min_distance_mm: float = 1200.0) -> float:

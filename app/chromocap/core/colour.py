@@ -10,6 +10,7 @@ pixels that pass it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -88,31 +89,48 @@ def classify_values(bgr: np.ndarray, min_chroma: int, min_value: int) -> np.ndar
     return np.where(gated & matched, first + 1, NO_COLOUR).astype(np.uint8)
 
 
-def coloured_pixels(frame: np.ndarray, settings: DetectionSettings) -> ColourPixels:
-    """Find and classify the coloured pixels of a frame.
-
-    Parameters
-    ----------
-    frame : (H, W, 3) uint8 image, BGR as OpenCV decodes it.
-
-    Returns
-    -------
-    ColourPixels with only the pixels whose class is not 0.
-    """
+def _bright_points(frame: np.ndarray, min_value: int) -> np.ndarray:
+    """(K, 2) int32 x y of the pixels where any channel reaches `min_value`, in raster order."""
     height, width = frame.shape[:2]
-    # Brightness gate on the whole frame: a pixel passes when any channel does.
-    _, bright = cv2.threshold(frame, settings.min_value - 1, 255, cv2.THRESH_BINARY)
-    any_bright = cv2.cvtColor(np.ascontiguousarray(bright), cv2.COLOR_BGR2GRAY)
-    points = cv2.findNonZero(any_bright)
-    if points is None:
-        empty = np.empty(0, np.int32)
-        return ColourPixels(empty, empty, np.empty(0, np.uint8), (height, width))
-    points = points.reshape(-1, 2)  # (K, 1, 2) in OpenCV 4, (K, 2) in OpenCV 5
-    xs = points[:, 0]
-    ys = points[:, 1]
-    classes = classify_values(frame[ys, xs], settings.min_chroma, settings.min_value)
-    keep = classes != NO_COLOUR
-    return ColourPixels(xs[keep], ys[keep], classes[keep], (height, width))
+    # Gate the channel bytes as one (H, 3W) image: a pixel passes when any of its three bytes does.
+    _, bright = cv2.threshold(np.ascontiguousarray(frame).reshape(height, width * 3), min_value - 1, 255,
+                              cv2.THRESH_BINARY)
+    found = cv2.findNonZero(bright)
+    if found is None:
+        return np.empty((0, 2), np.int32)
+    found = found.reshape(-1, 2)  # (K, 1, 2) in OpenCV 4, (K, 2) in OpenCV 5
+    xs = found[:, 0] // 3
+    first = np.ones(len(xs), bool)  # the first bright byte of each pixel (they come in raster order)
+    first[1:] = (xs[1:] != xs[:-1]) | (found[1:, 1] != found[:-1, 1])
+    return np.stack([xs[first], found[first, 1]], axis=-1)
+
+
+def coloured_pixels_of_frames(frames: Sequence[np.ndarray], settings: DetectionSettings) -> list[ColourPixels]:
+    """Find and classify the coloured pixels of several frames at once.
+
+    frames : (H, W, 3) uint8 images, BGR as OpenCV decodes them. The exact
+    rules run once over the bright pixels of all frames, so a batch costs
+    little more than one frame.
+    Returns one ColourPixels per frame, with only the pixels whose class is not 0.
+    """
+    points = [_bright_points(frame, settings.min_value) for frame in frames]
+    if not frames:
+        return []
+    values = np.concatenate([frame[p[:, 1], p[:, 0]] for frame, p in zip(frames, points, strict=True)])
+    classes = classify_values(values, settings.min_chroma, settings.min_value)
+    out = []
+    start = 0
+    for frame, p in zip(frames, points, strict=True):
+        cls = classes[start : start + len(p)]
+        start += len(p)
+        keep = cls != NO_COLOUR
+        out.append(ColourPixels(p[keep, 0], p[keep, 1], cls[keep], frame.shape[:2]))
+    return out
+
+
+def coloured_pixels(frame: np.ndarray, settings: DetectionSettings) -> ColourPixels:
+    """Find and classify the coloured pixels of one (H, W, 3) uint8 BGR frame (see `coloured_pixels_of_frames`)."""
+    return coloured_pixels_of_frames([frame], settings)[0]
 
 
 def classify(frame: np.ndarray, settings: DetectionSettings | None = None) -> np.ndarray:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from chromocap.core.numbers import format_rows
 from chromocap.core.skeleton import JOINT_INDEX
 from chromocap.errors import FormatError
 
@@ -168,10 +169,6 @@ def joints_from_markers(motion: MarkerMotion) -> np.ndarray:
     return np.stack(columns, axis=1)
 
 
-def _format_number(value: float) -> str:
-    return DROPOUT if not math.isfinite(value) else f"{value:.3f}"
-
-
 def format_csm(
     markers: tuple[str, ...], points: np.ndarray, rate: float, first_frame: int = 1,
     filename: str = "capture.csm", actor: str = "Chromocap", comments: str = "",
@@ -199,14 +196,9 @@ def format_csm(
         "",
         "$Points",
     ]
-    for i, frame in enumerate(points):
-        cells = []
-        for xyz in frame:
-            if not np.all(np.isfinite(xyz)):
-                cells.append(DROPOUT)
-            else:
-                cells.append(" ".join(_format_number(v) for v in xyz))
-        lines.append(f"{first_frame + i}  " + "  ".join(cells))
+    rows = format_rows(np.asarray(points, float).reshape(len(points), -1), 3, " ", DROPOUT, group=3,
+                       group_separator="  ")
+    lines.extend(f"{first_frame + i}  {row}" for i, row in enumerate(rows))
     return "\r\n".join(lines) + "\r\n"
 
 

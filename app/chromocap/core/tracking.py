@@ -23,7 +23,7 @@ from itertools import permutations, product
 import numpy as np
 
 from chromocap.core.blobs import Blobs
-from chromocap.core.camera import Camera
+from chromocap.core.camera import Camera, Rig
 from chromocap.core.skeleton import BONE_INDEX, BONE_LENGTHS_MM, JOINTS, upright_height_mm, upright_rank
 from chromocap.core.triangulation import normalized_errors, triangulate_normalized
 
@@ -93,38 +93,85 @@ def _match_predictions(
 ) -> tuple[dict[int, int], int]:
     """Give one camera's blobs of one colour to the predicted joints.
 
+    candidates : indices into `blobs`; predicted : (12, 2) pixels per joint.
     Returns joint -> blob for confident matches, and a flag for the rest.
     """
-    centres = blobs.centres[candidates]
-    dist = np.linalg.norm(centres[None, :, :] - predicted[joints][:, None, :], axis=-1)  # (J, B)
-    options = list(candidates) + [-1]
-    best_cost, best = np.inf, None
-    scored = []
-    for choice in product(range(len(options)), repeat=len(joints)):
-        taken = [k for k in choice if k < len(candidates)]
-        if len(taken) != len(set(taken)):
-            continue
-        cost = 0.0
-        for j, k in enumerate(choice):
-            cost += dist[j, k] if k < len(candidates) and dist[j, k] <= gate else gate
-        scored.append((cost, choice))
-        if cost < best_cost:
-            best_cost, best = cost, choice
+    return _match_distances(_distances(predicted[joints], blobs.centres[candidates]), candidates.tolist(), joints,
+                            blobs.radii[candidates].tolist(), gate)
+
+
+def _distances(points: np.ndarray, centres: np.ndarray) -> list[list[float]]:
+    """(J, 2) and (B, 2) pixels -> J rows of B distances, as plain floats for scalar work."""
+    offsets = points[:, None, :] - centres[None, :, :]
+    return np.sqrt((offsets * offsets).sum(axis=-1)).tolist()
+
+
+def _match_distances(
+    dist: list[list[float]], candidates: list[int], joints: list[int], radii: list[float], gate: float,
+) -> tuple[dict[int, int], int]:
+    """`_match_predictions` from the distances (J rows of B) between the joints' predictions and
+    the candidate blobs, whose radii are `radii`."""
+    count_b = len(candidates)
+    best_cost, best = _cheapest_choice(dist, gate)
     if best is None:
         return {}, 0
-    matched = {joints[j]: int(options[k]) for j, k in enumerate(best) if k < len(candidates) and dist[j, k] <= gate}
+    matched = {joints[j]: candidates[k] for j, k in enumerate(best) if k < count_b and dist[j][k] <= gate}
     if len(joints) == 2 and len(matched) == 2:
-        swapped = (best[1], best[0])
-        swap_cost = sum(dist[j, k] for j, k in enumerate(swapped))
+        swap_cost = dist[0][best[1]] + dist[1][best[0]]
         if swap_cost - best_cost < AMBIGUITY_PX:
             return {}, AMBIGUOUS
     if len(joints) == 2 and len(matched) <= 1:
         # Both predictions on one blob much bigger than a ball: two balls merged.
-        near = dist <= blobs.radii[candidates][None, :] + MERGE_MARGIN_PX
-        both = near.all(axis=0)
-        if both.any() and (len(candidates) == 1 or not near[:, ~both].any()):
+        near = [[d <= r + MERGE_MARGIN_PX for d, r in zip(row, radii, strict=True)] for row in dist]
+        both = [a and b for a, b in zip(near[0], near[1], strict=True)]
+        others_near = any(row[k] for row in near for k in range(count_b) if not both[k])
+        if any(both) and (count_b == 1 or not others_near):
             return {}, MERGED
     return matched, 0
+
+
+def _cheapest_choice(dist: list[list[float]], gate: float) -> tuple[float, tuple[int, ...] | None]:
+    """The cheapest way to give J joints B blobs, each blob to one joint at most.
+
+    dist : J rows of B distances in pixels. A joint left without a blob (option
+    B), or given one beyond the gate, costs the gate. Returns the cost and the
+    option of each joint (the first found among equals), or None when J is 0.
+    """
+    count_b = len(dist[0]) if dist else 0
+    costs = [[d if d <= gate else gate for d in row] + [gate] for row in dist]
+    if len(costs) == 1:
+        row = costs[0]
+        k = min(range(count_b + 1), key=row.__getitem__)
+        return row[k], (k,)
+    best_cost, best = np.inf, None
+    if len(costs) == 2:  # the usual case, a colour's two joints: plain loops
+        first, second = costs
+        for a in range(count_b + 1):
+            for b in range(count_b + 1):
+                if a == b and a < count_b:
+                    continue
+                cost = first[a] + second[b]
+                if cost < best_cost:
+                    best_cost, best = cost, (a, b)
+        return best_cost, best
+    for choice in product(range(count_b + 1), repeat=len(costs)):
+        taken = [k for k in choice if k < count_b]
+        if len(taken) != len(set(taken)):
+            continue
+        cost = sum(costs[j][k] for j, k in enumerate(choice))
+        if cost < best_cost:
+            best_cost, best = cost, choice
+    return best_cost, best
+
+
+def _largest_first_by_colour(blobs: Blobs) -> dict[int, list[int]]:
+    """Colour class -> indices of that colour's blobs, largest first (equal areas in index order)."""
+    order = np.lexsort((-blobs.areas, blobs.colours))
+    colours = blobs.colours[order].tolist()
+    out: dict[int, list[int]] = {}
+    for colour, index in zip(colours, order.tolist(), strict=True):
+        out.setdefault(colour, []).append(index)
+    return out
 
 
 def _uprightness(
@@ -162,10 +209,10 @@ def _uprightness(
     return out
 
 
-def _in_volume(cameras: Sequence[Camera], points: np.ndarray) -> np.ndarray:
+def _in_volume(cameras: Sequence[Camera] | Rig, points: np.ndarray) -> np.ndarray:
     """(N,) bool: points inside the capture space, the floor to above the cameras and
     within the ring of cameras (NaN points count as outside)."""
-    centres = np.array([cam.position for cam in cameras])
+    centres = Rig.of(cameras).positions
     middle = centres[:, :2].mean(axis=0)
     radius = np.linalg.norm(centres[:, :2] - middle, axis=1).min()
     with np.errstate(invalid="ignore"):
@@ -183,7 +230,7 @@ class _Naming:
 
 
 def _initialise(
-    cameras: Sequence[Camera], frame_blobs: Sequence[Blobs | None], frame_normalized: Sequence[np.ndarray | None],
+    cameras: Sequence[Camera] | Rig, frame_blobs: Sequence[Blobs | None], frame_normalized: Sequence[np.ndarray | None],
     free: list[list[int]], joints: list[int],
 ) -> list[_Naming]:
     """Name a colour's joints that have no prediction, from all views together.
@@ -314,7 +361,7 @@ def _choose_mirrors(found: list[list[_Naming]], points: np.ndarray) -> list[_Nam
 
 
 def _frame_points(
-    cameras: Sequence[Camera], assignment: np.ndarray, normalized: Sequence[np.ndarray | None],
+    cameras: Sequence[Camera] | Rig, assignment: np.ndarray, normalized: Sequence[np.ndarray | None],
 ) -> np.ndarray:
     """(12, 3) joints triangulated from one frame's labels; NaN where fewer than
     two views, or where the views disagree."""
@@ -353,47 +400,84 @@ def track_labels(
     blobs : per frame, per camera, the Blobs found (None where a camera has no image).
     Returns the blob index of each joint in each camera frame.
     """
-    frames, count_c = len(blobs), len(cameras)
-    assignment = np.full((frames, count_c, len(JOINTS)), -1)
-    flags = np.zeros((frames, count_c, len(JOINTS)), np.uint8)
-    fresh = np.zeros((frames, len(JOINTS)), bool)
-    last = np.full((len(JOINTS), 3), np.nan)
-    velocity = np.zeros((len(JOINTS), 3))
-    age = np.full(len(JOINTS), 10**6)
-    gates = [GATE_FRACTION * cam.size[0] for cam in cameras]
-    normalized = _undistort_all(cameras, blobs)
-    last_view = np.full((count_c, len(JOINTS), 2), np.nan)  # where each camera last named each joint
-    view_velocity = np.zeros((count_c, len(JOINTS), 2))
-    view_age = np.full((count_c, len(JOINTS)), 10**6)
-    colours = {int(k): list(v) for k, v in colour_joints.items()}
-    for f in range(frames):
-        frame_blobs = blobs[f]
+    tracker = LabelTracker(cameras, colour_joints, len(blobs))
+    tracker.add(blobs)
+    return tracker.result()
+
+
+class LabelTracker:
+    """`track_labels` fed a few frames at a time, as the videos decode.
+
+    Frames must come in order, each with every camera's Blobs (None where a
+    camera has no image); `result()` gives the labels of the frames added so far.
+    """
+
+    def __init__(self, cameras: Sequence[Camera], colour_joints: Mapping[int, Sequence[int]], frames: int) -> None:
+        self.cameras = list(cameras)
+        self.rig = Rig.of(cameras)
+        count_c = len(cameras)
+        self.frames_added = 0
+        self._assignment = np.full((frames, count_c, len(JOINTS)), -1)
+        self._flags = np.zeros((frames, count_c, len(JOINTS)), np.uint8)
+        self._fresh = np.zeros((frames, len(JOINTS)), bool)
+        self._last = np.full((len(JOINTS), 3), np.nan)
+        self._velocity = np.zeros((len(JOINTS), 3))
+        self._age = np.full(len(JOINTS), 10**6)
+        self._gates = [GATE_FRACTION * cam.size[0] for cam in cameras]
+        self._last_view = np.full((count_c, len(JOINTS), 2), np.nan)  # where each camera last named each joint
+        self._view_velocity = np.zeros((count_c, len(JOINTS), 2))
+        self._view_age = np.full((count_c, len(JOINTS)), 10**6)
+        self._colours = {int(k): list(v) for k, v in colour_joints.items()}
+
+    def add(self, blobs: Sequence[Sequence[Blobs | None]]) -> None:
+        """Label the next frames: per frame, per camera, the Blobs found."""
+        if self.frames_added + len(blobs) > len(self._assignment):
+            raise ValueError(f"more than the {len(self._assignment)} frames this tracker was made for")
+        for frame_blobs, frame_normalized in zip(blobs, _undistort_all(self.cameras, blobs), strict=True):
+            self._step(self.frames_added, frame_blobs, frame_normalized)
+            self.frames_added += 1
+
+    def result(self) -> TrackedLabels:
+        """The labels of the frames added so far."""
+        done = self.frames_added
+        return TrackedLabels(self._assignment[:done], self._flags[:done], self._fresh[:done])
+
+    def _step(self, f: int, frame_blobs: Sequence[Blobs | None], normalized: Sequence[np.ndarray | None]) -> None:
+        cameras, count_c, colours = self.rig, len(self.cameras), self._colours
+        assignment, flags, fresh, gates = self._assignment, self._flags, self._fresh, self._gates
+        age, last, velocity = self._age, self._last, self._velocity
         # Constant velocity, but not carried on blindly through a long gap.
         reach = np.minimum(age + 1, MAX_EXTRAPOLATION_FRAMES)[:, None]
         predicted3d = np.where((age <= MAX_PREDICTION_AGE)[:, None], last + velocity * reach, np.nan)
         has_prediction = np.all(np.isfinite(predicted3d), axis=1)
-        for c, cam in enumerate(cameras):
+        projected = cameras.project(predicted3d) if has_prediction.any() else None  # (C, 12, 2)
+        for c in range(count_c):
             b = frame_blobs[c]
-            if b is None or not len(b) or not has_prediction.any():
+            if b is None or not len(b) or projected is None:
                 continue
-            predicted = np.full((len(JOINTS), 2), np.nan)
-            predicted[has_prediction] = cam.project(predicted3d[has_prediction])
+            predicted = projected[c]
+            in_view = np.isfinite(predicted).all(axis=1).tolist()
+            dist = _distances(predicted, b.centres)  # (12, B)
+            radii = b.radii.tolist()
+            by_colour = _largest_first_by_colour(b)
             for colour, joints in colours.items():
-                candidates = np.nonzero(b.colours == colour)[0]
-                wanted = [j for j in joints if np.all(np.isfinite(predicted[j]))]
-                if not len(candidates) or not wanted:
+                candidates = by_colour.get(colour)
+                wanted = [j for j in joints if in_view[j]]
+                if not candidates or not wanted:
                     continue
-                candidates = candidates[np.argsort(-b.areas[candidates], kind="stable")][: len(joints) + 1]
-                matched, flag = _match_predictions(b, candidates, wanted, predicted, gates[c])
+                candidates = candidates[: len(joints) + 1]
+                matched, flag = _match_distances([[dist[j][k] for k in candidates] for j in wanted], candidates,
+                                                 wanted, [radii[k] for k in candidates], gates[c])
                 for j, blob in matched.items():
                     assignment[f, c, j] = blob
                 if flag:
                     flags[f, c, wanted] |= flag
-        named_views = (assignment[f] >= 0).sum(axis=0)
+        named_views = (assignment[f] >= 0).sum(axis=0).tolist()
+        predicted_joints = has_prediction.tolist()
         found: list[list[_Naming]] = []
         for colour, joints in colours.items():
             # Joints with no prediction, or whose prediction no two cameras bore out.
-            lost = [j for j in joints if not has_prediction[j] or named_views[j] < 2]
+            lost = [j for j in joints if not predicted_joints[j] or named_views[j] < 2]
             if not lost:
                 continue
             free: list[list[int]] = [[] for _ in range(count_c)]
@@ -406,11 +490,11 @@ def track_labels(
                     idx = [int(i) for i in np.nonzero(b.colours == colour)[0] if int(i) not in taken]
                     idx.sort(key=lambda i: -b.areas[i])
                     free[c] = idx[: len(lost)]
-            options = _initialise(cameras, frame_blobs, normalized[f], free, lost)
+            options = _initialise(cameras, frame_blobs, normalized, free, lost)
             if options:
                 found.append(options)
         if found:
-            known = _frame_points(cameras, assignment[f], normalized[f])
+            known = _frame_points(cameras, assignment[f], normalized)
             chosen = _choose_mirrors(found, known)
             pose = known.copy()
             for naming in chosen:
@@ -422,15 +506,14 @@ def track_labels(
                         assignment[f, c, j] = blob
                         fresh[f, j] = True
         _follow_in_views(frame_blobs, assignment[f], flags[f], colours, fresh[f],
-                         last_view, view_velocity, view_age, gates)
+                         self._last_view, self._view_velocity, self._view_age, gates)
         # This frame's joints in 3D, for the next prediction.
-        points = _frame_points(cameras, assignment[f], normalized[f])
+        points = _frame_points(cameras, assignment[f], normalized)
         seen = np.all(np.isfinite(points), axis=1)
         step = np.where(seen[:, None] & (age < 10**6)[:, None], (points - last) / (age + 1)[:, None], velocity)
-        velocity = np.where(seen[:, None], np.nan_to_num(step), velocity)
-        last = np.where(seen[:, None], points, last)
-        age = np.where(seen, 0, age + 1)
-    return TrackedLabels(assignment, flags, fresh)
+        self._velocity = np.where(seen[:, None], np.nan_to_num(step), velocity)
+        self._last = np.where(seen[:, None], points, last)
+        self._age = np.where(seen, 0, age + 1)
 
 
 def _follow_in_views(
@@ -445,15 +528,17 @@ def _follow_in_views(
     assignment, flags : (C, 12) this frame's. named_afresh : (12,) joints just named from all views.
     last_view, view_velocity : (C, 12, 2) pixels; view_age : (C, 12) frames since last named there.
     """
-    for c, b in enumerate(frame_blobs):
+    reach = np.minimum(view_age + 1, MAX_EXTRAPOLATION_FRAMES)[..., None]
+    predicted_all = np.where((view_age <= MAX_VIEW_AGE)[..., None], last_view + view_velocity * reach, np.nan)
+    open_all = (assignment < 0) & ~named_afresh & (flags == 0) & np.isfinite(predicted_all).all(axis=-1)
+    for c in np.nonzero(open_all.any(axis=1))[0].tolist():
+        b = frame_blobs[c]
         if b is None or not len(b):
             continue
-        reach = np.minimum(view_age[c] + 1, MAX_EXTRAPOLATION_FRAMES)[:, None]
-        predicted = np.where((view_age[c] <= MAX_VIEW_AGE)[:, None], last_view[c] + view_velocity[c] * reach,
-                             np.nan)
+        predicted = predicted_all[c]
+        open_ = open_all[c].tolist()
         for colour, joints in colours.items():
-            wanted = [j for j in joints if assignment[c, j] < 0 and not named_afresh[j] and not flags[c, j]
-                      and np.all(np.isfinite(predicted[j]))]
+            wanted = [j for j in joints if open_[j]]
             if not wanted:
                 continue
             taken = set(assignment[c][assignment[c] >= 0].tolist())
@@ -470,16 +555,14 @@ def _follow_in_views(
                 if j in wanted:
                     assignment[c, j] = blob
     named = assignment >= 0
+    seen = np.full(last_view.shape, np.nan)
     for c, b in enumerate(frame_blobs):
-        if b is None:
-            continue
-        for j in np.nonzero(named[c])[0]:
-            xy = b.centres[assignment[c, j]]
-            if view_age[c, j] <= MAX_VIEW_AGE:
-                view_velocity[c, j] = (xy - last_view[c, j]) / (view_age[c, j] + 1)
-            else:
-                view_velocity[c, j] = 0.0
-            last_view[c, j] = xy
+        if b is not None:
+            seen[c, named[c]] = b.centres[assignment[c, named[c]]]
+    recent = (view_age <= MAX_VIEW_AGE)[..., None]
+    moved = np.where(recent, (seen - last_view) / (view_age + 1)[..., None], 0.0)
+    view_velocity[...] = np.where(named[..., None], moved, view_velocity)
+    last_view[...] = np.where(named[..., None], seen, last_view)
     view_age[named] = 0
     view_age[~named] += 1
 

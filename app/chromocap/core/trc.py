@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from chromocap.core.csm import MM_PER_UNIT, MarkerMotion
+from chromocap.core.numbers import format_rows
 from chromocap.errors import FormatError
 
 HEADER_KEYS = ("DataRate", "CameraRate", "NumFrames", "NumMarkers", "Units", "OrigDataRate",
@@ -39,10 +40,9 @@ def format_trc(motion: MarkerMotion, filename: str = "capture.trc", y_up: bool =
         "\t\t" + "\t".join(f"{axis}{m + 1}" for m in range(markers) for axis in "XYZ"),
         "",
     ]
-    for frame, row in zip(motion.frames, points, strict=True):
-        cells = ["" if not math.isfinite(v) else f"{v:.5f}" for v in row.ravel()]
-        time = (int(frame) - first) / motion.rate
-        lines.append("\t".join([str(int(frame)), f"{time:.6f}", *cells]))
+    rows = format_rows(np.asarray(points, float).reshape(len(points), -1), 5, "\t")
+    for frame, row in zip(np.asarray(motion.frames).tolist(), rows, strict=True):
+        lines.append(f"{int(frame)}\t{(int(frame) - first) / motion.rate:.6f}\t{row}")
     return "\n".join(lines) + "\n"
 
 

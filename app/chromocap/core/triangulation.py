@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from chromocap.core.camera import Camera
+from chromocap.core.camera import Camera, Rig
 
 OUTLIER_PX = 4.0
 """A view is an outlier candidate when its reprojection error exceeds this."""
@@ -33,22 +33,19 @@ class Triangulation:
     views: np.ndarray
 
 
-def _project_all(cameras: Sequence[Camera], points: np.ndarray) -> np.ndarray:
+def _project_all(cameras: Sequence[Camera] | Rig, points: np.ndarray) -> np.ndarray:
     """(N, 3) -> (C, N, 2) raw pixels."""
-    return np.stack([cam.project(points) for cam in cameras])
+    return Rig.of(cameras).project(points)
 
 
-def _dlt(cameras: Sequence[Camera], normalized: np.ndarray, weights: np.ndarray) -> np.ndarray:
+def _dlt(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Linear triangulation. normalized (C, N, 2), weights (C, N), 0 for no view -> (N, 3)."""
-    count = normalized.shape[1]
-    rows = np.zeros((count, 2 * len(cameras), 4))
-    for c, cam in enumerate(cameras):
-        pose = np.hstack([cam.rotation_matrix, cam.translation[:, None]])
-        x = normalized[c, :, 0:1]
-        y = normalized[c, :, 1:2]
-        weight = np.sqrt(weights[c])[:, None]
-        rows[:, 2 * c] = np.nan_to_num(x * pose[2] - pose[0]) * weight
-        rows[:, 2 * c + 1] = np.nan_to_num(y * pose[2] - pose[1]) * weight
+    poses = Rig.of(cameras).poses  # (C, 3, 4)
+    count_c, count = normalized.shape[:2]
+    # Each view gives two rows, x * P3 - P1 and y * P3 - P2: (C, N, 2, 4).
+    rows = np.nan_to_num(normalized)[..., None] * poses[:, None, 2:3, :] - poses[:, None, :2, :]
+    rows *= np.sqrt(weights)[..., None, None]
+    rows = rows.transpose(1, 0, 2, 3).reshape(count, 2 * count_c, 4)
     # Scale columns for conditioning: millimetres are large next to the unit column.
     scale = np.array([1e-3, 1e-3, 1e-3, 1.0])
     _, _, vt = np.linalg.svd(rows * scale)
@@ -181,7 +178,7 @@ def triangulate(
     return Triangulation(points, errors, views.T.copy())
 
 
-def triangulate_normalized(cameras: Sequence[Camera], normalized: np.ndarray) -> np.ndarray:
+def triangulate_normalized(cameras: Sequence[Camera] | Rig, normalized: np.ndarray) -> np.ndarray:
     """Fast linear (DLT) triangulation of already undistorted points, no refinement.
 
     normalized : (C, N, 2) ideal normalised coordinates (see `Camera.undistort_points`),
@@ -195,13 +192,12 @@ def triangulate_normalized(cameras: Sequence[Camera], normalized: np.ndarray) ->
     return points
 
 
-def normalized_errors(cameras: Sequence[Camera], normalized: np.ndarray, points: np.ndarray) -> np.ndarray:
+def normalized_errors(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(C, N) distance between each undistorted view and the point, in pixels of
     that camera's focal length (NaN where no view)."""
-    out = np.empty(normalized.shape[:2])
-    for c, cam in enumerate(cameras):
-        local = cam.to_camera(points)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ideal = local[:, :2] / local[:, 2:3]
-        out[c] = np.linalg.norm(ideal - normalized[c], axis=-1) * cam.matrix[0, 0]
-    return out
+    rig = Rig.of(cameras)
+    local = rig.to_cameras(points)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ideal = local[..., :2] / local[..., 2:3]
+    offset = ideal - normalized
+    return np.sqrt((offset * offset).sum(axis=-1)) * rig.matrices[:, 0, 0, None]

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from chromocap.core.csm import CSM_MARKERS, derive_markers, format_csm
+from chromocap.core.numbers import format_rows
 from chromocap.core.skeleton import JOINTS
 from chromocap.errors import FormatError
 
@@ -40,12 +41,11 @@ def _cell(value: float) -> str:
 
 def joints_csv_text(track: JointTrack) -> str:
     """joints.csv: frame,time,LSHO_x,...,RANK_z; empty cells where missing."""
-    out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["frame", "time"] + [f"{j}_{a}" for j in JOINTS for a in "xyz"])
-    for frame, joints in zip(track.frames, track.joints, strict=True):
-        writer.writerow([int(frame), f"{frame / track.fps:.6f}"] + [_cell(v) for v in joints.ravel()])
-    return out.getvalue()
+    header = ",".join(["frame", "time"] + [f"{j}_{a}" for j in JOINTS for a in "xyz"])
+    rows = format_rows(np.asarray(track.joints, float).reshape(len(track.frames), -1), 3, ",")
+    lines = [header] + [f"{int(frame)},{frame / track.fps:.6f},{row}"
+                        for frame, row in zip(np.asarray(track.frames).tolist(), rows, strict=True)]
+    return "\n".join(lines) + "\n"
 
 
 def read_joints_csv(path: str | Path, fps: float | None = None) -> JointTrack:
@@ -104,9 +104,24 @@ def detections_csv_text(
     cam_idx, frame_idx, joint_idx = np.nonzero(np.isfinite(points[..., 0]))
     # Rows by frame, then camera, then joint: the order a reader scans a take in.
     order = np.lexsort((joint_idx, cam_idx, frame_idx))
-    for c, f, j in zip(cam_idx[order], frame_idx[order], joint_idx[order], strict=True):
-        x, y = points[c, f, j]
-        writer.writerow([camera_names[c], int(f), JOINTS[j], f"{x:.3f}", f"{y:.3f}", int(areas[c, f, j])])
+    cam_idx, frame_idx, joint_idx = cam_idx[order], frame_idx[order], joint_idx[order]
+    xy = format_rows(points[cam_idx, frame_idx, joint_idx], 3, ",")
+    counts = areas[cam_idx, frame_idx, joint_idx].tolist()
+    names = [_csv_cell(name) for name in camera_names]
+    lines = ["camera,frame,joint,x,y,area"] + [
+        f"{names[c]},{f},{JOINTS[j]},{position},{count}"
+        for c, f, j, position, count in zip(cam_idx.tolist(), frame_idx.tolist(), joint_idx.tolist(), xy, counts,
+                                            strict=True)
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _csv_cell(text: str) -> str:
+    """`text` as one CSV cell (quoted where it holds a comma, quote or line break)."""
+    if not text:
+        return ""
+    out = io.StringIO()
+    csv.writer(out, lineterminator="").writerow([text])
     return out.getvalue()
 
 
@@ -131,22 +146,24 @@ def quality_csv_text(
     from chromocap.core.corrections import CORRECTED
     from chromocap.core.tracking import AMBIGUOUS, MERGED
 
-    out = io.StringIO()
-    writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["frame", "joint", "cameras", "views", "reprojection_px", "status", "bone_check", "notes"])
-    for f in range(status.shape[0]):
-        for j, joint in enumerate(JOINTS):
-            used = [camera_names[c] for c in np.nonzero(views[f, j])[0]]
-            notes = []
-            for c, name in enumerate(camera_names):
-                if flags[c, f, j] & MERGED:
-                    notes.append(f"merged in {name}")
-                if flags[c, f, j] & AMBIGUOUS:
-                    notes.append(f"ambiguous in {name}")
-                if flags[c, f, j] & CORRECTED:
-                    notes.append(f"corrected in {name}")
-            writer.writerow([
-                f, joint, "+".join(used), len(used), _cell(errors[f, j]) if used else "",
-                status_name(int(status[f, j])), "jump" if suspect[f, j] else "ok", "; ".join(notes),
-            ])
-    return out.getvalue()
+    frames, joints, count_c = views.shape
+    # The cameras used, as a bit mask per joint-frame: each distinct set is named once.
+    masks = (views.astype(np.int64) << np.arange(count_c)).sum(axis=-1)
+    used = {int(m): [camera_names[c] for c in range(count_c) if m >> c & 1] for m in np.unique(masks)}
+    used_text = {m: _csv_cell("+".join(names)) for m, names in used.items()}
+    statuses = {int(v): status_name(int(v)) for v in np.unique(status)}
+    error_text = format_rows(np.where(masks > 0, errors, np.nan).reshape(-1, 1), 3, ",")
+    notes = [""] * (frames * joints)
+    for c, f, j in zip(*np.nonzero(flags & (MERGED | AMBIGUOUS | CORRECTED)), strict=True):
+        name = camera_names[c]
+        said = [text for bit, text in ((MERGED, f"merged in {name}"), (AMBIGUOUS, f"ambiguous in {name}"),
+                                       (CORRECTED, f"corrected in {name}")) if flags[c, f, j] & bit]
+        k = f * joints + j
+        notes[k] = "; ".join(filter(None, [notes[k], *said]))
+    lines = ["frame,joint,cameras,views,reprojection_px,status,bone_check,notes"]
+    for k, (mask, state, jump) in enumerate(zip(masks.ravel().tolist(), status.ravel().tolist(),
+                                                 suspect.ravel().tolist(), strict=True)):
+        f, j = divmod(k, joints)
+        lines.append(f"{f},{JOINTS[j]},{used_text[mask]},{len(used[mask])},{error_text[k]},{statuses[state]},"
+                     f"{'jump' if jump else 'ok'},{_csv_cell(notes[k]) if notes[k] else ''}")
+    return "\n".join(lines) + "\n"

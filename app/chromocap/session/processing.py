@@ -8,22 +8,23 @@ labelled points triangulated in one vectorised pass.
 from __future__ import annotations
 
 import multiprocessing
+import queue
 import threading
 from collections.abc import Callable
-from concurrent.futures import FIRST_EXCEPTION, Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor, wait
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from chromocap.core.blobs import Blobs, detect_blobs
+from chromocap.core.blobs import Blobs, detect_blobs_in_frames
 from chromocap.core.camera import Camera
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
 from chromocap.core.corrections import apply_corrections
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views
 from chromocap.core.plausibility import check_plausibility
 from chromocap.core.skeleton import JOINTS
-from chromocap.core.tracking import LABELLINGS, swapped_runs, track_labels
+from chromocap.core.tracking import LABELLINGS, LabelTracker, swapped_runs
 from chromocap.core.triangulation import triangulate
 from chromocap.errors import ChromocapError, SessionError, VideoError
 from chromocap.session.outputs import JointTrack
@@ -137,14 +138,30 @@ def open_session(session: Session) -> OpenedSession:
     return opened
 
 
+DETECTION_BATCH = 16
+"""Frames of a camera detected together (numpy's cost per call shared) and handed on as one message."""
+
+Deliver = Callable[[int, list[int] | None, list[Any]], None]
+"""Called by a camera worker with (camera, session frames, their Blobs) for each batch,
+and once at the end with (camera, None, the problems met reading its video)."""
+
+
 def _detect_camera(
-    opened: OpenedSession, index: int, frame_count: int, tick: Callable[[], None], stop: threading.Event,
-) -> tuple[list[Blobs | None], list[str]]:
-    """The blobs of one camera at every session frame (None where its video has no frame),
-    and what went wrong reading the video (frames that failed to decode)."""
+    opened: OpenedSession, index: int, frame_count: int, deliver: Deliver, stop: threading.Event,
+) -> None:
+    """Find the blobs of one camera at every session frame it has, in order, handing them
+    on a batch at a time (see `Deliver`)."""
     session = opened.session
     entry = session.cameras[index]
-    found: list[Blobs | None] = [None] * frame_count
+    batch_frames: list[int] = []
+    batch_images: list[np.ndarray] = []
+
+    def hand_on() -> None:
+        if batch_frames:
+            deliver(index, list(batch_frames), detect_blobs_in_frames(batch_images, session.detection))
+            batch_frames.clear()
+            batch_images.clear()
+
     with open_recording(session.video_path(index), session.fps) as video:
         for video_index, frame in video.frames(max(0, entry.offset)):
             if stop.is_set():
@@ -152,10 +169,45 @@ def _detect_camera(
             f = video_index - entry.offset
             if f >= frame_count:
                 break
-            found[f] = detect_blobs(frame, session.detection)
-            tick()
+            if batch_images and frame.shape != batch_images[0].shape:
+                hand_on()
+            batch_frames.append(f)
+            batch_images.append(frame)
+            if len(batch_frames) == DETECTION_BATCH:
+                hand_on()
+        hand_on()
         problems = [p for p in video.problems() if p not in opened.warnings]
-    return found, problems
+    deliver(index, None, problems)
+
+
+class _Detections:
+    """What the camera workers have handed on so far."""
+
+    def __init__(self, cameras: int, frame_count: int) -> None:
+        self.frame_count = frame_count
+        self.blobs: list[list[Blobs | None]] = [[None] * frame_count for _ in range(cameras)]
+        self.complete = [0] * cameras  # each camera's session frames before this are all in
+        self.problems: list[list[str] | None] = [None] * cameras
+        self.frames_in = 0
+
+    def take(self, index: int, frames: list[int] | None, payload: list[Any]) -> None:
+        if frames is None:
+            self.problems[index] = payload
+            self.complete[index] = self.frame_count
+            return
+        for f, found in zip(frames, payload, strict=True):
+            self.blobs[index][f] = found
+        self.complete[index] = frames[-1] + 1
+        self.frames_in += len(frames)
+
+    @property
+    def ready(self) -> int:
+        """Session frames before this have every camera's blobs (or none where a camera has no image)."""
+        return min(self.complete)
+
+    @property
+    def finished(self) -> bool:
+        return all(p is not None for p in self.problems)
 
 
 def label_paper(blobs: list[Blobs | None], colour_joints: dict[int, tuple[int, ...]]) -> np.ndarray:
@@ -221,42 +273,35 @@ def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, 
         return np.where(areas > 0, areas / expected, np.nan)
 
 
-_worker_counter: Any = None
+_worker_queue: Any = None
 _worker_halt: Any = None
 
 
-def _init_worker(counter: Any, halt: Any) -> None:
-    """Runs once in each worker process: keep the shared progress counter and stop flag."""
-    global _worker_counter, _worker_halt
-    _worker_counter, _worker_halt = counter, halt
+def _init_worker(queue: Any, halt: Any) -> None:
+    """Runs once in each worker process: keep the queue to the main process and the stop flag."""
+    global _worker_queue, _worker_halt
+    _worker_queue, _worker_halt = queue, halt
+    # Everything put is read unless processing stops early; then exiting must not wait on it.
+    queue.cancel_join_thread()
 
 
-def _count_frame() -> None:
-    with _worker_counter.get_lock():
-        _worker_counter.value += 1
+def _deliver_from_worker(index: int, frames: list[int] | None, payload: list[Any]) -> None:
+    _worker_queue.put((index, frames, payload))
 
 
-def _camera_in_worker(opened: OpenedSession, index: int, frame_count: int) -> tuple[list[Blobs | None], list[str]]:
-    return _detect_camera(opened, index, frame_count, _count_frame, _worker_halt)
-
-
-class _ThreadCounter:
-    """The interface of a multiprocessing.Value, for worker threads."""
-
-    def __init__(self) -> None:
-        self.value = 0
-        self._lock = threading.Lock()
-
-    def get_lock(self) -> threading.Lock:
-        return self._lock
+def _camera_in_worker(opened: OpenedSession, index: int, frame_count: int) -> None:
+    _detect_camera(opened, index, frame_count, _deliver_from_worker, _worker_halt)
 
 
 def _analyse_all_cameras(
     opened: OpenedSession, frame_count: int, total: int, progress: ProgressCallback | None,
     stop: threading.Event, use_processes: bool, start_method: str | None,
-) -> tuple[tuple[list[Blobs | None], list[str]], ...]:
-    """Run `_detect_camera` for every camera in parallel, reporting progress from this thread."""
+    on_ready: Callable[[_Detections], None],
+) -> _Detections:
+    """Run `_detect_camera` for every camera in parallel; this thread gathers what they hand on,
+    calls `on_ready` whenever more session frames are complete, and reports progress."""
     count = len(opened.session.cameras)
+    detections = _Detections(count, frame_count)
     executor: Executor
     if use_processes:
         if start_method is None:
@@ -264,45 +309,48 @@ def _analyse_all_cameras(
             can_fork = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
             start_method = "fork" if can_fork else "spawn"
         context = multiprocessing.get_context(start_method)
-        counter: Any = context.Value("q", 0)
+        messages: Any = context.Queue()
         halt: Any = context.Event()
-        executor = ProcessPoolExecutor(count, mp_context=context, initializer=_init_worker, initargs=(counter, halt))
+        executor = ProcessPoolExecutor(count, mp_context=context, initializer=_init_worker, initargs=(messages, halt))
         with executor:
             futures = [executor.submit(_camera_in_worker, opened, i, frame_count) for i in range(count)]
-            return _collect(futures, counter, halt, total, progress, stop)
-    counter = _ThreadCounter()
-
-    def tick() -> None:
-        with counter.get_lock():
-            counter.value += 1
-
+            _gather(futures, messages, halt, detections, total, progress, stop, on_ready)
+        return detections
+    messages = queue.Queue()
     executor = ThreadPoolExecutor(count, thread_name_prefix="camera")
     with executor:
-        futures = [executor.submit(_detect_camera, opened, i, frame_count, tick, stop) for i in range(count)]
-        return _collect(futures, counter, stop, total, progress, stop)
+        futures = [executor.submit(_detect_camera, opened, i, frame_count, lambda *m: messages.put(m), stop)
+                   for i in range(count)]
+        _gather(futures, messages, stop, detections, total, progress, stop, on_ready)
+    return detections
 
 
-def _collect(
-    futures: list[Future], counter: Any, halt: Any, total: int,
-    progress: ProgressCallback | None, stop: threading.Event,
-) -> tuple[tuple[list[Blobs | None], list[str]], ...]:
-    pending = set(futures)
+def _gather(
+    futures: list[Future], messages: Any, halt: Any, detections: _Detections, total: int,
+    progress: ProgressCallback | None, stop: threading.Event, on_ready: Callable[[_Detections], None],
+) -> None:
     try:
-        while pending:
-            finished, pending = wait(pending, timeout=0.05, return_when=FIRST_EXCEPTION)
-            for future in finished:
-                future.result()  # raises the first worker error here
+        while not detections.finished:
+            try:
+                detections.take(*messages.get(timeout=0.05))
+                while True:  # take all that waits, so that the tracker gets whole runs of frames
+                    detections.take(*messages.get_nowait())
+            except queue.Empty:
+                pass
+            for future in futures:
+                if future.done():
+                    future.result()  # raises a worker's error here
             if stop.is_set():
                 halt.set()
                 raise Cancelled("processing cancelled")
+            on_ready(detections)
             if progress is not None:
-                progress(counter.value, total)
+                progress(detections.frames_in, total)
     except BaseException:
         halt.set()
         for future in futures:
             future.cancel()
         raise
-    return tuple(f.result() for f in futures)
 
 
 def process_session(
@@ -331,19 +379,28 @@ def process_session(
     total = sum(totals)
     if labelling not in LABELLINGS:
         raise ValueError(f"labelling must be one of {LABELLINGS}")
-    analysed = _analyse_all_cameras(opened, frame_count, total, progress, stop, use_processes, start_method)
-    detected = [blobs for blobs, _ in analysed]
-    warnings = list(opened.warnings) + [line for _, problems in analysed for line in problems]
+    colour_joints = session.colour_joints()
+    count_c = len(session.cameras)
+    tracker = LabelTracker(opened.cameras, colour_joints, frame_count) if labelling != "paper" else None
+
+    def track_ready(detections: _Detections) -> None:
+        # Label the frames every camera has delivered while the videos go on decoding.
+        if tracker is not None and detections.ready > tracker.frames_added:
+            tracker.add([[detections.blobs[c][f] for c in range(count_c)]
+                         for f in range(tracker.frames_added, detections.ready)])
+
+    analysed = _analyse_all_cameras(opened, frame_count, total, progress, stop, use_processes, start_method,
+                                    track_ready)
+    detected = analysed.blobs
+    warnings = list(opened.warnings) + [line for problems in analysed.problems for line in problems or ()]
     if progress is not None:
         progress(total, total)
-    colour_joints = session.colour_joints()
-    count_c = len(detected)
-    if labelling == "paper":
+    if tracker is None:
         assignment = np.stack([label_paper(blobs, colour_joints) for blobs in detected], axis=1)
         flags = np.zeros(assignment.shape, np.uint8)
     else:
-        by_frame = [[detected[c][f] for c in range(count_c)] for f in range(frame_count)]
-        tracked = track_labels(opened.cameras, by_frame, colour_joints)
+        track_ready(analysed)
+        tracked = tracker.result()
         assignment, flags = tracked.assignment, tracked.flags
     apply_corrections(assignment, flags, session.corrections, [c.name for c in session.cameras])
     tracks = [_camera_track(detected[c], assignment[:, c], flags[:, c]) for c in range(count_c)]
