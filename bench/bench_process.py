@@ -7,14 +7,20 @@ times, each as a fresh process from start to exit (best of several runs):
 - decoding the same three videos alone (with the decoder processing uses), one
   thread per video, with nothing done to the frames.
 
+With `--memory`, also makes 1,000- and 10,000-frame sessions by playing
+the same videos over and over, and reports the peak memory (resident, the
+main process and its camera workers together) of processing each.
+
 Prints the figures; asserts nothing about time.
 
-    python bench/bench_process.py [--session DIR] [--frames 300] [--runs 3]
+    python bench/bench_process.py [--session DIR] [--frames 300] [--runs 3] [--memory]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -44,11 +50,69 @@ def best_wall_time(command: list[str], runs: int) -> float:
     return best
 
 
+def tree_rss_bytes(pid: int) -> int:
+    """Resident memory of a process and all its descendants, from /proc (Linux)."""
+    children: dict[int, list[int]] = {}
+    rss: dict[int, int] = {}
+    page = os.sysconf("SC_PAGE_SIZE")
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            stat = Path(f"/proc/{entry}/stat").read_text()
+            fields = stat[stat.rindex(")") + 2:].split()
+            children.setdefault(int(fields[1]), []).append(int(entry))
+            rss[int(entry)] = int(Path(f"/proc/{entry}/statm").read_text().split()[1]) * page
+        except (OSError, ValueError, IndexError):
+            continue
+    total, todo = 0, [pid]
+    while todo:
+        current = todo.pop()
+        total += rss.get(current, 0)
+        todo.extend(children.get(current, []))
+    return total
+
+
+def peak_memory(command: list[str]) -> tuple[float, int]:
+    """(wall seconds, peak resident bytes of the process tree) of running `command`."""
+    start = time.perf_counter()
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    peak = 0
+    while process.poll() is None:
+        peak = max(peak, tree_rss_bytes(process.pid))
+        time.sleep(0.02)
+    if process.returncode != 0:
+        raise SystemExit(f"{' '.join(command)} failed ({process.returncode})")
+    return time.perf_counter() - start, peak
+
+
+def looped_session(source: Path, frames: int) -> Path:
+    """A session of `frames` frames that plays the source session's videos over and over (made once)."""
+    from chromocap.session.session import load_session
+    from chromocap.session.video import VideoSource, write_video
+
+    folder = Path(tempfile.gettempdir()) / f"chromocap-bench-loop-{frames}"
+    if (folder / "session.toml").exists():
+        return folder
+    print(f"writing a {frames}-frame session into {folder} ...", flush=True)
+    folder.mkdir(parents=True, exist_ok=True)
+    session = load_session(source)
+    for i in range(len(session.cameras)):
+        with VideoSource(session.video_path(i)) as video:
+            loop = [frame for _, frame in video.frames()]
+        path = session.video_path(i)
+        write_video(folder / path.name, (loop[f % len(loop)] for f in range(frames)), session.fps)
+    for name in ("calibration.toml", "session.toml"):
+        shutil.copy(source / name, folder / name)
+    return folder
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--session", type=Path, help="session folder to use (made there if missing)")
     parser.add_argument("--frames", type=int, default=300)
     parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--memory", action="store_true", help="also measure memory at 1,000 and 10,000 frames")
     args = parser.parse_args()
 
     from chromocap.session.demo import DemoSpec, write_demo_session
@@ -70,6 +134,13 @@ def main() -> None:
     print(f"chromocap process : {process:6.2f} s wall  {frames / process:7.1f} session frames/s")
     print(f"decoding alone    : {decode:6.2f} s wall  {frames / decode:7.1f} session frames/s")
     print(f"process / decode  : {process / decode:6.2f} x")
+    if args.memory:
+        for frames in (1000, 10000):
+            long = looped_session(folder, frames)
+            with tempfile.TemporaryDirectory() as out:
+                wall, peak = peak_memory([sys.executable, "-m", "chromocap", "process", str(long), "--out", out])
+            print(f"{frames:6d} frames      : {wall:6.2f} s wall  peak memory {peak / 2**20:7.1f} MB "
+                  "(main process and camera workers)")
 
 
 if __name__ == "__main__":

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from chromocap.core.camera import (
-    Rig,
     PAPER_DISTANCES_MM,
     PAPER_HEIGHT_PX,
     PAPER_OBJECT_HEIGHT_MM,
     PAPER_OBJECT_WIDTH_MM,
     PAPER_WIDTH_PX,
     Camera,
+    Rig,
     fit_paper_focal_length,
     matrix_to_rodrigues,
     paper_layout,

@@ -45,3 +45,18 @@ def test_negative_offset_means_no_image_there(demo_session):
     late = result.cameras[2]
     assert not late.has_image[:3].any() and late.has_image[3:].all()
     assert np.all(np.isnan(late.points[:3]))
+
+
+def test_balls_of_another_size_than_the_session_says_are_noticed(demo_session):
+    """The demo's balls are 50 mm across; a session that says 100 mm is told, and its centres still fit."""
+    from dataclasses import replace
+
+    said = replace(demo_session, rig_calibration={"balls": {"diameter_mm": 100.0}})
+    result = process_session(open_session(said), use_processes=False)
+    notes = [w for w in result.warnings if "[calibration.balls]" in w]
+    assert len(notes) == 1 and "diameter_mm is 100" in notes[0]
+    measured = float(notes[0].split("look ")[1].split(" mm")[0])
+    assert 42 <= measured <= 58
+    right = process_session(open_session(demo_session), use_processes=False)
+    assert not [w for w in right.warnings if "[calibration.balls]" in w]
+    assert np.nanmedian(np.abs(result.track.joints - right.track.joints)) < 0.5  # fitted for the balls seen

@@ -130,3 +130,18 @@ def test_calibration_tables_survive_a_save(tmp_path):
     loaded.with_offsets([1, 1, 1]).save()
     again = load_session(tmp_path)
     assert again.rig_calibration == loaded.rig_calibration and again.offsets == (1, 1, 1)
+
+
+@pytest.mark.parametrize("value", ['"fifty"', "-50", "0", "true"])
+def test_a_ball_diameter_that_is_no_length_is_named(tmp_path, value):
+    session = make_session(tmp_path)
+    session.path.write_text(session.path.read_text() + f"\n[calibration.balls]\ndiameter_mm = {value}\n")
+    with pytest.raises(SessionError, match=r"\[calibration.balls\] diameter_mm must be a length"):
+        load_session(tmp_path)
+
+
+def test_the_ball_diameter_defaults_to_50_mm(tmp_path):
+    session = make_session(tmp_path)
+    assert load_session(tmp_path).ball_diameter_mm == 50.0
+    session.path.write_text(session.path.read_text() + "\n[calibration.balls]\ndiameter_mm = 38\n")
+    assert load_session(tmp_path).ball_diameter_mm == 38.0

@@ -29,6 +29,10 @@ _PROFILE_OUTER = 3  # boundary pixel: from 2 inside to 3 outside
 _LUMA_BGR = np.array([0.114, 0.587, 0.299])
 
 
+OUTLINE_MOMENTS = ("1", "u", "v", "uu", "uv", "vv", "uuu", "uuv", "uvv", "vvv")
+"""The weighted sums kept per blob over its outline points (u, v pixels from the centroid)."""
+
+
 @dataclass(frozen=True)
 class Blobs:
     """The blobs of one frame, largest first within no particular colour order.
@@ -39,6 +43,9 @@ class Blobs:
     colours : (N,) uint8 colour class ids 1..6.
     bboxes : (N, 4) int32 x0 y0 x1 y1, inclusive pixel bounds.
     radii : (N,) float64 fitted ball radius in pixels (from the area where no fit).
+    moments : (N, 10) float64 weighted moments of the silhouette's outline points about the
+        centroid (see `OUTLINE_MOMENTS`), for fitting the ball's outline again once its size in
+        the image is known (`core.silhouette`); NaN where there was no fit. None when not kept.
     """
 
     centres: np.ndarray
@@ -47,6 +54,7 @@ class Blobs:
     colours: np.ndarray
     bboxes: np.ndarray
     radii: np.ndarray
+    moments: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.areas)
@@ -56,7 +64,7 @@ class Blobs:
         """No blobs."""
         return cls(
             np.empty((0, 2)), np.empty((0, 2)), np.empty(0, np.int64),
-            np.empty(0, np.uint8), np.empty((0, 4), np.int32), np.empty(0),
+            np.empty(0, np.uint8), np.empty((0, 4), np.int32), np.empty(0), np.empty((0, len(OUTLINE_MOMENTS))),
         )
 
 
@@ -129,17 +137,18 @@ def _component_labels(
 
 
 def _fit_circles(
-    products: np.ndarray, starts: np.ndarray, u: np.ndarray, v: np.ndarray, edge_blob: np.ndarray,
-    weight: np.ndarray, area_radius: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    outline: _Outline, count: int, area_radius: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Fit one circle per blob to its outline points, dropping interior points.
 
-    Outline points come sorted by blob; `starts` are the first index of each
-    blob, `products` the (P, 9) per-point terms of the least-squares circle
-    fit (1, u, v, uu, vv, uv, uz, vz, z with z = uu + vv), u v relative to the
-    blob's centroid. Returns centres relative to the centroid (N, 2), radii
-    (N,), and a boolean (N,) of blobs whose fit is trustworthy.
+    count : the number of blobs N; area_radius : (N,) the radius of a disk of
+    each blob's area. Returns centres relative to the centroid (N, 2), radii
+    (N,), a boolean (N,) of blobs whose fit is trustworthy, and a boolean (P,)
+    of the outline points the fit kept (the silhouette).
     """
+    u, v, edge_blob, weight = outline.u, outline.v, outline.blob, outline.weight
+    products = outline.products()
+    starts = np.searchsorted(edge_blob, np.arange(count))
     use = np.ones(len(u), bool)
     for _ in range(_FIT_ITERATIONS):
         w = use * weight
@@ -165,7 +174,102 @@ def _fit_circles(
         use = dist > -_TERMINATOR_TOLERANCE_PX
     # A circle far off the blob's own size belongs to a merged or odd blob.
     ok &= (radius > 0.5 * area_radius) & (radius < 2.5 * area_radius)
-    return np.stack([cu, cv], -1), radius, ok
+    return np.stack([cu, cv], -1), radius, ok, use
+
+
+@dataclass(frozen=True)
+class _Outline:
+    """Sub-pixel outline points of blobs, sorted by blob.
+
+    u, v : (P,) pixels from the blob's centroid; weight : (P,) how sharp a
+    silhouette edge each is (0-1); blob : (P,) the blob each belongs to.
+    """
+
+    u: np.ndarray
+    v: np.ndarray
+    weight: np.ndarray
+    blob: np.ndarray
+
+    def moments(self, use: np.ndarray, count: int) -> np.ndarray:
+        """(N, 10) sums over each blob's points where `use`, weighted, of `OUTLINE_MOMENTS`."""
+        u, v = self.u, self.v
+        uu, uv, vv = u * u, u * v, v * v
+        terms = np.stack([np.ones_like(u), u, v, uu, uv, vv, uu * u, uu * v, u * vv, vv * v], -1)
+        return np.add.reduceat(terms * (self.weight * use)[:, None], np.searchsorted(self.blob, np.arange(count)),
+                               axis=0)
+
+    def products(self) -> np.ndarray:
+        """(P, 9) per-point terms of the least-squares circle fit: 1, u, v, uu, vv, uv, uz, vz, z (z = uu + vv)."""
+        u, v = self.u, self.v
+        z = u * u + v * v
+        return np.stack([np.ones_like(u), u, v, u * u, v * v, u * v, u * z, v * z, z], -1)
+
+
+def _outline_points(
+    px: np.ndarray, py: np.ndarray, same: np.ndarray, blob: np.ndarray, centroids: np.ndarray,
+    blob_frame: np.ndarray, frames: Sequence[np.ndarray],
+) -> _Outline:
+    """Where the brightness profile across each open pixel edge of the blobs falls steepest (to a
+    fraction of a pixel, and whatever the brightness of that part of the ball), weighted by the
+    contrast across it (sharp at a silhouette, soft at a shading terminator).
+
+    px, py : (K,) the blobs' pixels sorted by blob; same : (4, K) whether each pixel's +x, -x,
+    +y, -y neighbour is in its blob; blob : (K,) blob of each pixel; centroids : (N, 2);
+    blob_frame : (N,) index into `frames` of each blob, increasing.
+    """
+    height, width = frames[0].shape[:2]
+    side, point = np.nonzero(~same)
+    resort = np.argsort(point, kind="stable")
+    side, point = side[resort], point[resort]
+    step_x = np.array([1, -1, 0, 0])[side]
+    step_y = np.array([0, 0, 1, -1])[side]
+    bx, by = px[point], py[point]
+    edge_blob = blob[point]
+
+    steps = np.arange(_PROFILE_INNER, _PROFILE_OUTER + 1)
+    xs_profile = np.clip(bx[:, None] + steps * step_x[:, None], 0, width - 1)
+    ys_profile = np.clip(by[:, None] + steps * step_y[:, None], 0, height - 1)
+    # Edge points come sorted by blob, and blobs by frame: each frame's points are one run.
+    edge_frame = blob_frame[edge_blob]
+    bounds = np.searchsorted(edge_frame, np.arange(len(frames) + 1))
+    # Luma, not the max channel: video codecs keep luma sharp but blur chroma.
+    runs = zip(bounds[:-1], bounds[1:], strict=True)
+    profile = np.concatenate([frames[i][ys_profile[a:b], xs_profile[a:b]] for i, (a, b) in enumerate(runs)]) @ _LUMA_BGR
+    inner = -_PROFILE_INNER  # column of the boundary pixel itself
+    # The ball just inside its edge: further in, shading may be brighter.
+    v_ball = profile[:, inner - 1 : inner + 1].max(axis=1)
+    v_dark = profile[:, inner + 1 :].min(axis=1)
+    half = (v_ball + v_dark) / 2
+    # First fall through `half` going outwards from the brightest inner sample.
+    start_col = np.argmax(profile[:, : inner + 1], axis=1)
+    cols = np.arange(len(steps) - 1)
+    falls = (profile[:, :-1] >= half[:, None]) & (profile[:, 1:] < half[:, None]) & (cols >= start_col[:, None])
+    has_fall = falls.any(axis=1)
+    k = np.argmax(falls, axis=1)
+    rows = np.arange(len(k))
+    hi, lo = profile[rows, k], profile[rows, k + 1]
+    drop = np.maximum(hi - lo, 1e-9)
+    # The edge itself is where the profile falls fastest (a blurred step's inflection), found to a
+    # fraction of a pixel by a parabola through the steepest fall and its neighbours. The half-way
+    # level would do for a flat ball, but a shaded ball brightens inwards from its rim, which puts
+    # the half-way level, and the edge with it, too far in on the darker side.
+    fall = np.where(cols >= start_col[:, None], profile[:, :-1] - profile[:, 1:], -np.inf)  # at steps + 0.5
+    steepest = np.argmax(fall, axis=1)
+    top = fall[rows, steepest]
+    before = fall[rows, np.maximum(steepest - 1, 0)]
+    after = fall[rows, np.minimum(steepest + 1, len(cols) - 1)]
+    before = np.where(np.isfinite(before) & (steepest > 0), before, top)
+    after = np.where(np.isfinite(after) & (steepest < len(cols) - 1), after, top)
+    curve = before - 2 * top + after
+    peak = np.clip(0.5 * (before - after) / np.where(curve < -1e-9, curve, -np.inf), -0.5, 0.5)
+    shift = np.where(has_fall, steps[steepest] + 0.5 + peak, 0.5)
+    contrast = np.clip((v_ball - v_dark) / np.maximum(v_ball, 1.0), 0.0, 1.0)
+    # A silhouette falls within a pixel or two; a shading terminator slowly.
+    sharpness = np.clip(2.0 * drop / np.maximum(v_ball - v_dark, 1.0), 0.0, 1.0)
+    weight = np.where(has_fall, (contrast * sharpness) ** 2, 0.0)
+    u = bx + shift * step_x - centroids[edge_blob, 0]
+    v = by + shift * step_y - centroids[edge_blob, 1]
+    return _Outline(u, v, weight, edge_blob)
 
 
 def find_blobs(pixels: ColourPixels, min_area: float, frame: np.ndarray) -> Blobs:
@@ -226,60 +330,16 @@ def find_blobs_in_frames(pixels: Sequence[ColourPixels], min_area: float, frames
         np.maximum.reduceat(px, starts), np.maximum.reduceat(py, starts),
     ], -1).astype(np.int32)
 
-    # Outline points: where the brightness profile across each open pixel edge
-    # falls to half-way between the ball just inside and the dark outside
-    # (sub-pixel, and independent of how bright that part of the ball is),
-    # weighted by the contrast across it (sharp at a silhouette, soft at a
-    # shading terminator).
-    side, point = np.nonzero(~same)
-    resort = np.argsort(point, kind="stable")
-    side, point = side[resort], point[resort]
-    step_x = np.array([1, -1, 0, 0])[side]
-    step_y = np.array([0, 0, 1, -1])[side]
-    bx, by = px[point], py[point]
-    edge_blob = blob[point]
-
-    steps = np.arange(_PROFILE_INNER, _PROFILE_OUTER + 1)
-    xs_profile = np.clip(bx[:, None] + steps * step_x[:, None], 0, width - 1)
-    ys_profile = np.clip(by[:, None] + steps * step_y[:, None], 0, height - 1)
-    # Edge points come sorted by blob, and blobs by frame: each frame's points are one run.
-    edge_frame = blob_frame[edge_blob]
-    bounds = np.searchsorted(edge_frame, np.arange(len(frames) + 1))
-    # Luma, not the max channel: video codecs keep luma sharp but blur chroma.
-    runs = zip(bounds[:-1], bounds[1:], strict=True)
-    profile = np.concatenate([frames[i][ys_profile[a:b], xs_profile[a:b]] for i, (a, b) in enumerate(runs)]) @ _LUMA_BGR
-    inner = -_PROFILE_INNER  # column of the boundary pixel itself
-    # The ball just inside its edge: further in, shading may be brighter.
-    v_ball = profile[:, inner - 1 : inner + 1].max(axis=1)
-    v_dark = profile[:, inner + 1 :].min(axis=1)
-    half = (v_ball + v_dark) / 2
-    # First fall through `half` going outwards from the brightest inner sample.
-    start_col = np.argmax(profile[:, : inner + 1], axis=1)
-    cols = np.arange(len(steps) - 1)
-    falls = (profile[:, :-1] >= half[:, None]) & (profile[:, 1:] < half[:, None]) & (cols >= start_col[:, None])
-    has_fall = falls.any(axis=1)
-    k = np.argmax(falls, axis=1)
-    rows = np.arange(len(k))
-    hi, lo = profile[rows, k], profile[rows, k + 1]
-    drop = np.maximum(hi - lo, 1e-9)
-    shift = np.where(has_fall, steps[k] + (hi - half) / drop, 0.5)
-    contrast = np.clip((v_ball - v_dark) / np.maximum(v_ball, 1.0), 0.0, 1.0)
-    # A silhouette falls within a pixel or two; a shading terminator slowly.
-    sharpness = np.clip(2.0 * drop / np.maximum(v_ball - v_dark, 1.0), 0.0, 1.0)
-    weight = np.where(has_fall, (contrast * sharpness) ** 2, 0.0)
-    u = bx + shift * step_x - centroids[edge_blob, 0]
-    v = by + shift * step_y - centroids[edge_blob, 1]
-    z = u * u + v * v
-    products = np.stack([np.ones_like(u), u, v, u * u, v * v, u * v, u * z, v * z, z], -1)
-    edge_starts = np.searchsorted(edge_blob, np.arange(n_blobs))
+    outline = _outline_points(px, py, same, blob, centroids, blob_frame, frames)
     area_radius = np.sqrt(areas / np.pi)
-    offsets, radii, fitted = _fit_circles(products, edge_starts, u, v, edge_blob, weight, area_radius)
+    offsets, radii, fitted, silhouette = _fit_circles(outline, n_blobs, area_radius)
     fitted &= areas >= _MIN_FIT_AREA_PX
     centres = np.where(fitted[:, None], centroids + offsets, centroids)
     radii = np.where(fitted, radii, area_radius)
+    moments = np.where(fitted[:, None], outline.moments(silhouette, n_blobs), np.nan)
     cuts = np.searchsorted(blob_frame, np.arange(len(pixels) + 1))
     return [
-        Blobs(centres[a:b], centroids[a:b], areas[a:b], colours[a:b], bboxes[a:b], radii[a:b])
+        Blobs(centres[a:b], centroids[a:b], areas[a:b], colours[a:b], bboxes[a:b], radii[a:b], moments[a:b])
         for a, b in zip(cuts[:-1], cuts[1:], strict=True)
     ]
 

@@ -88,6 +88,8 @@ class VideoPane(QWidget):
         self.blobs.setZValue(10)
         self.view.addItem(self.blobs)
         self.labels = []
+        self._label_colours = [-1] * len(JOINTS)  # the colour class each label was last set in
+        self._label_sizes: dict[int, tuple[float, float]] = {}
         font = QFont()
         font.setPointSize(8)
         for _ in JOINTS:
@@ -152,6 +154,8 @@ class VideoPane(QWidget):
             self.no_image.hide()
             if segmentation and preview.segmentation is not None:
                 rgb = SEGMENTATION_LUT[preview.segmentation]
+            elif preview.rgb is not None:
+                rgb = preview.rgb
             else:
                 rgb = cv2.cvtColor(preview.image, cv2.COLOR_BGR2RGB)
             self.image.setImage(rgb, autoLevels=False)  # uint8 RGB, no levels: shown as is, not rescaled
@@ -165,20 +169,25 @@ class VideoPane(QWidget):
             self.blobs.setData(x=[], y=[])
         shown = np.nonzero((preview.labels >= 0) & show_blobs)[0]
         named = preview.labels[shown]
-        for text in self.labels:
-            text.hide()
-        for j, b in zip(shown, named, strict=True):
-            self.labels[j].setText(JOINTS[j], color=class_rgb(int(blobs.colours[b])))
+        visible = set(shown.tolist())
+        for j, text in enumerate(self.labels):
+            if j not in visible and text.isVisible():
+                text.hide()
+        for j, b in zip(shown.tolist(), named.tolist(), strict=True):
+            colour = int(blobs.colours[b])
+            if self._label_colours[j] != colour:  # setText lays the text out again: only on a change
+                self.labels[j].setText(JOINTS[j], color=class_rgb(colour))
+                self._label_colours[j] = colour
         # Labels keep their size on screen whatever the zoom: measure them in screen
-        # pixels, then in image units at the view's current scale.
-        sizes = np.array([[self.labels[j].boundingRect().width(), self.labels[j].boundingRect().height()]
-                          for j in shown]).reshape(-1, 2)
+        # pixels (once: the font and the texts do not change), then in image units at the view's scale.
+        sizes = np.array([self._label_size(j) for j in shown.tolist()]).reshape(-1, 2)
         pixel_w, pixel_h = self.view.viewPixelSize()
         width, height = sizes.max(axis=0) + 2 if len(sizes) else (0.0, 0.0)  # 2 px of air
         placed = place_labels(blobs.centres[named], blobs.radii[named], width * pixel_w, height * pixel_h)
-        for j, (x, y) in zip(shown, placed, strict=True):
+        for j, (x, y) in zip(shown.tolist(), placed.tolist(), strict=True):
             self.labels[j].setPos(x, y)
-            self.labels[j].show()
+            if not self.labels[j].isVisible():
+                self.labels[j].show()
         if skeleton and preview.image is not None:
             known = np.all(np.isfinite(joints), axis=1)
             pixels = np.full((len(joints), 2), np.nan)
@@ -190,6 +199,13 @@ class VideoPane(QWidget):
             self.bones.setData(x=xy[:, 0], y=xy[:, 1])
         else:
             self.bones.setData(x=[], y=[])
+
+    def _label_size(self, joint: int) -> tuple[float, float]:
+        """(width, height) of a joint's label on screen, in pixels."""
+        if joint not in self._label_sizes:
+            box = self.labels[joint].boundingRect()
+            self._label_sizes[joint] = (box.width(), box.height())
+        return self._label_sizes[joint]
 
     def _on_offset_box(self, value: int) -> None:
         self.offset_edited.emit(self.index, value)

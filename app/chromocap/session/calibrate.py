@@ -74,9 +74,8 @@ class RigSettings:
             floor = tables.get("floor", {})
             floor_colours = tuple(COLOURS.index(colour_name(floor.get(k, d))) + 1
                                   for k, d in (("origin", "red"), ("x_axis", "green"), ("y_axis", "blue")))
-            balls = tables.get("balls", {})
             settings = cls(spec, wand_colours, float(wand.get("length_mm", 500.0)), floor_colours,
-                           float(balls.get("diameter_mm", 50.0)))
+                           session.ball_diameter_mm)
         except (TypeError, ValueError) as exc:
             raise CalibrationError(f"[calibration]: {exc}", session.path) from None
         if len(settings.wand_colours) != 2 or len(set(settings.wand_colours)) != 2:

@@ -8,11 +8,12 @@ one, supplies each camera's labels as the history to label from.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
+import cv2
 import numpy as np
 
-from chromocap.core.blobs import Blobs, detect_blobs
+from chromocap.core.blobs import Blobs, detect_blobs_in_frames
 from chromocap.core.camera import Camera
 from chromocap.core.colour import DetectionSettings, coloured_pixels
 from chromocap.core.labelling import label_blobs
@@ -43,6 +44,7 @@ class CameraPreview:
     blobs : every blob found.
     labels : (12,) blob index of each joint, -1 where unlabelled.
     segmentation : (H, W) uint8 colour classes when asked for, else None.
+    rgb : the image as (H, W, 3) uint8 RGB, ready to show (converted off the window's thread).
     """
 
     image: np.ndarray | None
@@ -50,6 +52,7 @@ class CameraPreview:
     blobs: Blobs
     labels: np.ndarray
     segmentation: np.ndarray | None
+    rgb: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -64,6 +67,17 @@ class FramePreview:
     frame: int
     cameras: tuple[CameraPreview, ...]
     joints: np.ndarray
+
+
+def _detect_each(images: list[np.ndarray | None], detection: DetectionSettings) -> list[Blobs]:
+    """The blobs of each image (empty where None), images of one size detected together."""
+    found = [Blobs.empty() for _ in images]
+    sizes = {image.shape for image in images if image is not None}
+    for size in sizes:
+        same = [c for c, image in enumerate(images) if image is not None and image.shape == size]
+        for c, blobs in zip(same, detect_blobs_in_frames([images[c] for c in same], detection), strict=True):
+            found[c] = blobs
+    return found
 
 
 class Previewer:
@@ -87,22 +101,29 @@ class Previewer:
         """Decode, detect, label and triangulate session frame `request.frame`."""
         self._videos.offsets = list(request.offsets)
         images = self._videos.frame(request.frame)
+        found = _detect_each(images, request.detection)
         views = []
         pixels = np.full((len(self.cameras), len(JOINTS), 2), np.nan)
-        for c, image in enumerate(images):
+        for c, (image, blobs) in enumerate(zip(images, found, strict=True)):
             video_frame = request.frame + request.offsets[c]
             if image is None:
                 views.append(CameraPreview(None, video_frame, Blobs.empty(), np.full(len(JOINTS), -1), None))
                 continue
-            blobs = detect_blobs(image, request.detection)
             labels = self._processed_labels(c, request.frame, blobs)
             if labels is None:
                 labels = label_blobs(blobs, self._colour_joints, self._history(c, request.frame))
+            else:
+                # Show the ball centres the take was triangulated from (fitted to the ball's known outline).
+                named = labels >= 0
+                centres = blobs.centres.copy()
+                centres[labels[named]] = self.result.cameras[c].points[request.frame][named]
+                blobs = replace(blobs, centres=centres)
             labelled = labels >= 0
             pixels[c, labelled] = blobs.centres[labels[labelled]]
             self._last_known[c, labelled] = pixels[c, labelled]
             segmentation = coloured_pixels(image, request.detection).label_image() if request.segmentation else None
-            views.append(CameraPreview(image, video_frame, blobs, labels, segmentation))
+            views.append(CameraPreview(image, video_frame, blobs, labels, segmentation,
+                                       cv2.cvtColor(image, cv2.COLOR_BGR2RGB)))
         if self.result is not None and 0 <= request.frame < len(self.result.track.frames):
             joints = self.result.track.joints[request.frame]
         else:
@@ -113,7 +134,9 @@ class Previewer:
         """The processed take's labels for these blobs, or None when there is no take.
 
         A joint is given the blob sitting where processing found it (within a
-        pixel); blobs that moved, with other detection settings, get none.
+        pixel, or a third of the ball's radius: processing fits the ball's known
+        outline, which may move its centre a little from this blob's own fit);
+        blobs that moved, with other detection settings, get none.
         """
         if self.result is None or not 0 <= frame < len(self.result.track.frames):
             return None
@@ -123,7 +146,8 @@ class Previewer:
             return labels
         dist = np.linalg.norm(blobs.centres[None, :, :] - known[:, None, :], axis=-1)  # (12, B)
         nearest = np.argmin(np.where(np.isfinite(dist), dist, np.inf), axis=1)
-        close = np.take_along_axis(dist, nearest[:, None], axis=1)[:, 0] < 1.0
+        reach = np.maximum(1.0, blobs.radii[nearest] / 3)
+        close = np.take_along_axis(dist, nearest[:, None], axis=1)[:, 0] < reach
         labels[close] = nearest[close]
         return labels
 

@@ -17,12 +17,13 @@ from typing import Any
 
 import numpy as np
 
-from chromocap.core.blobs import Blobs, detect_blobs_in_frames
+from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, detect_blobs_in_frames
 from chromocap.core.camera import Camera
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
 from chromocap.core.corrections import apply_corrections
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views
 from chromocap.core.plausibility import check_plausibility
+from chromocap.core.silhouette import refit_centres
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.tracking import LABELLINGS, LabelTracker, swapped_runs
 from chromocap.core.triangulation import triangulate
@@ -51,6 +52,9 @@ class CameraTrack:
     flags : (F, 12) uint8 `core.tracking` flags (merged blobs, ambiguous views).
     has_image : (F,) whether the video has a frame at each session frame.
     spare : the blobs no joint was given in this camera's own pass.
+    centroids : (F, 12, 2) the named blobs' pixel centroids, NaN where unlabelled.
+    moments : (F, 12, 10) the named blobs' outline moments (`blobs.OUTLINE_MOMENTS`), NaN where none.
+    (Both None for a take read back from its outputs.)
     """
 
     points: np.ndarray
@@ -59,6 +63,8 @@ class CameraTrack:
     has_image: np.ndarray
     spare: SpareBlobs
     flags: np.ndarray
+    centroids: np.ndarray | None = None
+    moments: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -225,9 +231,11 @@ def label_paper(blobs: list[Blobs | None], colour_joints: dict[int, tuple[int, .
 
 
 def _camera_track(blobs: list[Blobs | None], assignment: np.ndarray, flags: np.ndarray) -> CameraTrack:
-    """Points, areas and radii of the named blobs, and the blobs left unnamed."""
+    """Points, areas, radii, centroids and outline moments of the named blobs, and the blobs left unnamed."""
     frame_count = len(blobs)
     points = np.full((frame_count, len(JOINTS), 2), np.nan)
+    centroids = np.full((frame_count, len(JOINTS), 2), np.nan)
+    moments = np.full((frame_count, len(JOINTS), len(OUTLINE_MOMENTS)), np.nan)
     areas = np.zeros((frame_count, len(JOINTS)), np.int64)
     radii = np.zeros((frame_count, len(JOINTS)))
     has_image = np.array([b is not None for b in blobs], bool)
@@ -236,11 +244,15 @@ def _camera_track(blobs: list[Blobs | None], assignment: np.ndarray, flags: np.n
         if found is None:
             continue
         named = assignment[f] >= 0
-        points[f, named] = found.centres[assignment[f, named]]
-        areas[f, named] = found.areas[assignment[f, named]]
-        radii[f, named] = found.radii[assignment[f, named]]
+        which = assignment[f, named]
+        points[f, named] = found.centres[which]
+        centroids[f, named] = found.centroids[which]
+        if found.moments is not None:
+            moments[f, named] = found.moments[which]
+        areas[f, named] = found.areas[which]
+        radii[f, named] = found.radii[which]
         unused = np.ones(len(found), bool)
-        unused[assignment[f, named]] = False
+        unused[which] = False
         if unused.any():
             spare_frames.append(f)
             spare_colours.append(found.colours[unused])
@@ -248,7 +260,35 @@ def _camera_track(blobs: list[Blobs | None], assignment: np.ndarray, flags: np.n
             spare_areas.append(found.areas[unused])
             spare_radii.append(found.radii[unused])
     spare = SpareBlobs.collect(spare_frames, spare_colours, spare_centres, spare_areas, spare_radii)
-    return CameraTrack(points, areas, radii, has_image, spare, flags)
+    return CameraTrack(points, areas, radii, has_image, spare, flags, centroids, moments)
+
+
+KNOWN_OUTLINE_PASSES = 2
+"""Rounds of fitting each ball's known outline around its triangulated point, then triangulating again."""
+
+BALL_SIZE_TOLERANCE = 0.25
+"""The balls' size measured from the footage may differ from [calibration.balls] by this share before it is said."""
+
+
+def _ball_radius(opened: OpenedSession, points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
+                 ) -> tuple[float, str | None]:
+    """The balls' radius in millimetres: `[calibration.balls]`'s, or the footage's with a warning
+    where they disagree by more than `BALL_SIZE_TOLERANCE` (another set of balls, a wrong setting).
+
+    points : (N, 3) first triangulation; areas, radii : (C, N) blob areas and fitted pixel radii.
+    """
+    configured = opened.session.ball_diameter_mm / 2
+    depth = np.stack([cam.to_camera(points)[:, 2] for cam in opened.cameras])
+    focal = np.array([cam.matrix[0, 0] for cam in opened.cameras])[:, None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sizes = np.where((areas > 0) & (depth > 0), radii * depth / focal, np.nan)
+    if np.isfinite(sizes).sum() < 50:
+        return configured, None
+    measured = float(np.nanmedian(sizes))
+    if abs(measured / configured - 1) <= BALL_SIZE_TOLERANCE:
+        return configured, None
+    return measured, (f"the balls look {2 * measured:.0f} mm across in the footage but [calibration.balls] "
+                      f"diameter_mm is {2 * configured:g}: ball centres are fitted for the size the footage shows")
 
 
 def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, radii: np.ndarray) -> np.ndarray:
@@ -407,22 +447,36 @@ def process_session(
     pixels = np.stack([t.points for t in tracks])  # (C, F, 12, 2)
     blob_areas = np.stack([t.areas for t in tracks])
     blob_radii = np.stack([t.radii for t in tracks])
+    centroids = np.stack([t.centroids for t in tracks])
+    moments = np.stack([t.moments for t in tracks])
     if labelling != "paper":
+        own = pixels.copy()
         label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints)
-    tracks = tuple(
-        CameraTrack(pixels[c], blob_areas[c], blob_radii[c], t.has_image, t.spare, t.flags)
-        for c, t in enumerate(tracks)
-    )
-    flat_pixels = pixels.reshape(len(tracks), -1, 2)
+        # A blob named from the other views kept no outline moments here: it keeps its free fit.
+        moments[~(pixels == own).all(axis=-1)] = np.nan
+    flat_pixels = pixels.reshape(count_c, -1, 2)
     first = triangulate(opened.cameras, flat_pixels)
     if labelling != "paper":
         # A run followed under swapped names shows in wandering segment lengths: swap it back.
         runs = swapped_runs(first.points.reshape(frame_count, len(JOINTS), 3), tracked.fresh, colour_joints)
         for j, k, start, stop in runs:
-            for array in (pixels, blob_areas, blob_radii):
+            for array in (pixels, blob_areas, blob_radii, centroids, moments):
                 array[:, start:stop, [j, k]] = array[:, start:stop, [k, j]]
         if runs:
             first = triangulate(opened.cameras, flat_pixels)
+    radius_mm, note = _ball_radius(opened, first.points, blob_areas.reshape(count_c, -1),
+                                   blob_radii.reshape(count_c, -1))
+    if note:
+        warnings.append(note)
+    free_centres = flat_pixels.copy()
+    for _ in range(KNOWN_OUTLINE_PASSES):
+        flat_pixels[...] = refit_centres(opened.cameras, first.points, free_centres, centroids.reshape(count_c, -1, 2),
+                                         moments.reshape(count_c, -1, len(OUTLINE_MOMENTS)), radius_mm)
+        first = triangulate(opened.cameras, flat_pixels)
+    tracks = tuple(
+        CameraTrack(pixels[c], blob_areas[c], blob_radii[c], t.has_image, t.spare, t.flags, centroids[c], moments[c])
+        for c, t in enumerate(tracks)
+    )
     share = visible_share(opened.cameras, first.points, blob_areas.reshape(len(tracks), -1),
                           blob_radii.reshape(len(tracks), -1))
     result = triangulate(opened.cameras, flat_pixels, weights=np.clip(share, 0.05, 1.0) ** 2)

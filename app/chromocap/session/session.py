@@ -21,6 +21,8 @@ MAX_JOINTS_PER_COLOUR = 2
 """Joint naming tries every way of giving a colour's blobs to its joints; the
 thesis' scheme puts each colour on one arm and one leg joint."""
 
+DEFAULT_BALL_DIAMETER_MM = 50.0
+
 KNOWN_KEYS: dict[str, tuple[str, ...]] = {
     "": ("session", "cameras", "markers", "detection", "corrections", "calibration"),
     "session": ("name", "fps", "calibration"),
@@ -63,6 +65,11 @@ class Session:
     corrections: tuple[LabelCorrection, ...] = ()
     rig_calibration: dict[str, Any] = field(default_factory=dict)
     """The `[calibration.*]` tables (SPEC 5) as written, kept so that saving never drops them."""
+
+    @property
+    def ball_diameter_mm(self) -> float:
+        """The balls' diameter, `[calibration.balls] diameter_mm` (checked on loading)."""
+        return float(self.rig_calibration.get("balls", {}).get("diameter_mm", DEFAULT_BALL_DIAMETER_MM))
 
     @property
     def path(self) -> Path:
@@ -220,6 +227,9 @@ def check_colour_counts(markers: dict[str, str], path: Path) -> None:
 def _calibration_tables(table: Any, path: Path) -> dict[str, Any]:
     if not isinstance(table, dict) or not all(isinstance(v, dict) for v in table.values()):
         raise SessionError("[calibration] must hold the tables board, wand, floor and balls", path)
+    diameter = table.get("balls", {}).get("diameter_mm", DEFAULT_BALL_DIAMETER_MM)
+    if isinstance(diameter, bool) or not isinstance(diameter, (int, float)) or not 0 < diameter < 1000:
+        raise SessionError(f"[calibration.balls] diameter_mm must be a length in millimetres, not {diameter!r}", path)
     return table
 
 
