@@ -164,8 +164,12 @@ class Camera:
             radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
             dx = 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
             dy = p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-            x = (xd - dx) / radial
-            y = (yd - dy) / radial
+            x_next = (xd - dx) / radial
+            y_next = (yd - dy) / radial
+            moved = np.nanmax(np.abs(x_next - x) + np.abs(y_next - y), initial=0.0)
+            x, y = x_next, y_next
+            if moved < 1e-13:  # converged (well below a millionth of a pixel)
+                break
         return np.stack([x, y], -1)
 
     def frustum(self, depth_mm: float = 600.0) -> np.ndarray:

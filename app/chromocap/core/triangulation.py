@@ -33,11 +33,6 @@ class Triangulation:
     views: np.ndarray
 
 
-def _project_all(cameras: Sequence[Camera] | Rig, points: np.ndarray) -> np.ndarray:
-    """(N, 3) -> (C, N, 2) raw pixels."""
-    return Rig.of(cameras).project(points)
-
-
 def _dlt(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Linear triangulation. normalized (C, N, 2), weights (C, N), 0 for no view -> (N, 3)."""
     poses = Rig.of(cameras).poses  # (C, 3, 4)
@@ -55,7 +50,7 @@ def _dlt(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, weights: np.nd
 
 
 def _refine(
-    cameras: Sequence[Camera], pixels: np.ndarray, weights: np.ndarray, points: np.ndarray,
+    rig: Rig, pixels: np.ndarray, weights: np.ndarray, points: np.ndarray,
     iterations: int = 6,
 ) -> np.ndarray:
     """Gauss-Newton on weighted raw-pixel reprojection error, all points at once."""
@@ -63,13 +58,13 @@ def _refine(
     weight = np.sqrt(weights)[..., None]
     target = np.nan_to_num(pixels)
     for _ in range(iterations):
-        base = _project_all(cameras, points)
+        base = rig.project(points)
         residual = np.nan_to_num(base - target) * weight  # (C, N, 2)
-        jac = np.empty((len(cameras), len(points), 2, 3))
+        jac = np.empty((len(rig), len(points), 2, 3))
         for axis in range(3):
             shifted = points.copy()
             shifted[:, axis] += step
-            jac[..., axis] = (np.nan_to_num(_project_all(cameras, shifted)) - np.nan_to_num(base)) / step
+            jac[..., axis] = (np.nan_to_num(rig.project(shifted)) - np.nan_to_num(base)) / step
         jac *= weight[..., None]
         jtj = np.einsum("cnki,cnkj->nij", jac, jac) + 1e-9 * np.eye(3)
         jtr = np.einsum("cnki,cnk->ni", jac, residual)
@@ -86,25 +81,26 @@ def _refine(
     return points
 
 
-def _view_errors(cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray) -> np.ndarray:
+def _view_errors(rig: Rig, pixels: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(C, N) reprojection distance of each view, pixels."""
-    return np.linalg.norm(_project_all(cameras, points) - pixels, axis=-1)
+    return np.linalg.norm(rig.project(points) - pixels, axis=-1)
 
 
-def _solve(cameras: Sequence[Camera], pixels: np.ndarray, views: np.ndarray, weights: np.ndarray) -> np.ndarray:
+def _solve(cameras: Sequence[Camera], rig: Rig, pixels: np.ndarray, views: np.ndarray, weights: np.ndarray,
+           ) -> np.ndarray:
     weights = np.where(views, weights, 0.0)
     normalized = np.stack([cam.undistort_points(pixels[c]) for c, cam in enumerate(cameras)])
-    start = _dlt(cameras, normalized, weights)
+    start = _dlt(rig, normalized, weights)
     start = np.where(np.isfinite(start), start, 0.0)
-    return _refine(cameras, pixels, weights, start)
+    return _refine(rig, pixels, weights, start)
 
 
 def _drop_outlier_views(
-    cameras: Sequence[Camera], pixels: np.ndarray, views: np.ndarray, weights: np.ndarray,
+    cameras: Sequence[Camera], rig: Rig, pixels: np.ndarray, views: np.ndarray, weights: np.ndarray,
     points: np.ndarray, outlier_px: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Leave-one-out: drop the one view that explains a large reprojection error."""
-    err = np.where(views, _view_errors(cameras, pixels, points), 0.0)
+    err = np.where(views, _view_errors(rig, pixels, points), 0.0)
     suspect = (views.sum(0) >= 3) & (err.max(0) > outlier_px)
     if not suspect.any():
         return points, views
@@ -120,8 +116,8 @@ def _drop_outlier_views(
         trial_views[c] = False
         trial_pixels = pixels[:, idx].copy()
         trial_pixels[~trial_views] = np.nan
-        trial = _solve(cameras, trial_pixels, trial_views, weights[:, idx])
-        trial_err = np.where(trial_views, _view_errors(cameras, trial_pixels, trial), 0.0).max(0)
+        trial = _solve(cameras, rig, trial_pixels, trial_views, weights[:, idx])
+        trial_err = np.where(trial_views, _view_errors(rig, trial_pixels, trial), 0.0).max(0)
         better = can & (trial_err < best_err)
         best_err[better] = trial_err[better]
         best_cam[better] = c
@@ -164,11 +160,12 @@ def triangulate(
         sub_pixels = pixels[:, solvable]
         sub_views = views[:, solvable]
         sub_weights = weights[:, solvable]
-        sub_points = _solve(cameras, sub_pixels, sub_views, sub_weights)
+        rig = Rig.of(cameras)
+        sub_points = _solve(cameras, rig, sub_pixels, sub_views, sub_weights)
         sub_points, sub_views = _drop_outlier_views(
-            cameras, sub_pixels, sub_views, sub_weights, sub_points, outlier_px,
+            cameras, rig, sub_pixels, sub_views, sub_weights, sub_points, outlier_px,
         )
-        err = np.where(sub_views, _view_errors(cameras, sub_pixels, sub_points), 0.0)
+        err = np.where(sub_views, _view_errors(rig, sub_pixels, sub_points), 0.0)
         rms = np.sqrt((err**2).sum(0) / sub_views.sum(0))
         points[solvable] = sub_points
         errors[solvable] = rms

@@ -714,3 +714,4 @@ class MainWindow(QMainWindow):
             worker.cancel()
         for thread in (self.frame_thread, self.process_thread, self.calibrate_thread, self.sync_thread):
             thread.stop()
+        self.frame_worker.close()  # its thread has stopped: stop its preview process too

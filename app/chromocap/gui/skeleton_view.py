@@ -31,6 +31,8 @@ class _Projection:
         self.bones = pg.PlotDataItem(connect="pairs", pen=pg.mkPen(220, 220, 220, width=2))
         self.joints = pg.ScatterPlotItem(size=10, pen=pg.mkPen(0, 0, 0))
         self.missing = pg.TextItem(color=(255, 120, 120), anchor=(0, 0))
+        self._missing_text = ""
+        self._missing_at: tuple[float, float] | None = None
         self.cameras = pg.PlotDataItem(connect="pairs", pen=pg.mkPen(90, 170, 255, width=1))
         self.plot.addItem(self.cameras)
         self.plot.addItem(self.bones)
@@ -58,9 +60,14 @@ class _Projection:
         self.joints.setData(x=joints[ok, self.u], y=joints[ok, self.v],
                             brush=[b for b, o in zip(brushes, ok, strict=True) if o])
         lost = [JOINTS[j] for j in np.nonzero(~ok)[0]]
-        self.missing.setText("missing: " + " ".join(lost) if lost else "")
-        left, top = self.plot.viewRange()[0][0], self.plot.viewRange()[1][1]
-        self.missing.setPos(left, top)
+        text = "missing: " + " ".join(lost) if lost else ""
+        if text != self._missing_text:  # laying text out costs more than all the rest: only on a change
+            self.missing.setText(text)
+            self._missing_text = text
+        corner = (self.plot.viewRange()[0][0], self.plot.viewRange()[1][1])
+        if corner != self._missing_at:
+            self.missing.setPos(*corner)
+            self._missing_at = corner
 
 
 def _gl_view() -> QWidget | None:

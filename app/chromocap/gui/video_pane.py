@@ -27,34 +27,35 @@ def place_labels(centres: np.ndarray, radii: np.ndarray, width: float, height: f
     """
     centres = np.asarray(centres, float).reshape(-1, 2)
     radii = np.asarray(radii, float).reshape(-1)
-    placed = np.zeros_like(centres)
-    done: list[int] = []
+    # A dozen labels: plain floats and loops cost less here than numpy's calls.
+    balls = [(x - r, x + r, y - r, y + r) for (x, y), r in zip(centres.tolist(), radii.tolist(), strict=True)]
+    placed: list[list[float] | None] = [None] * len(balls)
+    done: list[list[float]] = []
 
-    def covers_label(at: np.ndarray) -> np.ndarray:
-        others = placed[done]
-        return (np.abs(others[:, 0] - at[0]) < width) & (np.abs(others[:, 1] - at[1]) < height)
+    def covers_label(at: list[float]) -> list[list[float]]:
+        return [other for other in done if abs(other[0] - at[0]) < width and abs(other[1] - at[1]) < height]
 
-    def covers_ball(at: np.ndarray) -> bool:
+    def covers_ball(at: list[float]) -> bool:
         # The label spans [x, x + width] x [y - height, y]; a ball its bounding square.
-        return bool(np.any((centres[:, 0] + radii > at[0]) & (centres[:, 0] - radii < at[0] + width)
-                           & (centres[:, 1] + radii > at[1] - height) & (centres[:, 1] - radii < at[1])))
+        return any(right > at[0] and left < at[0] + width and bottom > at[1] - height and top < at[1]
+                   for left, right, top, bottom in balls)
 
-    for i in np.argsort(centres[:, 1], kind="stable"):
-        (x, y), r = centres[i], radii[i]
-        candidates = [np.array(c) for c in ((x + r + 2, y - r), (x + r + 2, y + r + height),
-                                            (x - r - 2 - width, y - r), (x - r - 2 - width, y + r + height))]
-        free = [c for c in candidates if not covers_label(c).any()]
+    for i in np.argsort(centres[:, 1], kind="stable").tolist():
+        (x, y), r = centres[i].tolist(), float(radii[i])
+        candidates = [[x + r + 2, y - r], [x + r + 2, y + r + height],
+                      [x - r - 2 - width, y - r], [x - r - 2 - width, y + r + height]]
+        free = [c for c in candidates if not covers_label(c)]
         at = next((c for c in free if not covers_ball(c)), free[0] if free else None)
         if at is None:
             at = candidates[0]
             for _ in range(len(done) + 1):
                 covers = covers_label(at)
-                if not covers.any():
+                if not covers:
                     break
-                at[1] = placed[done][covers, 1].max() + height
+                at[1] = max(other[1] for other in covers) + height
         placed[i] = at
-        done.append(int(i))
-    return placed
+        done.append(at)
+    return np.array(placed, float).reshape(-1, 2)
 
 
 class VideoPane(QWidget):

@@ -18,7 +18,7 @@ from chromocap.core.camera import Camera
 from chromocap.core.colour import DetectionSettings, coloured_pixels
 from chromocap.core.labelling import label_blobs
 from chromocap.core.skeleton import JOINTS
-from chromocap.core.triangulation import triangulate
+from chromocap.core.triangulation import triangulate_normalized
 from chromocap.session.processing import ProcessResult
 from chromocap.session.session import Session
 from chromocap.session.video import SessionVideos
@@ -126,8 +126,9 @@ class Previewer:
                                        cv2.cvtColor(image, cv2.COLOR_BGR2RGB)))
         if self.result is not None and 0 <= request.frame < len(self.result.track.frames):
             joints = self.result.track.joints[request.frame]
-        else:
-            joints = triangulate(self.cameras, pixels).points
+        else:  # a quick look: the linear solution (processing refines it through the lens model)
+            normalized = np.stack([cam.undistort_points(pixels[c]) for c, cam in enumerate(self.cameras)])
+            joints = triangulate_normalized(self.cameras, normalized)
         return FramePreview(request.request_id, request.frame, tuple(views), joints)
 
     def _processed_labels(self, camera: int, frame: int, blobs: Blobs) -> np.ndarray | None:

@@ -9,7 +9,8 @@ from PySide6.QtCore import QObject, Qt, QThread, Signal, Slot
 
 from chromocap.core.camera import Camera
 from chromocap.errors import ChromocapError
-from chromocap.session.preview import Previewer, PreviewRequest
+from chromocap.session.preview import PreviewRequest
+from chromocap.session.preview_process import PreviewProcess
 from chromocap.session.processing import ProcessResult
 from chromocap.session.session import Session
 from chromocap.workers.cancellable import unexpected
@@ -34,7 +35,8 @@ class FrameWorker(QObject):
         self._lock = threading.Lock()
         self._pending: PreviewRequest | None = None
         self._result: ProcessResult | None = None
-        self._previewer: Previewer | None = None
+        self._previewer = PreviewProcess()  # analyses frames in a process of its own, one ahead
+        self._open = False
         self._wake.connect(self._run, Qt.ConnectionType.QueuedConnection)
 
     def request(self, request: PreviewRequest) -> None:
@@ -48,9 +50,10 @@ class FrameWorker(QObject):
     @Slot(object, object)
     def open_session(self, session: Session, cameras: list[Camera]) -> None:
         """Switch to another session (call through a queued connection)."""
-        self.close()
+        self._open = False
         try:
-            self._previewer = Previewer(session, cameras)
+            self._previewer.open(session, cameras)
+            self._open = True
         except ChromocapError as exc:
             self.errored.emit(str(exc))
         except Exception as exc:  # noqa: BLE001 (the worker boundary: the window must hear of any failure)
@@ -67,19 +70,19 @@ class FrameWorker(QObject):
 
     @Slot()
     def close(self) -> None:
-        if self._previewer is not None:
-            self._previewer.close()
-            self._previewer = None
+        """Stop the preview process (a later session starts it again)."""
+        self._open = False
+        self._previewer.close()
 
     @Slot()
     def _run(self) -> None:
         with self._lock:
             request, self._pending = self._pending, None
             result = self._result
-        if request is None or self._previewer is None:
+        if request is None or not self._open:
             return
-        self._previewer.result = result
         try:
+            self._previewer.set_result(result)
             preview = self._previewer.analyse(request)
         except ChromocapError as exc:
             self.errored.emit(str(exc))
