@@ -20,6 +20,14 @@ PAPER_OBJECT_WIDTH_MM = 270.0
 PAPER_OBJECT_HEIGHT_MM = 280.0
 
 
+def _distort(x: np.ndarray, y: np.ndarray, k1, k2, p1, p2, k3) -> tuple[np.ndarray, np.ndarray]:
+    """OpenCV's lens model: ideal normalised coordinates -> distorted normalised coordinates
+    (the coefficients are numbers, or arrays that broadcast against x and y)."""
+    r2 = x * x + y * y
+    radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+    return x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x), y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+
+
 def rodrigues_to_matrix(rvec: np.ndarray) -> np.ndarray:
     """(3, 3) rotation matrix of a Rodrigues vector (axis times angle in radians)."""
     rvec = np.asarray(rvec, float).reshape(3)
@@ -128,12 +136,7 @@ class Camera:
 
     def distort_normalized(self, xy: np.ndarray) -> np.ndarray:
         """(N, 2) ideal normalised coordinates (x/z, y/z) -> (N, 2) raw pixels."""
-        k1, k2, p1, p2, k3 = self.distortion
-        x, y = xy[..., 0], xy[..., 1]
-        r2 = x * x + y * y
-        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        xd, yd = _distort(xy[..., 0], xy[..., 1], *self.distortion)
         m = self.matrix
         return np.stack([m[0, 0] * xd + m[0, 1] * yd + m[0, 2], m[1, 1] * yd + m[1, 2]], -1)
 
@@ -237,12 +240,7 @@ class Rig:
         z = local[..., 2:3]
         with np.errstate(divide="ignore", invalid="ignore"):
             xy = np.where(z > 1e-6, local[..., :2] / z, np.nan)
-        k1, k2, p1, p2, k3 = (self.distortions[:, i, None] for i in range(5))
-        x, y = xy[..., 0], xy[..., 1]
-        r2 = x * x + y * y
-        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
-        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        xd, yd = _distort(xy[..., 0], xy[..., 1], *(self.distortions[:, i, None] for i in range(5)))
         m = self.matrices
         return np.stack([m[:, 0, 0, None] * xd + m[:, 0, 1, None] * yd + m[:, 0, 2, None],
                          m[:, 1, 1, None] * yd + m[:, 1, 2, None]], -1)
