@@ -59,7 +59,7 @@ def test_a_wrong_view_is_dropped(rng):
 def test_a_hopeless_first_guess_does_not_stop_the_others():
     """Found by bench_sync: one two-view point whose first guess lay 11 m away made the whole batch's
     solve singular (LinAlgError), and processing stopped."""
-    from chromocap.core.camera import Camera
+    from chromocap.core.camera import Camera, Rig
     from chromocap.core.triangulation import _refine
 
     cameras = [Camera.looking_at(f"cam{i + 1}", [3300 * np.cos(np.deg2rad(a)), 3300 * np.sin(np.deg2rad(a)), h],
@@ -68,5 +68,5 @@ def test_a_hopeless_first_guess_does_not_stop_the_others():
     pixels = np.array([[[297.1743622243621, 402.8313974880457]], [[np.nan, np.nan]],
                        [[278.1821622265913, 315.4487805131045]]])
     start = np.array([[8385.987875759707, 7667.714196990135, 581.9901129075988]])
-    refined = _refine(cameras, pixels, np.array([[1.0], [0.0], [1.0]]), start)
+    refined = _refine(Rig.of(cameras), pixels, np.array([[1.0], [0.0], [1.0]]), start)
     assert refined.shape == (1, 3) and np.isfinite(refined).all()
