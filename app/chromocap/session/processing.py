@@ -263,8 +263,9 @@ def _camera_track(blobs: list[Blobs | None], assignment: np.ndarray, flags: np.n
     return CameraTrack(points, areas, radii, has_image, spare, flags, centroids, moments)
 
 
-KNOWN_OUTLINE_PASSES = 2
-"""Rounds of fitting each ball's known outline around its triangulated point, then triangulating again."""
+KNOWN_OUTLINE_PASSES = 1
+"""Rounds of fitting each ball's known outline around its triangulated point, then triangulating again
+(a second round moved the takes' RMS by 0.01 mm at most)."""
 
 BALL_SIZE_TOLERANCE = 0.25
 """The balls' size measured from the footage may differ from [calibration.balls] by this share before it is said."""
