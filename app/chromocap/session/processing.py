@@ -271,6 +271,19 @@ BALL_SIZE_TOLERANCE = 0.25
 """The balls' size measured from the footage may differ from [calibration.balls] by this share before it is said."""
 
 
+def _ball_sizes_mm(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each view's ball radius in millimetres as its blob shows it (fitted pixel radius x depth / focal
+    length), NaN where a view has no blob; with the depths (C, N) and focal lengths (C, 1) used.
+
+    points : (N, 3) triangulated; areas, radii : (C, N) blob areas and fitted pixel radii.
+    """
+    depth = np.stack([cam.to_camera(points)[:, 2] for cam in cameras])
+    focal = np.array([cam.matrix[0, 0] for cam in cameras])[:, None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(areas > 0, radii * depth / focal, np.nan), depth, focal
+
+
 def _ball_radius(opened: OpenedSession, points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
                  ) -> tuple[float, str | None]:
     """The balls' radius in millimetres: `[calibration.balls]`'s, or the footage's with a warning
@@ -279,10 +292,8 @@ def _ball_radius(opened: OpenedSession, points: np.ndarray, areas: np.ndarray, r
     points : (N, 3) first triangulation; areas, radii : (C, N) blob areas and fitted pixel radii.
     """
     configured = opened.session.ball_diameter_mm / 2
-    depth = np.stack([cam.to_camera(points)[:, 2] for cam in opened.cameras])
-    focal = np.array([cam.matrix[0, 0] for cam in opened.cameras])[:, None]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        sizes = np.where((areas > 0) & (depth > 0), radii * depth / focal, np.nan)
+    sizes, depth, _ = _ball_sizes_mm(opened.cameras, points, areas, radii)
+    sizes = np.where(depth > 0, sizes, np.nan)
     if np.isfinite(sizes).sum() < 50:
         return configured, None
     measured = float(np.nanmedian(sizes))
@@ -303,10 +314,8 @@ def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, 
     points : (N, 3) first triangulation; areas, radii : (C, N) per view.
     Returns (C, N) share, NaN where a view has no detection or no depth.
     """
-    depth = np.stack([cam.to_camera(points)[:, 2] for cam in cameras])
-    focal = np.array([cam.matrix[0, 0] for cam in cameras])[:, None]
+    sizes, depth, focal = _ball_sizes_mm(cameras, points, areas, radii)
     with np.errstate(invalid="ignore", divide="ignore"):
-        sizes = np.where(areas > 0, radii * depth / focal, np.nan)
         if not np.isfinite(sizes).any():
             return np.full(areas.shape, np.nan)
         radius_mm = np.nanmedian(sizes)
