@@ -129,3 +129,21 @@ def test_a_rig_projects_as_each_of_its_cameras(rng):
         assert np.allclose(projected[c], cam.project(points), equal_nan=True)
     assert np.allclose(rig.positions, [cam.position for cam in cams])
     assert Rig.of(rig) is rig and len(rig) == 3
+
+
+def test_a_rigs_jacobian_is_the_derivative_of_its_projection(rng):
+    cams = [random_camera(rng, lens) for lens in LENSES]
+    cams[0] = Camera(cams[0].name, cams[0].size, cams[0].matrix + np.array([[0, 3.0, 0], [0, 0, 0], [0, 0, 0]]),
+                     cams[0].distortion, cams[0].rotation, cams[0].translation)  # with skew
+    rig = Rig.of(cams)
+    points = rng.uniform([-1000, -1000, 200], [1000, 1000, 1800], (100, 3))
+    points[:3] = cams[1].position + cams[1].rotation_matrix.T @ [0, 0, -500.0]  # behind camera 1
+    pixels, jacobian = rig.project_with_jacobian(points)
+    assert np.allclose(pixels, rig.project(points), equal_nan=True)
+    assert np.isnan(jacobian[1, :3]).all() and np.isfinite(jacobian[:, 3:]).all()
+    step = 1e-3
+    for axis in range(3):
+        shift = np.zeros(3)
+        shift[axis] = step
+        numeric = (rig.project(points + shift) - rig.project(points - shift)) / (2 * step)
+        assert np.allclose(jacobian[:, 3:, :, axis], numeric[:, 3:], rtol=1e-5, atol=1e-6)

@@ -7,7 +7,8 @@ import threading
 import numpy as np
 import pytest
 
-from chromocap.session.processing import Cancelled, open_session, process_session
+from chromocap.core.blobs import Blobs, detect_blobs_in_frames
+from chromocap.session.processing import Cancelled, _pack, _unpack, open_session, process_session
 
 
 def test_threads_and_processes_give_the_same_result(demo_session):
@@ -60,3 +61,26 @@ def test_balls_of_another_size_than_the_session_says_are_noticed(demo_session):
     right = process_session(open_session(demo_session), use_processes=False)
     assert not [w for w in right.warnings if "[calibration.balls]" in w]
     assert np.nanmedian(np.abs(result.track.joints - right.track.joints)) < 0.5  # fitted for the balls seen
+
+
+def test_a_batch_of_blobs_crosses_to_the_main_process_whole(demo_session):
+    from chromocap.session.video import VideoSource
+
+    session = demo_session
+    with VideoSource(session.video_path(0)) as video:
+        frames = [frame for _, (_, frame) in zip(range(5), video.frames(), strict=False)]
+    found = detect_blobs_in_frames(frames, session.detection)
+    found[1] = Blobs.empty()
+    found[2] = Blobs(*(getattr(found[2], name) for name in ("centres", "centroids", "areas", "colours", "bboxes",
+                                                             "radii")))  # no moments kept
+    back = _unpack(_pack(found))
+    assert len(back) == len(found) and len(back[1]) == 0
+    for sent, got in zip(found, back, strict=True):
+        for name in ("centres", "centroids", "areas", "colours", "bboxes", "radii"):
+            assert np.array_equal(getattr(sent, name), getattr(got, name))
+            assert getattr(sent, name).dtype == getattr(got, name).dtype
+        assert got.moments.shape == (len(sent), 10)
+        if sent.moments is None:
+            assert np.isnan(got.moments).all()
+        else:
+            assert np.array_equal(got.moments, sent.moments, equal_nan=True)

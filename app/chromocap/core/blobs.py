@@ -234,7 +234,9 @@ def _outline_points(
     bounds = np.searchsorted(edge_frame, np.arange(len(frames) + 1))
     # Luma, not the max channel: video codecs keep luma sharp but blur chroma.
     runs = zip(bounds[:-1], bounds[1:], strict=True)
-    profile = np.concatenate([frames[i][ys_profile[a:b], xs_profile[a:b]] for i, (a, b) in enumerate(runs)]) @ _LUMA_BGR
+    flat = ys_profile * width + xs_profile
+    profile = np.concatenate([np.take(frames[i].reshape(-1, 3), flat[a:b], axis=0)  # far cheaper than [y, x]
+                              for i, (a, b) in enumerate(runs)]) @ _LUMA_BGR
     inner = -_PROFILE_INNER  # column of the boundary pixel itself
     # The ball just inside its edge: further in, shading may be brighter.
     v_ball = profile[:, inner - 1 : inner + 1].max(axis=1)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -220,19 +221,24 @@ class Rig:
     def __len__(self) -> int:
         return len(self.rotations)
 
-    @property
+    @cached_property
     def positions(self) -> np.ndarray:
         """(C, 3) camera centres in world millimetres."""
         return -np.einsum("cji,cj->ci", self.rotations, self.translations)
 
-    @property
+    @cached_property
     def poses(self) -> np.ndarray:
         """(C, 3, 4) [R | t] of each camera."""
         return np.concatenate([self.rotations, self.translations[:, :, None]], axis=2)
 
+    @cached_property
+    def _lens(self) -> tuple[np.ndarray, ...]:
+        """k1 k2 p1 p2 k3 as (C, 1) columns, to broadcast against (C, N) coordinates."""
+        return tuple(self.distortions[:, i, None] for i in range(5))
+
     def to_cameras(self, points: np.ndarray) -> np.ndarray:
         """(N, 3) world millimetres -> (C, N, 3) each camera's coordinates."""
-        return np.einsum("cij,nj->cni", self.rotations, np.asarray(points, float)) + self.translations[:, None, :]
+        return np.matmul(np.asarray(points, float), self.rotations.transpose(0, 2, 1)) + self.translations[:, None, :]
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """(N, 3) world millimetres -> (C, N, 2) raw pixels, as `Camera.project` in each camera."""
@@ -240,10 +246,46 @@ class Rig:
         z = local[..., 2:3]
         with np.errstate(divide="ignore", invalid="ignore"):
             xy = np.where(z > 1e-6, local[..., :2] / z, np.nan)
-        xd, yd = _distort(xy[..., 0], xy[..., 1], *(self.distortions[:, i, None] for i in range(5)))
+        xd, yd = _distort(xy[..., 0], xy[..., 1], *self._lens)
+        return self._to_pixels(xd, yd)
+
+    def _to_pixels(self, xd: np.ndarray, yd: np.ndarray) -> np.ndarray:
+        """(C, N) distorted normalised coordinates -> (C, N, 2) pixels."""
         m = self.matrices
         return np.stack([m[:, 0, 0, None] * xd + m[:, 0, 1, None] * yd + m[:, 0, 2, None],
                          m[:, 1, 1, None] * yd + m[:, 1, 2, None]], -1)
+
+    def project_with_jacobian(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`project`, with the derivatives of the pixels by the world point.
+
+        points : (N, 3) world millimetres. Returns pixels (C, N, 2), NaN behind a
+        camera, and the Jacobian (C, N, 2, 3) in pixels per millimetre (NaN likewise).
+        """
+        local = self.to_cameras(points)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inverse_z = np.where(local[..., 2] > 1e-6, 1.0 / local[..., 2], np.nan)
+        x, y = local[..., 0] * inverse_z, local[..., 1] * inverse_z
+        k1, k2, p1, p2, k3 = self._lens
+        r2 = x * x + y * y
+        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        d_radial = k1 + r2 * (2 * k2 + 3 * k3 * r2)  # d radial / d r2
+        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        # d(xd, yd) / d(x, y)
+        cross = 2 * x * y * d_radial + 2 * p1 * x + 2 * p2 * y
+        dxd_dx = radial + 2 * x * x * d_radial + 2 * p1 * y + 6 * p2 * x
+        dyd_dy = radial + 2 * y * y * d_radial + 6 * p1 * y + 2 * p2 * x
+        m = self.matrices
+        fx, skew, fy = m[:, 0, 0, None], m[:, 0, 1, None], m[:, 1, 1, None]
+        # d(u, v) / d(x, y): the intrinsics after the lens.
+        du_dx, du_dy = fx * dxd_dx + skew * cross, fx * cross + skew * dyd_dy
+        dv_dx, dv_dy = fy * cross, fy * dyd_dy
+        # d(x, y) / d(local) = [[1/z, 0, -x/z], [0, 1/z, -y/z]]; then d(local) / d(world) = R.
+        rows = np.stack([
+            np.stack([du_dx, du_dy, -(du_dx * x + du_dy * y)], -1),
+            np.stack([dv_dx, dv_dy, -(dv_dx * x + dv_dy * y)], -1),
+        ], -2) * inverse_z[..., None, None]  # (C, N, 2, 3) by camera coordinates
+        return self._to_pixels(xd, yd), np.matmul(rows, self.rotations[:, None])
 
 
 def fit_paper_focal_length(min_distance_mm: float = 1200.0) -> float:

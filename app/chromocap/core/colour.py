@@ -116,7 +116,9 @@ def coloured_pixels_of_frames(frames: Sequence[np.ndarray], settings: DetectionS
     points = [_bright_points(frame, settings.min_value) for frame in frames]
     if not frames:
         return []
-    values = np.concatenate([frame[p[:, 1], p[:, 0]] for frame, p in zip(frames, points, strict=True)])
+    # np.take on the flat pixels: far cheaper than frame[y, x].
+    values = np.concatenate([np.take(frame.reshape(-1, 3), p[:, 1] * frame.shape[1] + p[:, 0], axis=0)
+                             for frame, p in zip(frames, points, strict=True)])
     classes = classify_values(values, settings.min_chroma, settings.min_value)
     out = []
     start = 0

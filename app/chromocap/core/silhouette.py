@@ -22,7 +22,6 @@ import numpy as np
 from chromocap.core.camera import Camera
 
 _NEWTON_STEPS = 6
-_STEP_PX = 1e-3  # for the numerical Jacobian of the fit equations
 
 
 def silhouette_shapes(
@@ -52,17 +51,30 @@ def silhouette_shapes(
         quad, linear, constant = conic[:, :2, :2], conic[:, :2, 2], conic[:, 2, 2]
         usable = (local[:, 2] > radius_mm) & (apart > 0) & np.isfinite(local).all(axis=1)
         quad_safe = np.where(usable[:, None, None], quad, -np.eye(2))
-        middle = -np.linalg.solve(quad_safe, linear[:, :, None])[:, :, 0]  # the ellipse centre, normalised
+        middle = -_solve_2x2(quad_safe, linear)  # the ellipse centre, normalised
         level = (linear * middle).sum(axis=1) + constant  # (x - m)^T A (x - m) = -level on the outline
         shape_normalized = quad_safe / np.where(usable, -level, np.nan)[:, None, None]
         jacobian = _lens_jacobian(cam, middle)  # d pixel / d normalised
-        inverse = np.linalg.inv(np.where(usable[:, None, None], jacobian, np.eye(2)))
-        shapes[c] = np.einsum("nki,nkl,nlj->nij", inverse, shape_normalized, inverse)
+        inverse = _inverse_2x2(np.where(usable[:, None, None], jacobian, np.eye(2)))
+        shapes[c] = inverse.transpose(0, 2, 1) @ shape_normalized @ inverse
         centres[c] = np.where(usable[:, None], cam.distort_normalized(middle), np.nan)
         with np.errstate(divide="ignore", invalid="ignore"):
             ball = cam.distort_normalized(local[:, :2] / local[:, 2:3])
         shifts[c] = np.where(usable[:, None], ball - centres[c], np.nan)
     return shapes, centres, shifts
+
+
+def _inverse_2x2(m: np.ndarray) -> np.ndarray:
+    """(N, 2, 2) inverses (inf or NaN where singular)."""
+    det = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
+    adjugate = np.stack([np.stack([m[:, 1, 1], -m[:, 0, 1]], -1), np.stack([-m[:, 1, 0], m[:, 0, 0]], -1)], -2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return adjugate / det[:, None, None]
+
+
+def _solve_2x2(m: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N, 2) solutions x of m x = b, m (N, 2, 2)."""
+    return (_inverse_2x2(m) @ b[:, :, None])[:, :, 0]
 
 
 def _lens_jacobian(cam: Camera, normalized: np.ndarray, step: float = 1e-6) -> np.ndarray:
@@ -72,31 +84,38 @@ def _lens_jacobian(cam: Camera, normalized: np.ndarray, step: float = 1e-6) -> n
     return np.stack(columns, axis=-1)
 
 
-def _moment_tensors(moments: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Split (M, 10) outline moments into sums of 1 (M,), p (M, 2), p p^T (M, 2, 2), p p p (M, 2, 2, 2)."""
-    m = moments
-    second = np.stack([np.stack([m[:, 3], m[:, 4]], -1), np.stack([m[:, 4], m[:, 5]], -1)], -2)
-    third = np.empty((len(m), 2, 2, 2))
-    third[:, 0, 0, 0] = m[:, 6]
-    third[:, 0, 0, 1] = third[:, 0, 1, 0] = third[:, 1, 0, 0] = m[:, 7]
-    third[:, 0, 1, 1] = third[:, 1, 0, 1] = third[:, 1, 1, 0] = m[:, 8]
-    third[:, 1, 1, 1] = m[:, 9]
-    return m[:, 0], m[:, 1:3], second, third
+def _fit_step(moments: np.ndarray, shape: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One Newton step of the known outline's centre, from the outline's moments.
 
-
-def _fit_equations(tensors: tuple[np.ndarray, ...], shape: np.ndarray, centre: np.ndarray) -> np.ndarray:
-    """sum w ((p - c)^T Q (p - c) - 1) (p - c) over the outline points, from their moments: zero at
-    the centre c (M, 2) minimising the algebraic error of the conic Q (M, 2, 2) around c."""
-    total, first, second, third = tensors
-    qc = np.einsum("mij,mj->mi", shape, centre)
-    cqc = (centre * qc).sum(-1)
-    cubic = np.einsum("mij,mijk->mk", shape, third)  # sum w (p^T Q p) p
-    trace = np.einsum("mij,mji->m", shape, second)  # sum w p^T Q p
-    cross = np.einsum("mij,mj->mi", second, qc)  # sum w (c^T Q p) p
-    along = (qc * first).sum(-1)  # sum w c^T Q p
-    with_p = cubic - 2 * cross + cqc[:, None] * first - first
-    with_c = trace - 2 * along + cqc * total - total
-    return with_p - centre * with_c[:, None]
+    The centre c minimising the algebraic error of the conic Q around c makes
+    g(c) = sum w ((p - c)^T Q (p - c) - 1) (p - c) over the outline points vanish;
+    g and its derivative -2 sum w (p - c)(p - c)^T Q - (sum w e) I follow from the
+    moments alone. moments : (M, 10) (`blobs.OUTLINE_MOMENTS`); shape : (M, 2, 2) Q;
+    centre : (M, 2). Returns the step to subtract (M, 2), the derivative's
+    determinant (M,), and g (M, 2).
+    """
+    s0, s_u, s_v, s_uu, s_uv, s_vv, s_uuu, s_uuv, s_uvv, s_vvv = moments.T
+    a, b, d = shape[:, 0, 0], shape[:, 0, 1], shape[:, 1, 1]
+    x, y = centre[:, 0], centre[:, 1]
+    qc0, qc1 = a * x + b * y, b * x + d * y  # Q c
+    cqc = x * qc0 + y * qc1
+    # sum w e p and sum w e, with e = p^T Q p - 2 c^T Q p + c^T Q c - 1
+    with_p_u = (a * s_uuu + 2 * b * s_uuv + d * s_uvv) - 2 * (s_uu * qc0 + s_uv * qc1) + (cqc - 1) * s_u
+    with_p_v = (a * s_uuv + 2 * b * s_uvv + d * s_vvv) - 2 * (s_uv * qc0 + s_vv * qc1) + (cqc - 1) * s_v
+    with_c = (a * s_uu + 2 * b * s_uv + d * s_vv) - 2 * (qc0 * s_u + qc1 * s_v) + (cqc - 1) * s0
+    g_u, g_v = with_p_u - x * with_c, with_p_v - y * with_c
+    # sum w (p - c)(p - c)^T
+    m00 = s_uu - 2 * s_u * x + s0 * x * x
+    m01 = s_uv - s_u * y - s_v * x + s0 * x * y
+    m11 = s_vv - 2 * s_v * y + s0 * y * y
+    j00 = -2 * (m00 * a + m01 * b) - with_c
+    j01 = -2 * (m00 * b + m01 * d)
+    j10 = -2 * (m01 * a + m11 * b)
+    j11 = -2 * (m01 * b + m11 * d) - with_c
+    det = j00 * j11 - j01 * j10
+    with np.errstate(divide="ignore", invalid="ignore"):
+        step = np.stack([(j11 * g_u - j01 * g_v) / det, (j00 * g_v - j10 * g_u) / det], -1)
+    return step, det, np.stack([g_u, g_v], -1)
 
 
 def fit_known_outlines(moments: np.ndarray, shapes: np.ndarray, start: np.ndarray) -> np.ndarray:
@@ -113,18 +132,12 @@ def fit_known_outlines(moments: np.ndarray, shapes: np.ndarray, start: np.ndarra
     out = np.full(start.shape, np.nan)
     if not usable.any():
         return out
-    tensors = _moment_tensors(moments[usable])
-    shape = shapes[usable]
+    moments, shape = moments[usable], shapes[usable]
     centre = start[usable].copy()
     for _ in range(_NEWTON_STEPS):
-        value = _fit_equations(tensors, shape, centre)
-        jacobian = np.stack([
-            (_fit_equations(tensors, shape, centre + offset) - value) / _STEP_PX
-            for offset in ([_STEP_PX, 0.0], [0.0, _STEP_PX])
-        ], axis=-1)
-        solvable = np.abs(np.linalg.det(jacobian)) > 1e-12
-        step = np.zeros_like(centre)
-        step[solvable] = np.linalg.solve(jacobian[solvable], value[solvable][:, :, None])[:, :, 0]
+        step, det, _ = _fit_step(moments, shape, centre)
+        solvable = np.abs(det) > 1e-12
+        step = np.where(solvable[:, None], step, 0.0)
         centre = centre - step
     converged = np.isfinite(centre).all(axis=1) & (np.abs(step).max(axis=1) < 1e-3) & solvable
     out[np.nonzero(usable)[0][converged]] = centre[converged]
@@ -149,7 +162,9 @@ def refit_centres(
     fitted = fit_known_outlines(moments.reshape(-1, moments.shape[-1]), shapes.reshape(-1, 2, 2), start)
     refit = centroids + fitted.reshape(count_c, count, 2) + shifts
     with np.errstate(invalid="ignore"):
-        radius_px = 1.0 / np.sqrt(np.linalg.eigvalsh(np.where(np.isfinite(shapes), shapes, 1.0))[..., 1])
+        # The outline's smaller semi-axis: 1 / sqrt of Q's larger eigenvalue.
+        a, b, d = shapes[..., 0, 0], shapes[..., 0, 1], shapes[..., 1, 1]
+        radius_px = 1.0 / np.sqrt((a + d) / 2 + np.sqrt(((a - d) / 2) ** 2 + b * b))
         near = np.linalg.norm(refit - free_centres, axis=-1) < radius_px / 3
     keep = near & np.isfinite(refit).all(axis=-1)
     return np.where(keep[..., None], refit, free_centres)

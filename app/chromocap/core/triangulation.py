@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from chromocap.core.camera import Camera, Rig
+from chromocap.core.linalg import solve_symmetric_3x3
 
 OUTLIER_PX = 4.0
 """A view is an outlier candidate when its reprojection error exceeds this."""
@@ -33,20 +34,26 @@ class Triangulation:
     views: np.ndarray
 
 
+def _zero_nan(values: np.ndarray) -> np.ndarray:
+    """`values` with NaN (no view, or behind a camera) as 0: np.nan_to_num without its cost per call."""
+    return np.where(np.isnan(values), 0.0, values)
+
+
 def _dlt(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """Linear triangulation. normalized (C, N, 2), weights (C, N), 0 for no view -> (N, 3)."""
+    """Linear triangulation. normalized (C, N, 2), weights (C, N), 0 for no view -> (N, 3),
+    NaN where fewer than two views (or exactly parallel rays)."""
     poses = Rig.of(cameras).poses  # (C, 3, 4)
-    count_c, count = normalized.shape[:2]
-    # Each view gives two rows, x * P3 - P1 and y * P3 - P2: (C, N, 2, 4).
-    rows = np.nan_to_num(normalized)[..., None] * poses[:, None, 2:3, :] - poses[:, None, :2, :]
+    # Each view gives two rows, x * P3 - P1 and y * P3 - P2: (C, N, 2, 4), whose
+    # product with (X, 1) should vanish; their least squares in X is a 3x3 system.
+    rows = _zero_nan(normalized)[..., None] * poses[:, None, 2:3, :] - poses[:, None, :2, :]
     rows *= np.sqrt(weights)[..., None, None]
+    count_c, count = rows.shape[:2]
     rows = rows.transpose(1, 0, 2, 3).reshape(count, 2 * count_c, 4)
-    # Scale columns for conditioning: millimetres are large next to the unit column.
-    scale = np.array([1e-3, 1e-3, 1e-3, 1.0])
-    _, _, vt = np.linalg.svd(rows * scale)
-    homog = vt[:, -1] * scale
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return homog[:, :3] / homog[:, 3:4]
+    gram = rows.transpose(0, 2, 1) @ rows  # (N, 4, 4)
+    fixed = (weights > 0).sum(axis=0) >= 2
+    system = np.where(fixed[:, None, None], gram[:, :3, :3], np.eye(3))
+    points = solve_symmetric_3x3(system, -gram[:, :3, 3])
+    return np.where(fixed[:, None] & np.isfinite(points).all(axis=1, keepdims=True), points, np.nan)
 
 
 def _refine(
@@ -54,29 +61,22 @@ def _refine(
     iterations: int = 6,
 ) -> np.ndarray:
     """Gauss-Newton on weighted raw-pixel reprojection error, all points at once."""
-    step = 0.5  # mm, for the numerical Jacobian
     weight = np.sqrt(weights)[..., None]
-    target = np.nan_to_num(pixels)
+    target = _zero_nan(pixels)
     for _ in range(iterations):
-        base = rig.project(points)
-        residual = np.nan_to_num(base - target) * weight  # (C, N, 2)
-        jac = np.empty((len(rig), len(points), 2, 3))
-        for axis in range(3):
-            shifted = points.copy()
-            shifted[:, axis] += step
-            jac[..., axis] = (np.nan_to_num(rig.project(shifted)) - np.nan_to_num(base)) / step
-        jac *= weight[..., None]
-        jtj = np.einsum("cnki,cnkj->nij", jac, jac) + 1e-9 * np.eye(3)
-        jtr = np.einsum("cnki,cnk->ni", jac, residual)
-        # A point projecting to infinity (on a camera's focal plane) takes no step rather than stopping everything.
-        unusable = ~(np.isfinite(jtj).all(axis=(1, 2)) & np.isfinite(jtr).all(axis=1))
-        jtj[unusable], jtr[unusable] = np.eye(3), 0.0
-        try:
-            delta = np.linalg.solve(jtj, -jtr[..., None])[..., 0]
-        except np.linalg.LinAlgError:  # an exactly singular system: its least-squares step
-            delta = (np.linalg.pinv(jtj) @ -jtr[..., None])[..., 0]
-        points = points + np.where(np.isfinite(delta), delta, 0.0)
-        if np.nanmax(np.abs(delta), initial=0.0) < 1e-3:
+        base, jac = rig.project_with_jacobian(points)
+        residual = _zero_nan(base - target) * weight  # (C, N, 2)
+        # Each point's 2C residuals and their (2C, 3) Jacobian, for its normal equations.
+        count_c, count = residual.shape[:2]
+        jac = (_zero_nan(jac) * weight[..., None]).transpose(1, 0, 2, 3).reshape(count, 2 * count_c, 3)
+        jac_t = jac.transpose(0, 2, 1)
+        jtj = jac_t @ jac + 1e-9 * np.eye(3)
+        jtr = (jac_t @ residual.transpose(1, 0, 2).reshape(count, 2 * count_c, 1))[..., 0]
+        delta = solve_symmetric_3x3(jtj, -jtr)
+        # A point projecting to infinity (on a camera's focal plane), or a singular system, takes no step.
+        step = np.where(np.isfinite(delta), delta, 0.0)
+        points = points + step
+        if np.abs(step).max(initial=0.0) < 1e-3:
             break
     return points
 

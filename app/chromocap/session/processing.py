@@ -12,7 +12,7 @@ import queue
 import threading
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -230,37 +230,39 @@ def label_paper(blobs: list[Blobs | None], colour_joints: dict[int, tuple[int, .
     return assignment
 
 
+_BLOB_FIELDS = ("centres", "centroids", "areas", "colours", "bboxes", "radii", "moments")
+
+
+def _concatenated(found: list[Blobs]) -> list[np.ndarray]:
+    """The Blobs' seven arrays (`_BLOB_FIELDS`), each joined over the list; NaN moments where none were kept."""
+    full = [b if b.moments is not None else replace(b, moments=np.full((len(b), len(OUTLINE_MOMENTS)), np.nan))
+            for b in found]
+    return [np.concatenate([getattr(b, name) for b in full]) for name in _BLOB_FIELDS]
+
+
 def _camera_track(blobs: list[Blobs | None], assignment: np.ndarray, flags: np.ndarray) -> CameraTrack:
-    """Points, areas, radii, centroids and outline moments of the named blobs, and the blobs left unnamed."""
-    frame_count = len(blobs)
-    points = np.full((frame_count, len(JOINTS), 2), np.nan)
-    centroids = np.full((frame_count, len(JOINTS), 2), np.nan)
-    moments = np.full((frame_count, len(JOINTS), len(OUTLINE_MOMENTS)), np.nan)
-    areas = np.zeros((frame_count, len(JOINTS)), np.int64)
-    radii = np.zeros((frame_count, len(JOINTS)))
+    """Points, areas, radii, centroids and outline moments of the named blobs, and the blobs left unnamed.
+
+    blobs : one camera's Blobs per session frame (None where it has no image);
+    assignment : (F, 12) blob index per joint, -1 where none.
+    """
     has_image = np.array([b is not None for b in blobs], bool)
-    spare_frames, spare_colours, spare_centres, spare_areas, spare_radii = [], [], [], [], []
-    for f, found in enumerate(blobs):
-        if found is None:
-            continue
-        named = assignment[f] >= 0
-        which = assignment[f, named]
-        points[f, named] = found.centres[which]
-        centroids[f, named] = found.centroids[which]
-        if found.moments is not None:
-            moments[f, named] = found.moments[which]
-        areas[f, named] = found.areas[which]
-        radii[f, named] = found.radii[which]
-        unused = np.ones(len(found), bool)
-        unused[which] = False
-        if unused.any():
-            spare_frames.append(f)
-            spare_colours.append(found.colours[unused])
-            spare_centres.append(found.centres[unused])
-            spare_areas.append(found.areas[unused])
-            spare_radii.append(found.radii[unused])
-    spare = SpareBlobs.collect(spare_frames, spare_colours, spare_centres, spare_areas, spare_radii)
-    return CameraTrack(points, areas, radii, has_image, spare, flags, centroids, moments)
+    found = [b for b in blobs if b is not None]
+    counts = np.array([len(b) if b is not None else 0 for b in blobs])
+    first = np.concatenate([[0], np.cumsum(counts)])  # each frame's first blob in the take's list
+    # The take's blobs in one list, with one blank blob at the end for the joints not named.
+    blank = Blobs(np.full((1, 2), np.nan), np.full((1, 2), np.nan), np.zeros(1, np.int64), np.zeros(1, np.uint8),
+                  np.zeros((1, 4), np.int32), np.zeros(1), np.full((1, len(OUTLINE_MOMENTS)), np.nan))
+    centres, centroids, areas, colours, _, radii, moments = _concatenated([*found, blank])
+    named = assignment >= 0
+    which = np.where(named, first[:-1, None] + assignment, first[-1])  # (F, 12) into the list
+    used = np.zeros(first[-1], bool)
+    used[which[named]] = True
+    spare = np.nonzero(~used)[0]
+    leftover = SpareBlobs(np.searchsorted(first, spare, side="right") - 1, colours[spare], centres[spare],
+                          areas[spare], radii[spare])
+    return CameraTrack(centres[which], areas[which], radii[which], has_image, leftover, flags, centroids[which],
+                       moments[which])
 
 
 KNOWN_OUTLINE_PASSES = 1
@@ -335,8 +337,24 @@ def _init_worker(queue: Any, halt: Any) -> None:
     queue.cancel_join_thread()
 
 
+def _pack(found: list[Blobs]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """A batch's Blobs as their counts and seven arrays: one pickle of a few arrays costs
+    a tenth of pickling sixteen small objects of seven arrays each."""
+    return np.array([len(b) for b in found]), _concatenated(found)
+
+
+def _unpack(packed: tuple[np.ndarray, list[np.ndarray]]) -> list[Blobs]:
+    counts, arrays = packed
+    cuts = np.concatenate([[0], np.cumsum(counts)]).tolist()
+    return [Blobs(*(a[start:stop] for a in arrays)) for start, stop in zip(cuts[:-1], cuts[1:], strict=True)]
+
+
 def _deliver_from_worker(index: int, frames: list[int] | None, payload: list[Any]) -> None:
-    _worker_queue.put((index, frames, payload))
+    _worker_queue.put((index, frames, payload if frames is None else _pack(payload)))
+
+
+def _receive_from_worker(index: int, frames: list[int] | None, payload: Any) -> tuple[int, list[int] | None, list[Any]]:
+    return index, frames, payload if frames is None else _unpack(payload)
 
 
 def _camera_in_worker(opened: OpenedSession, index: int, frame_count: int) -> None:
@@ -364,27 +382,28 @@ def _analyse_all_cameras(
         executor = ProcessPoolExecutor(count, mp_context=context, initializer=_init_worker, initargs=(messages, halt))
         with executor:
             futures = [executor.submit(_camera_in_worker, opened, i, frame_count) for i in range(count)]
-            _gather(futures, messages, halt, detections, total, progress, stop, on_ready)
+            _gather(futures, messages, halt, detections, total, progress, stop, on_ready, _receive_from_worker)
         return detections
     messages = queue.Queue()
     executor = ThreadPoolExecutor(count, thread_name_prefix="camera")
     with executor:
         futures = [executor.submit(_detect_camera, opened, i, frame_count, lambda *m: messages.put(m), stop)
                    for i in range(count)]
-        _gather(futures, messages, stop, detections, total, progress, stop, on_ready)
+        _gather(futures, messages, stop, detections, total, progress, stop, on_ready, lambda *m: m)
     return detections
 
 
 def _gather(
     futures: list[Future], messages: Any, halt: Any, detections: _Detections, total: int,
     progress: ProgressCallback | None, stop: threading.Event, on_ready: Callable[[_Detections], None],
+    receive: Callable[..., tuple[int, list[int] | None, list[Any]]],
 ) -> None:
     try:
         while not detections.finished:
             try:
-                detections.take(*messages.get(timeout=0.05))
+                detections.take(*receive(*messages.get(timeout=0.05)))
                 while True:  # take all that waits, so that the tracker gets whole runs of frames
-                    detections.take(*messages.get_nowait())
+                    detections.take(*receive(*messages.get_nowait()))
             except queue.Empty:
                 pass
             for future in futures:
@@ -479,10 +498,11 @@ def process_session(
     if note:
         warnings.append(note)
     free_centres = flat_pixels.copy()
-    for _ in range(KNOWN_OUTLINE_PASSES):
+    for done in range(1, KNOWN_OUTLINE_PASSES + 1):
         flat_pixels[...] = refit_centres(opened.cameras, first.points, free_centres, centroids.reshape(count_c, -1, 2),
                                          moments.reshape(count_c, -1, len(OUTLINE_MOMENTS)), radius_mm)
-        first = triangulate(opened.cameras, flat_pixels)
+        if done < KNOWN_OUTLINE_PASSES:  # the last round's depths serve the weights below as they are
+            first = triangulate(opened.cameras, flat_pixels)
     tracks = tuple(
         CameraTrack(pixels[c], blob_areas[c], blob_radii[c], t.has_image, t.spare, t.flags, centroids[c], moments[c])
         for c, t in enumerate(tracks)
