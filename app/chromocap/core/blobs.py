@@ -68,13 +68,6 @@ class Blobs:
         )
 
 
-def _neighbour_index(keys: np.ndarray, wanted: np.ndarray) -> np.ndarray:
-    """Position of each `wanted` key in the sorted `keys`, or -1 where absent."""
-    pos = np.searchsorted(keys, wanted)
-    np.minimum(pos, len(keys) - 1, out=pos)
-    return np.where(keys[pos] == wanted, pos, -1)
-
-
 def _component_labels(
     xs: np.ndarray, ys: np.ndarray, classes: np.ndarray, frame_ids: np.ndarray, shape: tuple[int, int],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
@@ -97,23 +90,30 @@ def _component_labels(
     keys = (plane[order] * (height + 1) + ys[order]) * width + xs
     count = len(keys)
     same_4 = np.zeros((4, count), bool)
-    heads, tails = [], []
-    # Forward neighbours: right, down-left, down, down-right (each edge once).
-    for dx, dy in ((1, 0), (-1, 1), (0, 1), (1, 1)):
-        idx = _neighbour_index(keys, keys + (dy * width + dx))
-        hit = idx >= 0
-        if dx == 1:
-            hit &= xs < width - 1
-        elif dx == -1:
+    last = count - 1
+    # Forward neighbours: right, down-left, down, down-right (each edge once). Keys are sorted and
+    # distinct, so the right neighbour can only be the next key, and the three below follow one
+    # another from where the first of them would be.
+    right = np.zeros(count, bool)
+    right[:-1] = (keys[1:] == keys[:-1] + 1) & (xs[:-1] < width - 1)
+    head = np.nonzero(right)[0]
+    heads, tails = [head], [head + 1]
+    same_4[0, head] = True
+    same_4[1, head + 1] = True
+    position = np.searchsorted(keys, keys + (width - 1))
+    for dx in (-1, 0, 1):
+        at = np.minimum(position, last)
+        hit = keys[at] == keys + (width + dx)
+        position = position + hit  # the next one below, if present, comes after this one
+        if dx == -1:
             hit &= xs > 0
+        elif dx == 1:
+            hit &= xs < width - 1
         head = np.nonzero(hit)[0]
-        tail = idx[head]
+        tail = at[head]
         heads.append(head)
         tails.append(tail)
-        if dy == 0:
-            same_4[0, head] = True
-            same_4[1, tail] = True
-        elif dx == 0:
+        if dx == 0:
             same_4[2, head] = True
             same_4[3, tail] = True
     a = np.concatenate(heads)
