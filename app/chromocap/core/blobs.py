@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from chromocap.core.colour import ColourPixels, DetectionSettings, coloured_pixels_of_frames
+from chromocap.core.colour import ColourPixels, DetectionSettings, PixelsOfFrames, classify_frames
 
 _FIT_ITERATIONS = 5
 _TERMINATOR_TOLERANCE_PX = 0.4
@@ -125,7 +125,11 @@ def _component_labels(
         differ = pa != pb
         if not differ.any():
             break
-        np.minimum.at(parent, np.maximum(pa[differ], pb[differ]), np.minimum(pa[differ], pb[differ]))
+        # Hook each larger root onto a smaller one. Where several edges hook the same root, one
+        # of them wins this round and the rest the next: roots only ever fall, so every component
+        # still ends on its smallest pixel, at far less cost than np.minimum.at.
+        pa, pb = pa[differ], pb[differ]
+        parent[np.maximum(pa, pb)] = np.minimum(pa, pb)
         while True:
             grand = parent[parent]
             if np.array_equal(grand, parent):
@@ -152,9 +156,9 @@ def _fit_circles(
     use = np.ones(len(u), bool)
     for _ in range(_FIT_ITERATIONS):
         w = use * weight
-        sums = np.add.reduceat(products * w[:, None], starts, axis=0)
+        sums = np.add.reduceat(products * w, starts, axis=1)
         count_used = np.add.reduceat(use.astype(np.int64), starts)
-        n, su, sv, suu, svv, suv, suz, svz, sz = sums.T
+        n, su, sv, suu, svv, suv, suz, svz, sz = sums
         # Solve [[suu suv su] [suv svv sv] [su sv n]] @ (d e f) = -(suz svz sz) by Cramer's rule.
         r0, r1, r2 = -suz, -svz, -sz
         c00 = svv * n - sv * sv
@@ -194,15 +198,15 @@ class _Outline:
         """(N, 10) sums over each blob's points where `use`, weighted, of `OUTLINE_MOMENTS`."""
         u, v = self.u, self.v
         uu, uv, vv = u * u, u * v, v * v
-        terms = np.stack([np.ones_like(u), u, v, uu, uv, vv, uu * u, uu * v, u * vv, vv * v], -1)
-        return np.add.reduceat(terms * (self.weight * use)[:, None], np.searchsorted(self.blob, np.arange(count)),
-                               axis=0)
+        terms = np.stack([np.ones_like(u), u, v, uu, uv, vv, uu * u, uu * v, u * vv, vv * v])
+        return np.add.reduceat(terms * (self.weight * use), np.searchsorted(self.blob, np.arange(count)), axis=1).T
 
     def products(self) -> np.ndarray:
-        """(P, 9) per-point terms of the least-squares circle fit: 1, u, v, uu, vv, uv, uz, vz, z (z = uu + vv)."""
+        """(9, P) per-point terms of the least-squares circle fit: 1, u, v, uu, vv, uv, uz, vz, z (z = uu + vv).
+        Terms first, so that each whole-array operation runs along the points."""
         u, v = self.u, self.v
         z = u * u + v * v
-        return np.stack([np.ones_like(u), u, v, u * u, v * v, u * v, u * z, v * z, z], -1)
+        return np.stack([np.ones_like(u), u, v, u * u, v * v, u * v, u * z, v * z, z])
 
 
 def _outline_points(
@@ -226,45 +230,47 @@ def _outline_points(
     bx, by = px[point], py[point]
     edge_blob = blob[point]
 
-    steps = np.arange(_PROFILE_INNER, _PROFILE_OUTER + 1)
-    xs_profile = np.clip(bx[:, None] + steps * step_x[:, None], 0, width - 1)
-    ys_profile = np.clip(by[:, None] + steps * step_y[:, None], 0, height - 1)
+    steps = np.arange(_PROFILE_INNER, _PROFILE_OUTER + 1)[:, None]
+    # Samples first, points second (S, P): each whole-array operation then runs along the points.
+    xs_profile = np.clip(bx + steps * step_x, 0, width - 1)
+    ys_profile = np.clip(by + steps * step_y, 0, height - 1)
+    flat = ys_profile * width + xs_profile
     # Edge points come sorted by blob, and blobs by frame: each frame's points are one run.
     edge_frame = blob_frame[edge_blob]
     bounds = np.searchsorted(edge_frame, np.arange(len(frames) + 1))
     # Luma, not the max channel: video codecs keep luma sharp but blur chroma.
     runs = zip(bounds[:-1], bounds[1:], strict=True)
-    flat = ys_profile * width + xs_profile
-    profile = np.concatenate([np.take(frames[i].reshape(-1, 3), flat[a:b], axis=0)  # far cheaper than [y, x]
-                              for i, (a, b) in enumerate(runs)]) @ _LUMA_BGR
-    inner = -_PROFILE_INNER  # column of the boundary pixel itself
+    profile = np.concatenate([np.take(frames[i].reshape(-1, 3), flat[:, a:b], axis=0)  # far cheaper than [y, x]
+                              for i, (a, b) in enumerate(runs)], axis=1) @ _LUMA_BGR
+    inner = -_PROFILE_INNER  # row of the boundary pixel itself
     # The ball just inside its edge: further in, shading may be brighter.
-    v_ball = profile[:, inner - 1 : inner + 1].max(axis=1)
-    v_dark = profile[:, inner + 1 :].min(axis=1)
+    v_ball = profile[inner - 1 : inner + 1].max(axis=0)
+    v_dark = profile[inner + 1 :].min(axis=0)
     half = (v_ball + v_dark) / 2
     # First fall through `half` going outwards from the brightest inner sample.
-    start_col = np.argmax(profile[:, : inner + 1], axis=1)
-    cols = np.arange(len(steps) - 1)
-    falls = (profile[:, :-1] >= half[:, None]) & (profile[:, 1:] < half[:, None]) & (cols >= start_col[:, None])
-    has_fall = falls.any(axis=1)
-    k = np.argmax(falls, axis=1)
-    rows = np.arange(len(k))
-    hi, lo = profile[rows, k], profile[rows, k + 1]
+    start_row = np.argmax(profile[: inner + 1], axis=0)
+    rows = np.arange(len(steps) - 1)[:, None]
+    after_start = rows >= start_row
+    falls = (profile[:-1] >= half) & (profile[1:] < half) & after_start
+    has_fall = falls.any(axis=0)
+    k = np.argmax(falls, axis=0)
+    points = np.arange(len(k))
+    hi, lo = profile[k, points], profile[k + 1, points]
     drop = np.maximum(hi - lo, 1e-9)
     # The edge itself is where the profile falls fastest (a blurred step's inflection), found to a
     # fraction of a pixel by a parabola through the steepest fall and its neighbours. The half-way
     # level would do for a flat ball, but a shaded ball brightens inwards from its rim, which puts
     # the half-way level, and the edge with it, too far in on the darker side.
-    fall = np.where(cols >= start_col[:, None], profile[:, :-1] - profile[:, 1:], -np.inf)  # at steps + 0.5
-    steepest = np.argmax(fall, axis=1)
-    top = fall[rows, steepest]
-    before = fall[rows, np.maximum(steepest - 1, 0)]
-    after = fall[rows, np.minimum(steepest + 1, len(cols) - 1)]
+    fall = np.where(after_start, profile[:-1] - profile[1:], -np.inf)  # at steps + 0.5
+    steepest = np.argmax(fall, axis=0)
+    top = fall[steepest, points]
+    before = fall[np.maximum(steepest - 1, 0), points]
+    after = fall[np.minimum(steepest + 1, len(rows) - 1), points]
     before = np.where(np.isfinite(before) & (steepest > 0), before, top)
-    after = np.where(np.isfinite(after) & (steepest < len(cols) - 1), after, top)
+    after = np.where(np.isfinite(after) & (steepest < len(rows) - 1), after, top)
     curve = before - 2 * top + after
     peak = np.clip(0.5 * (before - after) / np.where(curve < -1e-9, curve, -np.inf), -0.5, 0.5)
-    shift = np.where(has_fall, steps[steepest] + 0.5 + peak, 0.5)
+    shift = np.where(has_fall, steps[steepest, 0] + 0.5 + peak, 0.5)
     contrast = np.clip((v_ball - v_dark) / np.maximum(v_ball, 1.0), 0.0, 1.0)
     # A silhouette falls within a pixel or two; a shading terminator slowly.
     sharpness = np.clip(2.0 * drop / np.maximum(v_ball - v_dark, 1.0), 0.0, 1.0)
@@ -297,19 +303,26 @@ def find_blobs_in_frames(pixels: Sequence[ColourPixels], min_area: float, frames
     at a fraction of the cost per frame (every step runs once over all the frames' pixels)."""
     if not pixels:
         return []
-    height, width = pixels[0].shape
     sizes = np.array([len(p.xs) for p in pixels])
-    if sizes.sum() == 0:
-        return [Blobs.empty() for _ in pixels]
-    all_xs = np.concatenate([p.xs for p in pixels])
-    all_ys = np.concatenate([p.ys for p in pixels])
-    all_classes = np.concatenate([p.classes for p in pixels])
-    frame_ids = np.repeat(np.arange(len(pixels)), sizes)
+    joined = PixelsOfFrames(
+        np.concatenate([p.xs for p in pixels]), np.concatenate([p.ys for p in pixels]),
+        np.concatenate([p.classes for p in pixels]), np.repeat(np.arange(len(pixels)), sizes), len(pixels),
+        pixels[0].shape,
+    )
+    return _find_blobs_in_batch(joined, min_area, frames)
+
+
+def _find_blobs_in_batch(pixels: PixelsOfFrames, min_area: float, frames: Sequence[np.ndarray]) -> list[Blobs]:
+    """`find_blobs_in_frames` of the frames' pixels in one list."""
+    if len(pixels.xs) == 0:
+        return [Blobs.empty() for _ in range(pixels.count)]
+    height, width = pixels.shape
+    all_xs, all_ys, all_classes, frame_ids = pixels.xs, pixels.ys, pixels.classes, pixels.frames
     order, labels, same_4, count = _component_labels(all_xs, all_ys, all_classes, frame_ids, (height, width))
     areas = np.bincount(labels, minlength=count)
     keep = areas >= min_area
     if not keep.any():
-        return [Blobs.empty() for _ in pixels]
+        return [Blobs.empty() for _ in range(pixels.count)]
     new_id = np.cumsum(keep) - 1
     n_blobs = int(new_id[-1] + 1)
     on = keep[labels]
@@ -339,7 +352,7 @@ def find_blobs_in_frames(pixels: Sequence[ColourPixels], min_area: float, frames
     centres = np.where(fitted[:, None], centroids + offsets, centroids)
     radii = np.where(fitted, radii, area_radius)
     moments = np.where(fitted[:, None], outline.moments(silhouette, n_blobs), np.nan)
-    cuts = np.searchsorted(blob_frame, np.arange(len(pixels) + 1))
+    cuts = np.searchsorted(blob_frame, np.arange(pixels.count + 1))
     return [
         Blobs(centres[a:b], centroids[a:b], areas[a:b], colours[a:b], bboxes[a:b], radii[a:b], moments[a:b])
         for a, b in zip(cuts[:-1], cuts[1:], strict=True)
@@ -356,5 +369,4 @@ def detect_blobs_in_frames(frames: Sequence[np.ndarray], settings: DetectionSett
     if not frames:
         return []
     height, width = frames[0].shape[:2]
-    pixels = coloured_pixels_of_frames(frames, settings)
-    return find_blobs_in_frames(pixels, settings.min_area_for(width, height), frames)
+    return _find_blobs_in_batch(classify_frames(frames, settings), settings.min_area_for(width, height), frames)

@@ -89,45 +89,70 @@ def classify_values(bgr: np.ndarray, min_chroma: int, min_value: int) -> np.ndar
     return np.where(gated & matched, first + 1, NO_COLOUR).astype(np.uint8)
 
 
-def _bright_points(frame: np.ndarray, min_value: int) -> np.ndarray:
-    """(K, 2) int32 x y of the pixels where any channel reaches `min_value`, in raster order."""
+def _bright_points(frame: np.ndarray, min_value: int) -> tuple[np.ndarray, np.ndarray]:
+    """x and y (K,) int32 of the pixels where any channel reaches `min_value`, in raster order."""
     height, width = frame.shape[:2]
     # Gate the channel bytes as one (H, 3W) image: a pixel passes when any of its three bytes does.
     _, bright = cv2.threshold(np.ascontiguousarray(frame).reshape(height, width * 3), min_value - 1, 255,
                               cv2.THRESH_BINARY)
     found = cv2.findNonZero(bright)
     if found is None:
-        return np.empty((0, 2), np.int32)
-    found = found.reshape(-1, 2)  # (K, 1, 2) in OpenCV 4, (K, 2) in OpenCV 5
-    xs = found[:, 0] // 3
+        return np.empty(0, np.int32), np.empty(0, np.int32)
+    found = found.reshape(-1)  # x y x y ...: (K, 1, 2) in OpenCV 4, (K, 2) in OpenCV 5
+    xs, ys = found[0::2] // 3, found[1::2]
     first = np.ones(len(xs), bool)  # the first bright byte of each pixel (they come in raster order)
-    first[1:] = (xs[1:] != xs[:-1]) | (found[1:, 1] != found[:-1, 1])
-    return np.stack([xs[first], found[first, 1]], axis=-1)
+    first[1:] = (xs[1:] != xs[:-1]) | (ys[1:] != ys[:-1])
+    return xs[first], ys[first]
+
+
+@dataclass(frozen=True)
+class PixelsOfFrames:
+    """The coloured pixels of several frames of one size, in one list.
+
+    xs, ys : (K,) int32 pixel columns and rows; classes : (K,) uint8 as in ColourPixels;
+    frames : (K,) index of each pixel's frame, increasing, pixels in raster order within each.
+    count : the number of frames; shape : (height, width) of every frame.
+    """
+
+    xs: np.ndarray
+    ys: np.ndarray
+    classes: np.ndarray
+    frames: np.ndarray
+    count: int
+    shape: tuple[int, int]
+
+    def split(self) -> list[ColourPixels]:
+        """One ColourPixels per frame."""
+        cuts = np.searchsorted(self.frames, np.arange(self.count + 1)).tolist()
+        return [ColourPixels(self.xs[a:b], self.ys[a:b], self.classes[a:b], self.shape)
+                for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
+
+
+def classify_frames(frames: Sequence[np.ndarray], settings: DetectionSettings) -> PixelsOfFrames:
+    """Find and classify the coloured pixels of several (H, W, 3) uint8 BGR frames of one size at once.
+
+    The exact rules run once over the bright pixels of all frames, so a batch
+    costs little more than one frame. Keeps only the pixels whose class is not 0.
+    """
+    height, width = frames[0].shape[:2] if frames else (0, 0)
+    bright = [_bright_points(frame, settings.min_value) for frame in frames]
+    if not frames:
+        empty = np.empty(0, np.int32)
+        return PixelsOfFrames(empty, empty, np.empty(0, np.uint8), np.empty(0, np.int64), 0, (height, width))
+    # np.take on the flat pixels: far cheaper than frame[y, x].
+    values = np.concatenate([np.take(frame.reshape(-1, 3), ys * frame.shape[1] + xs, axis=0)
+                             for frame, (xs, ys) in zip(frames, bright, strict=True)])
+    classes = classify_values(values, settings.min_chroma, settings.min_value)
+    keep = classes != NO_COLOUR
+    xs = np.concatenate([xs for xs, _ in bright])
+    ys = np.concatenate([ys for _, ys in bright])
+    frame_ids = np.repeat(np.arange(len(frames)), [len(xs) for xs, _ in bright])
+    return PixelsOfFrames(xs[keep], ys[keep], classes[keep], frame_ids[keep], len(frames), (height, width))
 
 
 def coloured_pixels_of_frames(frames: Sequence[np.ndarray], settings: DetectionSettings) -> list[ColourPixels]:
-    """Find and classify the coloured pixels of several frames at once.
-
-    frames : (H, W, 3) uint8 images, BGR as OpenCV decodes them. The exact
-    rules run once over the bright pixels of all frames, so a batch costs
-    little more than one frame.
-    Returns one ColourPixels per frame, with only the pixels whose class is not 0.
-    """
-    points = [_bright_points(frame, settings.min_value) for frame in frames]
-    if not frames:
-        return []
-    # np.take on the flat pixels: far cheaper than frame[y, x].
-    values = np.concatenate([np.take(frame.reshape(-1, 3), p[:, 1] * frame.shape[1] + p[:, 0], axis=0)
-                             for frame, p in zip(frames, points, strict=True)])
-    classes = classify_values(values, settings.min_chroma, settings.min_value)
-    out = []
-    start = 0
-    for frame, p in zip(frames, points, strict=True):
-        cls = classes[start : start + len(p)]
-        start += len(p)
-        keep = cls != NO_COLOUR
-        out.append(ColourPixels(p[keep, 0], p[keep, 1], cls[keep], frame.shape[:2]))
-    return out
+    """`classify_frames`, one ColourPixels per frame."""
+    return classify_frames(frames, settings).split()
 
 
 def coloured_pixels(frame: np.ndarray, settings: DetectionSettings) -> ColourPixels:
