@@ -31,6 +31,18 @@ def test_random_and_sequential_access(tmp_path):
         assert all(band(f) == i for i, f in video.frames(3))
 
 
+def test_frames_decoded_into_a_ring_are_the_same_frames(tmp_path):
+    path = tmp_path / "v.avi"
+    write_video(path, numbered_frames(20), 30.0)
+    with VideoSource(path) as video:
+        fresh = [(i, f.copy()) for i, f in video.frames(2)]
+        ring = [(i, f, f.copy()) for i, f in video.frames(2, reuse=4)]  # each copied as it comes
+    assert [i for i, _, _ in ring] == [i for i, _ in fresh]
+    assert all(np.array_equal(seen, f) for (_, _, seen), (_, f) in zip(ring, fresh, strict=True))
+    assert len({id(f) for _, f, _ in ring}) == 4  # four arrays, each filled again every fourth frame
+    assert all(ring[k][1] is ring[k + 4][1] for k in range(len(ring) - 4))
+
+
 def test_missing_and_corrupt_videos(tmp_path):
     with pytest.raises(VideoError, match="not found"):
         VideoSource(tmp_path / "none.avi")

@@ -10,6 +10,7 @@ pixels that pass it.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -89,12 +90,24 @@ def classify_values(bgr: np.ndarray, min_chroma: int, min_value: int) -> np.ndar
     return np.where(gated & matched, first + 1, NO_COLOUR).astype(np.uint8)
 
 
+_scratch = threading.local()
+
+
+def _gate_image(shape: tuple[int, int]) -> np.ndarray:
+    """A (H, 3W) uint8 array for the brightness gate, the same one each frame (per thread): a fresh
+    frame-sized array every frame costs the kernel more in page faults than the gate itself."""
+    image = getattr(_scratch, "gate", None)
+    if image is None or image.shape != shape:
+        image = _scratch.gate = np.empty(shape, np.uint8)
+    return image
+
+
 def _bright_points(frame: np.ndarray, min_value: int) -> tuple[np.ndarray, np.ndarray]:
     """x and y (K,) int32 of the pixels where any channel reaches `min_value`, in raster order."""
     height, width = frame.shape[:2]
     # Gate the channel bytes as one (H, 3W) image: a pixel passes when any of its three bytes does.
     _, bright = cv2.threshold(np.ascontiguousarray(frame).reshape(height, width * 3), min_value - 1, 255,
-                              cv2.THRESH_BINARY)
+                              cv2.THRESH_BINARY, dst=_gate_image((height, width * 3)))
     found = cv2.findNonZero(bright)
     if found is None:
         return np.empty(0, np.int32), np.empty(0, np.int32)

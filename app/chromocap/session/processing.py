@@ -7,6 +7,7 @@ labelled points triangulated in one vectorised pass.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import queue
 import threading
@@ -169,7 +170,8 @@ def _detect_camera(
             batch_images.clear()
 
     with open_recording(session.video_path(index), session.fps) as video:
-        for video_index, frame in video.frames(max(0, entry.offset)):
+        # Each batch is detected before the next frame is read: a ring of one batch's frames will do.
+        for video_index, frame in video.frames(max(0, entry.offset), reuse=DETECTION_BATCH):
             if stop.is_set():
                 raise Cancelled("processing cancelled")
             f = video_index - entry.offset
@@ -329,10 +331,31 @@ _worker_queue: Any = None
 _worker_halt: Any = None
 
 
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
+_WORKER_HEAP_BYTES = 256 * 2**20
+
+
+def _keep_freed_memory() -> None:
+    """Let this process reuse the memory it frees rather than hand it back to the system (glibc).
+
+    Detecting a batch makes and frees arrays of a few hundred kilobytes over and
+    over; by default glibc maps each afresh and returns it when freed, and the
+    kernel's page faults then cost a fifth as much as the detection. A worker
+    lives for one take, so keeping its heap is harmless. Elsewhere this does nothing.
+    """
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        libc.mallopt(_M_MMAP_THRESHOLD, _WORKER_HEAP_BYTES // 4)
+        libc.mallopt(_M_TRIM_THRESHOLD, _WORKER_HEAP_BYTES)
+    except (OSError, AttributeError):
+        pass
+
+
 def _init_worker(queue: Any, halt: Any) -> None:
     """Runs once in each worker process: keep the queue to the main process and the stop flag."""
     global _worker_queue, _worker_halt
     _worker_queue, _worker_halt = queue, halt
+    _keep_freed_memory()
     # Everything put is read unless processing stops early; then exiting must not wait on it.
     queue.cancel_join_thread()
 

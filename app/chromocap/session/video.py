@@ -153,12 +153,12 @@ class VideoSource:
             self._capture.set(cv2.CAP_PROP_POS_FRAMES, index)
         self._next_index = index
 
-    def _decode(self, index: int) -> np.ndarray | None:
+    def _decode(self, index: int, into: np.ndarray | None = None) -> np.ndarray | None:
         if self._capture is None:
             frame = cv2.imread(str(self._images[index]), cv2.IMREAD_COLOR)
             ok = frame is not None and frame.shape[:2] == (self.height, self.width)
         else:
-            ok, frame = self._capture.read()
+            ok, frame = self._capture.read(into) if into is not None else self._capture.read()
         self._next_index = index + 1 if ok else -1
         return frame if ok else None
 
@@ -169,16 +169,23 @@ class VideoSource:
         self._seek(index)
         return self._decode(index)
 
-    def frames(self, start: int = 0) -> Iterator[tuple[int, np.ndarray]]:
+    def frames(self, start: int = 0, reuse: int = 0) -> Iterator[tuple[int, np.ndarray]]:
         """(index, frame) from `start` to the end, decoded sequentially.
 
         A frame that fails to decode inside the recording is skipped and
-        noted in `unreadable`; reading goes on from the next one.
+        noted in `unreadable`; reading goes on from the next one. With
+        `reuse` > 0, frames are decoded into a ring of that many arrays: each
+        frame stays valid only until `reuse` more have been read, and no fresh
+        memory is touched per frame (which costs the kernel more than decoding
+        into warm memory).
         """
         index = max(start, 0)
         self._seek(index)
+        ring = [np.empty((self.height, self.width, 3), np.uint8) for _ in range(reuse)]
+        read = 0
         while index < self.frame_count:
-            frame = self._decode(index)
+            frame = self._decode(index, ring[read % reuse] if ring else None)
+            read += 1
             if frame is None:
                 self.unreadable.append(index)
                 index += 1
@@ -304,9 +311,9 @@ class TimedRecording:
             return None
         return self.video.read(int(self._by_slot[index]))
 
-    def frames(self, start: int = 0) -> Iterator[tuple[int, np.ndarray]]:
+    def frames(self, start: int = 0, reuse: int = 0) -> Iterator[tuple[int, np.ndarray]]:
         first = int(np.searchsorted(self.slots, max(start, 0)))
-        for index, frame in self.video.frames(first):
+        for index, frame in self.video.frames(first, reuse):
             yield int(self.slots[index]), frame
 
     def close(self) -> None:
