@@ -174,7 +174,9 @@ def _fit_circles(
         r_squared = cu * cu + cv * cv - f
         ok &= r_squared > 0
         radius = np.where(ok, np.sqrt(np.abs(r_squared)), area_radius)
-        dist = np.hypot(u - cu[edge_blob], v - cv[edge_blob]) - radius[edge_blob]
+        at_u, at_v, at_radius = np.take(np.stack([cu, cv, radius]), edge_blob, axis=1)
+        du, dv = u - at_u, v - at_v
+        dist = np.sqrt(du * du + dv * dv) - at_radius
         use = dist > -_TERMINATOR_TOLERANCE_PX
     # A circle far off the blob's own size belongs to a merged or odd blob.
     ok &= (radius > 0.5 * area_radius) & (radius < 2.5 * area_radius)
