@@ -1,7 +1,8 @@
 """Benchmark: session frames per second of `chromocap process`, against plain decoding.
 
 Makes (or reuses) a 300-frame, three-camera 640x480 MJPG demo session, then
-times, each as a fresh process from start to exit (best of several runs):
+times, each as a fresh process from start to exit (best of several runs, the two
+commands taken in turn so that a machine whose speed drifts slows both alike):
 
 - `chromocap process SESSION` (detection, labelling, triangulation, outputs);
 - decoding the same three videos alone (with the decoder processing uses), one
@@ -13,7 +14,7 @@ main process and its camera workers together) of processing each.
 
 Prints the figures; asserts nothing about time.
 
-    python bench/bench_process.py [--session DIR] [--frames 300] [--runs 3] [--memory]
+    python bench/bench_process.py [--session DIR] [--frames 300] [--runs 5] [--memory]
 """
 
 from __future__ import annotations
@@ -41,13 +42,27 @@ for t in threads: t.join()
 """
 
 
-def best_wall_time(command: list[str], runs: int) -> float:
-    best = float("inf")
+# Timed as an installed copy runs: with its modules' bytecode cached (pip compiles it when it
+# installs; an environment that forbids caching would compile every module at every start).
+CHILD_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def wall_time(command: list[str]) -> float:
+    start = time.perf_counter()
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=CHILD_ENV)
+    return time.perf_counter() - start
+
+
+def paired_wall_times(first: list[str], second: list[str], runs: int) -> tuple[list[float], list[float]]:
+    """Wall seconds of `runs` runs of each command, taken in turn (first, second, first, ...) so that
+    a machine whose speed drifts slows both alike; each command runs once untimed beforehand."""
+    wall_time(first)
+    wall_time(second)
+    times: tuple[list[float], list[float]] = ([], [])
     for _ in range(runs):
-        start = time.perf_counter()
-        subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        best = min(best, time.perf_counter() - start)
-    return best
+        times[0].append(wall_time(first))
+        times[1].append(wall_time(second))
+    return times
 
 
 def tree_rss_bytes(pid: int) -> int:
@@ -76,7 +91,7 @@ def tree_rss_bytes(pid: int) -> int:
 def peak_memory(command: list[str]) -> tuple[float, int]:
     """(wall seconds, peak resident bytes of the process tree) of running `command`."""
     start = time.perf_counter()
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=CHILD_ENV)
     peak = 0
     while process.poll() is None:
         peak = max(peak, tree_rss_bytes(process.pid))
@@ -111,7 +126,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--session", type=Path, help="session folder to use (made there if missing)")
     parser.add_argument("--frames", type=int, default=300)
-    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--memory", action="store_true", help="also measure memory at 1,000 and 10,000 frames")
     args = parser.parse_args()
 
@@ -127,13 +142,17 @@ def main() -> None:
     frames = args.frames
 
     with tempfile.TemporaryDirectory() as out:
-        process = best_wall_time([sys.executable, "-m", "chromocap", "process", str(folder), "--out", out], args.runs)
-    decode = best_wall_time([sys.executable, "-c", DECODE_ONLY, *videos], args.runs)
+        processes, decodes = paired_wall_times(
+            [sys.executable, "-m", "chromocap", "process", str(folder), "--out", out],
+            [sys.executable, "-c", DECODE_ONLY, *videos], args.runs)
+    process, decode = min(processes), min(decodes)
+    paired = sorted(p / d for p, d in zip(processes, decodes, strict=True))
 
     print(f"session: {folder} ({frames} frames x {len(videos)} cameras, 640x480 MJPG)")
-    print(f"chromocap process : {process:6.2f} s wall  {frames / process:7.1f} session frames/s")
-    print(f"decoding alone    : {decode:6.2f} s wall  {frames / decode:7.1f} session frames/s")
-    print(f"process / decode  : {process / decode:6.2f} x")
+    print(f"chromocap process : {process:6.2f} s wall  {frames / process:7.1f} session frames/s (best of {args.runs})")
+    print(f"decoding alone    : {decode:6.2f} s wall  {frames / decode:7.1f} session frames/s (best of {args.runs})")
+    print(f"process / decode  : {process / decode:6.2f} x  (best against best; run by run "
+          f"{paired[0]:.2f}-{paired[-1]:.2f}, median {paired[len(paired) // 2]:.2f})")
     if args.memory:
         for frames in (1000, 10000):
             long = looped_session(folder, frames)
