@@ -246,8 +246,24 @@ class Rig:
         z = local[..., 2:3]
         with np.errstate(divide="ignore", invalid="ignore"):
             xy = np.where(z > 1e-6, local[..., :2] / z, np.nan)
-        xd, yd = _distort(xy[..., 0], xy[..., 1], *self._lens)
-        return self._to_pixels(xd, yd)
+        # `_distort` with x and y together: half the operations, which is what a few points cost.
+        k1, k2, _, _, k3 = (k[:, :, None] for k in self._lens)
+        r2 = (xy * xy).sum(axis=-1, keepdims=True)
+        radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        twice_p, p_swapped = self._tangential
+        distorted = xy * radial + twice_p * (xy[..., :1] * xy[..., 1:]) + p_swapped * (r2 + 2 * xy * xy)
+        return distorted @ self._focal_rows + self.matrices[:, None, :2, 2]
+
+    @cached_property
+    def _tangential(self) -> tuple[np.ndarray, np.ndarray]:
+        """(2 p1, 2 p2) and (p2, p1) as (C, 1, 2): the lens' tangential terms of x and y together."""
+        p = self.distortions[:, None, 2:4]
+        return 2 * p, p[..., ::-1]
+
+    @cached_property
+    def _focal_rows(self) -> np.ndarray:
+        """(C, 2, 2) with (xd, yd) @ it = the pixel offsets from the principal point."""
+        return self.matrices[:, :2, :2].transpose(0, 2, 1)
 
     def _to_pixels(self, xd: np.ndarray, yd: np.ndarray) -> np.ndarray:
         """(C, N) distorted normalised coordinates -> (C, N, 2) pixels."""

@@ -264,7 +264,7 @@ def _initialise(
                     pixels[c, h * len(joints) + slot] = frame_normalized[c][b]
     points = triangulate_normalized(cameras, pixels)
     errors = normalized_errors(cameras, pixels, points)
-    worst = np.nanmax(np.where(np.isfinite(errors), errors, -1.0), axis=0).reshape(len(hypotheses), len(joints))
+    worst = np.where(np.isfinite(errors), errors, -1.0).max(axis=0).reshape(len(hypotheses), len(joints))
     views = np.isfinite(pixels[..., 0]).sum(0).reshape(len(hypotheses), len(joints))
     # Two views of two different balls can meet by chance; such a meeting point
     # usually lies outside the space the cameras look into.
@@ -373,7 +373,7 @@ def _frame_points(
     points = triangulate_normalized(cameras, pixels)
     if np.isfinite(points).any():
         errors = normalized_errors(cameras, pixels, points)
-        worst = np.nanmax(np.where(np.isfinite(errors), errors, -1.0), axis=0)
+        worst = np.where(np.isfinite(errors), errors, -1.0).max(axis=0)
         points[worst > DISAGREEMENT_PX] = np.nan
     return points
 

@@ -183,10 +183,7 @@ def triangulate_normalized(cameras: Sequence[Camera] | Rig, normalized: np.ndarr
     Returns (N, 3) millimetres, NaN where fewer than two cameras have the point.
     """
     normalized = np.asarray(normalized, float)
-    views = np.all(np.isfinite(normalized), axis=-1)
-    points = _dlt(cameras, normalized, views.astype(float))
-    points[views.sum(0) < 2] = np.nan
-    return points
+    return _dlt(cameras, normalized, np.isfinite(normalized).all(axis=-1).astype(float))
 
 
 def normalized_errors(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, points: np.ndarray) -> np.ndarray:
