@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -251,6 +252,24 @@ class RenderedFrame:
     visible_fraction: np.ndarray
 
 
+class _Noise:
+    """Camera noise, the draws of rng.normal(0, sigma, shape) as float32, into arrays kept from frame
+    to frame: a fresh frame of float64 noise every frame costs as much again in page faults."""
+
+    def __init__(self) -> None:
+        self._buffers: tuple[np.ndarray, np.ndarray] | None = None
+
+    def draw(self, rng: np.random.Generator, shape: tuple[int, ...], sigma: float) -> np.ndarray:
+        """(shape) float32 noise, valid until the next draw."""
+        if self._buffers is None or self._buffers[0].shape != shape:
+            self._buffers = (np.empty(shape), np.empty(shape, np.float32))
+        draws, noise = self._buffers
+        rng.standard_normal(out=draws)  # rng.normal(0, sigma) is exactly 0 + sigma * these
+        draws *= sigma
+        noise[...] = draws
+        return noise
+
+
 class Renderer:
     """Renders an actor through one camera.
 
@@ -276,13 +295,21 @@ class Renderer:
         self._centre = (m[0, 2] + self._pad_x, m[1, 2] + self._pad_y)
         light = np.asarray(self.style.light_direction, float)
         self._light_cam = camera.rotation_matrix @ (light / np.linalg.norm(light))
+        self._noise = _Noise()
 
-    def _rays(self, x0: int, y0: int, x1: int, y1: int) -> tuple[np.ndarray, np.ndarray]:
-        """Unit ray directions (h, w, 3) for a canvas box, and their z component."""
-        us, vs = np.meshgrid(np.arange(x0, x1), np.arange(y0, y1))
+    @cached_property
+    def _directions(self) -> np.ndarray:
+        """(H, W, 3) unit ray direction through each canvas pixel (made once: every frame slices it)."""
+        width, height = self._canvas_size
+        us, vs = np.meshgrid(np.arange(width), np.arange(height))
         d = np.stack([(us - self._centre[0]) / self._focal[0], (vs - self._centre[1]) / self._focal[1],
                       np.ones(us.shape)], -1)
         d /= np.linalg.norm(d, axis=-1, keepdims=True)
+        return d
+
+    def _rays(self, x0: int, y0: int, x1: int, y1: int) -> tuple[np.ndarray, np.ndarray]:
+        """Unit ray directions (h, w, 3) for a canvas box, and their z component."""
+        d = self._directions[y0:y1, x0:x1]
         return d, d[..., 2]
 
     def _box(self, centres_cam: np.ndarray, radius: float) -> tuple[int, int, int, int] | None:
@@ -348,7 +375,7 @@ class Renderer:
         style = self.style
         cw, ch = self._canvas_size
         depth = np.full((ch, cw), np.inf)
-        colour = np.empty((ch, cw, 3))
+        colour = np.empty((ch, cw, 3), np.float32)  # as remapped: each shade rounded as it is drawn
         colour[:] = style.background_bgr
         owner = np.full((ch, cw), -1, np.int16)  # ball index that owns each pixel
         light = self._light_cam
@@ -395,7 +422,7 @@ class Renderer:
             fabric = np.asarray(style.ball_colours[j % len(style.ball_colours)])
             composite(box, t * dz, lit[..., None] * fabric, j)
         # Lens: canvas -> raw image; visibility counted in the raw image.
-        image = cv2.remap(colour.astype(np.float32), self._map_x, self._map_y, cv2.INTER_LINEAR)
+        image = cv2.remap(colour, self._map_x, self._map_y, cv2.INTER_LINEAR)
         ys, xs = np.nonzero(owner >= 0)
         tags = owner[ys, xs]
         ideal = np.stack([(xs - self._centre[0]) / self._focal[0], (ys - self._centre[1]) / self._focal[1]], -1)
@@ -404,7 +431,7 @@ class Renderer:
         visible = np.where(full_area > 0, seen / np.maximum(full_area, 1), 0.0)
         if style.blur_sigma > 0:
             image = cv2.GaussianBlur(image, (0, 0), style.blur_sigma)
-        image += rng.normal(0.0, style.noise_sigma, image.shape).astype(np.float32)
+        image += self._noise.draw(rng, image.shape, style.noise_sigma)
         self._add_specks(image, rng)
         return RenderedFrame(
             np.clip(image + 0.5, 0, 255).astype(np.uint8),
@@ -445,6 +472,7 @@ class BoardRenderer:
         ideal = camera.undistort_points(np.stack([grid_x, grid_y], -1).reshape(-1, 2))
         rays = np.concatenate([ideal, np.ones((len(ideal), 1))], axis=1)
         self._rays_world = rays @ camera.rotation_matrix  # R^T d for every pixel, (H*W, 3)
+        self._noise = _Noise()
 
     def render(self, rotation: np.ndarray, origin: np.ndarray, rng: np.random.Generator,
                brightness: float = 200.0) -> np.ndarray:
@@ -477,7 +505,7 @@ class BoardRenderer:
         image = np.repeat(grey[..., None], 3, axis=2).astype(np.float32)
         if self.style.blur_sigma > 0:
             image = cv2.GaussianBlur(image, (0, 0), self.style.blur_sigma)
-        image += rng.normal(0.0, self.style.noise_sigma, image.shape).astype(np.float32)
+        image += self._noise.draw(rng, image.shape, self.style.noise_sigma)
         return np.clip(image + 0.5, 0, 255).astype(np.uint8)
 
 
