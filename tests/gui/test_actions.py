@@ -48,12 +48,13 @@ def test_every_menu_item_is_in_a_menu_and_has_its_shortcut(window):
     texts = [a.text() for a in window.file_menu.actions() if a.text()]
     assert texts == ["New…", "Open…", "Capture…", "Save", "Open recent", "Export…", "Quit"]
     assert [a.text() for a in window.process_menu.actions()] == ["Process", "Auto-sync", "Cancel"]
+    assert [a.text() for a in window.view_menu.actions()] == ["3D skeleton window"]
     shortcuts = {a.text(): a.shortcut().toString() for a in (
         window.new_action, window.open_action, window.save_action, window.process_action, window.export_action,
-        window.quit_action, window.auto_sync_action, window.capture_action)}
+        window.quit_action, window.auto_sync_action, window.capture_action, window.view_3d_action)}
     assert shortcuts == {"New…": "Ctrl+N", "Open…": "Ctrl+O", "Save": "Ctrl+S", "Process": "Ctrl+P",
                          "Export…": "Ctrl+E", "Quit": "Ctrl+Q", "Auto-sync": "Ctrl+Shift+A",
-                         "Capture…": "Ctrl+R"}
+                         "Capture…": "Ctrl+R", "3D skeleton window": "Ctrl+3"}
     toolbar = [window.toolbar.widgetForAction(a) for a in window.toolbar.actions()]
     assert all(b is not None for b in toolbar) and len(toolbar) == 5
 

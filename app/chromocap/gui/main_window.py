@@ -233,6 +233,12 @@ class MainWindow(QMainWindow):
         process_menu.addAction(self.process_action)
         process_menu.addAction(self.auto_sync_action)
         process_menu.addAction(self.cancel_action)
+        self.view_3d_action = action("3D skeleton window", self._toggle_3d, "Ctrl+3",
+                                     "the skeleton in 3D, in a window of its own (needs OpenGL)")
+        self.view_3d_action.setCheckable(True)
+        self.view_menu = self.menuBar().addMenu("&View")
+        self.view_menu.addAction(self.view_3d_action)
+        self.skeleton.closed_3d.connect(lambda: self.view_3d_action.setChecked(False))  # closed by its title bar
         toolbar = self.addToolBar("Main")
         toolbar.setObjectName("main-toolbar")
         self.toolbar = toolbar
@@ -632,6 +638,15 @@ class MainWindow(QMainWindow):
 
     # ----- messages -------------------------------------------------------------------------
 
+    def _toggle_3d(self, checked: bool) -> None:
+        if not checked:
+            self.skeleton.close_3d()
+            return
+        if self.skeleton.open_3d() is None:
+            self.view_3d_action.setChecked(False)
+            self.status("the 3D view needs OpenGL (PyOpenGL and a display); the front, side and top views show the "
+                        "skeleton")
+
     def status(self, text: str) -> None:
         self.status_label.setText(text)
         log.info(text)
@@ -715,3 +730,4 @@ class MainWindow(QMainWindow):
         for thread in (self.frame_thread, self.process_thread, self.calibrate_thread, self.sync_thread):
             thread.stop()
         self.frame_worker.close()  # its thread has stopped: stop its preview process too
+        self.skeleton.close_3d()

@@ -1,4 +1,5 @@
-"""The 2D skeleton viewer: front, side and top orthographic views (and 3D where OpenGL works)."""
+"""The skeleton viewer: front, side and top orthographic views, and 3D in a window of its own
+where OpenGL works."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import os
 
 import numpy as np
 import pyqtgraph as pg
+from PySide6.QtCore import QElapsedTimer, Qt, QTimer, Signal
 from PySide6.QtWidgets import QHBoxLayout, QWidget
 
 from chromocap.core.skeleton import BONE_INDEX, JOINTS
@@ -15,6 +17,8 @@ from chromocap.gui.colours import class_rgb
 log = logging.getLogger(__name__)
 
 VIEWS = (("front (X–Z)", 0, 2), ("side (Y–Z)", 1, 2), ("top (X–Y)", 0, 1))
+GL_INTERVAL_MS = 125
+"""The 3D window is redrawn at most this often while frames change (8 times a second)."""
 
 
 class _Projection:
@@ -95,8 +99,74 @@ def _gl_view() -> QWidget | None:
     return view
 
 
+class Skeleton3DWindow(QWidget):
+    """The skeleton in 3D (pyqtgraph.opengl), in a window of its own.
+
+    Inside the main window, one OpenGL widget would put all of that window's
+    drawing through OpenGL, which without a graphics card (software OpenGL)
+    costs several times the three video panes: scrubbing fell from 30 to 6
+    frames a second under X. On its own it costs only its own frames, and
+    those at most every `GL_INTERVAL_MS`, always ending on the latest pose.
+    """
+
+    closed = Signal()
+
+    def __init__(self, view: QWidget) -> None:
+        super().__init__(None, Qt.WindowType.Window)
+        self.setWindowTitle("Chromocap — 3D skeleton")
+        self.view = view
+        layout = QHBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addWidget(view)
+        self.resize(640, 520)
+        self._rgba = np.full((len(JOINTS), 4), 0.7)
+        self._joints = np.full((len(JOINTS), 3), np.nan)
+        self._clock = QElapsedTimer()
+        self._timer = QTimer(self)
+        self._timer.setSingleShot(True)
+        self._timer.timeout.connect(self._draw)
+
+    def set_colours(self, rgba: np.ndarray) -> None:
+        """(12, 4) RGBA 0-1 of each joint's ball."""
+        self._rgba = rgba
+        self._draw()
+
+    def set_cameras(self, lines: np.ndarray) -> None:
+        """(N, 3) frustum segment end points, millimetres."""
+        self.view.cameras.setData(pos=lines)
+
+    def show_joints(self, joints: np.ndarray) -> None:
+        """joints : (12, 3) millimetres, NaN where missing; drawn now or in a moment (see the class)."""
+        self._joints = joints
+        if self._timer.isActive():
+            return  # the pending drawing will show these joints
+        waited = self._clock.elapsed() if self._clock.isValid() else GL_INTERVAL_MS
+        if waited >= GL_INTERVAL_MS:
+            self._draw()
+        else:
+            self._timer.start(GL_INTERVAL_MS - waited)
+
+    def _draw(self) -> None:
+        joints = self._joints
+        self._clock.start()
+        ok = np.all(np.isfinite(joints), axis=1)
+        pairs = BONE_INDEX[ok[BONE_INDEX].all(axis=1)].ravel()
+        self.view.bones.setData(pos=joints[pairs] if len(pairs) else np.zeros((0, 3)))
+        self.view.joints.setData(pos=joints[ok] if ok.any() else np.zeros((0, 3)), color=self._rgba[ok])
+
+    def closeEvent(self, event) -> None:  # noqa: N802 (Qt's name)
+        self._timer.stop()
+        self.closed.emit()
+        super().closeEvent(event)
+
+
 class SkeletonViews(QWidget):
-    """Front, side and top views of the current frame's 3D joints."""
+    """Front, side and top views of the current frame's 3D joints; the 3D view in a window on request.
+
+    Emits `closed_3d` when the 3D window is closed (by its title bar or `close_3d`).
+    """
+
+    closed_3d = Signal()
 
     def __init__(self, parent: QWidget | None = None) -> None:
         super().__init__(parent)
@@ -105,32 +175,52 @@ class SkeletonViews(QWidget):
         layout.setContentsMargins(0, 0, 0, 0)
         for p in self.projections:
             layout.addWidget(p.plot, 1)
-        self.gl = _gl_view()
-        if self.gl is not None:
-            self.gl.setMinimumWidth(200)
-            layout.addWidget(self.gl, 1)
+        self.window_3d: Skeleton3DWindow | None = None
         self._brushes = [pg.mkBrush(160, 160, 160)] * len(JOINTS)
         self._rgba = np.full((len(JOINTS), 4), 0.7)
+        self._lines = np.zeros((0, 3))
+        self._joints = np.full((len(JOINTS), 3), np.nan)
 
     def set_colours(self, class_ids: list[int]) -> None:
         """Colour class of each joint, from the session's [markers]."""
         self._brushes = [pg.mkBrush(class_rgb(c)) for c in class_ids]
         self._rgba = np.array([(*(v / 255 for v in class_rgb(c)), 1.0) for c in class_ids])
+        if self.window_3d is not None:
+            self.window_3d.set_colours(self._rgba)
 
     def set_cameras(self, cameras: list) -> None:
         """Draw the rig: each camera's frustum (`core.camera.Camera.frustum`) in every view."""
-        lines = np.concatenate([cam.frustum() for cam in cameras]) if cameras else np.zeros((0, 3))
+        self._lines = np.concatenate([cam.frustum() for cam in cameras]) if cameras else np.zeros((0, 3))
         for p in self.projections:
-            p.show_cameras(lines)
-        if self.gl is not None:
-            self.gl.cameras.setData(pos=lines)
+            p.show_cameras(self._lines)
+        if self.window_3d is not None:
+            self.window_3d.set_cameras(self._lines)
 
     def show_joints(self, joints: np.ndarray) -> None:
         """joints : (12, 3) millimetres, NaN where missing."""
+        self._joints = joints
         for p in self.projections:
             p.show(joints, self._brushes)
-        if self.gl is not None:
-            ok = np.all(np.isfinite(joints), axis=1)
-            pairs = BONE_INDEX[ok[BONE_INDEX].all(axis=1)].ravel()
-            self.gl.bones.setData(pos=joints[pairs] if len(pairs) else np.zeros((0, 3)))
-            self.gl.joints.setData(pos=joints[ok] if ok.any() else np.zeros((0, 3)), color=self._rgba[ok])
+        if self.window_3d is not None and self.window_3d.isVisible():
+            self.window_3d.show_joints(joints)
+
+    def open_3d(self) -> Skeleton3DWindow | None:
+        """Show the 3D window (made on first use) with the current rig and joints; None where
+        OpenGL is not available (no PyOpenGL, or no display)."""
+        if self.window_3d is None:
+            view = _gl_view()
+            if view is None:
+                return None
+            self.window_3d = Skeleton3DWindow(view)
+            self.window_3d.set_cameras(self._lines)
+            self.window_3d.closed.connect(self.closed_3d)
+        self.window_3d.set_colours(self._rgba)
+        self.window_3d.show_joints(self._joints)
+        self.window_3d.show()
+        self.window_3d.raise_()
+        return self.window_3d
+
+    def close_3d(self) -> None:
+        """Close the 3D window, if open."""
+        if self.window_3d is not None:
+            self.window_3d.close()
