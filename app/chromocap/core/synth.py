@@ -254,7 +254,7 @@ class RenderedFrame:
 
 class _Noise:
     """Camera noise, the draws of rng.normal(0, sigma, shape) as float32, into arrays kept from frame
-    to frame: a fresh frame of float64 noise every frame costs as much again in page faults."""
+    to frame rather than two fresh frame-sized arrays every frame."""
 
     def __init__(self) -> None:
         self._buffers: tuple[np.ndarray, np.ndarray] | None = None

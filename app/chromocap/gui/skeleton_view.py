@@ -104,8 +104,8 @@ class Skeleton3DWindow(QWidget):
 
     Inside the main window, one OpenGL widget would put all of that window's
     drawing through OpenGL, which without a graphics card (software OpenGL)
-    costs several times the three video panes: scrubbing fell from 30 to 6
-    frames a second under X. On its own it costs only its own frames, and
+    costs several times the three video panes: scrubbing fell from 35 to 6-8
+    frames a second under X (Xvfb). On its own it costs only its own frames, and
     those at most every `GL_INTERVAL_MS`, always ending on the latest pose.
     """
 
