@@ -58,6 +58,12 @@ def test_the_3d_window_opens_follows_the_frames_and_unticks_when_closed(opened, 
     opened.view_3d_action.trigger()
     assert not window.isVisible() and not opened.view_3d_action.isChecked()
 
+    opened.view_3d_action.trigger()
+    assert window.isVisible()
+    opened.model.dirty = False
+    opened.close()  # the 3D window goes with the main one (else the application would not quit)
+    assert not window.isVisible()
+
 
 def test_frames_faster_than_the_interval_are_drawn_once_each_interval(qtbot):
     window = skeleton_view.Skeleton3DWindow(_fake_gl_view())
