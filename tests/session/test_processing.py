@@ -84,3 +84,20 @@ def test_a_batch_of_blobs_crosses_to_the_main_process_whole(demo_session):
             assert np.isnan(got.moments).all()
         else:
             assert np.array_equal(got.moments, sent.moments, equal_nan=True)
+
+
+def test_a_view_with_its_point_behind_the_camera_has_no_visible_share():
+    from chromocap.core.camera import ring_layout
+    from chromocap.session.processing import visible_share
+
+    cameras = ring_layout(600.0)  # three cameras 3 m from the centre, looking in
+    points = np.array([[0.0, 0.0, 1200.0], [0.0, 0.0, 1000.0], [4000.0, 0.0, 1200.0]])  # the last behind camera 1
+    depth = np.stack([cam.to_camera(points)[:, 2] for cam in cameras])
+    assert depth[0, 2] < 0 < depth[1:, 2].min()
+    radii = 600.0 * 25.0 / np.abs(depth)  # what 50 mm balls measure at those depths
+    areas = np.round(np.pi * radii**2).astype(int)
+    areas[1, 0] //= 2  # half hidden in camera 2
+    share = visible_share(cameras, points, areas, radii)
+    assert np.isnan(share[0, 2])  # behind: no share, and it sways no other
+    assert np.allclose(np.delete(share.ravel(), [2, 3]), 1.0, atol=0.02)  # every other fully seen view ...
+    assert share[1, 0] == pytest.approx(0.5, abs=0.02)  # ... but the half-hidden one

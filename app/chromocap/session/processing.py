@@ -319,12 +319,14 @@ def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, 
     Returns (C, N) share, NaN where a view has no detection or no depth.
     """
     sizes, depth, focal = _ball_sizes_mm(cameras, points, areas, radii)
+    in_front = depth > 0  # a point behind a camera that saw it is wrong there: no size, no share
+    sizes = np.where(in_front, sizes, np.nan)
     with np.errstate(invalid="ignore", divide="ignore"):
         if not np.isfinite(sizes).any():
             return np.full(areas.shape, np.nan)
         radius_mm = np.nanmedian(sizes)
         expected = np.pi * (focal * radius_mm / depth) ** 2
-        return np.where(areas > 0, areas / expected, np.nan)
+        return np.where((areas > 0) & in_front, areas / expected, np.nan)
 
 
 _worker_queue: Any = None
