@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from PySide6.QtWidgets import QWidget
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QApplication, QWidget
 
 import chromocap.gui.skeleton_view as skeleton_view
 
@@ -53,9 +54,14 @@ def test_the_3d_window_opens_follows_the_frames_and_unticks_when_closed(opened, 
 
     window.close()  # by its title bar
     assert not opened.view_3d_action.isChecked()
-    opened.view_3d_action.trigger()  # and open again from the menu, by its shortcut's action
+    control_3 = (Qt.Key.Key_3, Qt.KeyboardModifier.ControlModifier)
+    opened.activateWindow()  # as a person clicks the main window before the keys
+    qtbot.waitUntil(lambda: QApplication.activeWindow() is opened, timeout=2000)
+    qtbot.keyClick(opened, *control_3)  # open again by its shortcut
     assert window.isVisible() and opened.view_3d_action.isChecked()
-    opened.view_3d_action.trigger()
+    opened.activateWindow()
+    qtbot.waitUntil(lambda: QApplication.activeWindow() is opened, timeout=2000)
+    qtbot.keyClick(opened, *control_3)  # and close it the same way
     assert not window.isVisible() and not opened.view_3d_action.isChecked()
 
     opened.view_3d_action.trigger()
