@@ -278,14 +278,15 @@ BALL_SIZE_TOLERANCE = 0.25
 def _ball_sizes_mm(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each view's ball radius in millimetres as its blob shows it (fitted pixel radius x depth / focal
-    length), NaN where a view has no blob; with the depths (C, N) and focal lengths (C, 1) used.
+    length), NaN where a view has no blob or its point lies behind the camera (wrong there); with the
+    depths (C, N) and focal lengths (C, 1) used.
 
     points : (N, 3) triangulated; areas, radii : (C, N) blob areas and fitted pixel radii.
     """
     depth = np.stack([cam.to_camera(points)[:, 2] for cam in cameras])
     focal = np.array([cam.matrix[0, 0] for cam in cameras])[:, None]
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(areas > 0, radii * depth / focal, np.nan), depth, focal
+        return np.where((areas > 0) & (depth > 0), radii * depth / focal, np.nan), depth, focal
 
 
 def _ball_radius(opened: OpenedSession, points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
@@ -296,8 +297,7 @@ def _ball_radius(opened: OpenedSession, points: np.ndarray, areas: np.ndarray, r
     points : (N, 3) first triangulation; areas, radii : (C, N) blob areas and fitted pixel radii.
     """
     configured = opened.session.ball_diameter_mm / 2
-    sizes, depth, _ = _ball_sizes_mm(opened.cameras, points, areas, radii)
-    sizes = np.where(depth > 0, sizes, np.nan)
+    sizes, _, _ = _ball_sizes_mm(opened.cameras, points, areas, radii)
     if np.isfinite(sizes).sum() < 50:
         return configured, None
     measured = float(np.nanmedian(sizes))
@@ -319,14 +319,12 @@ def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, 
     Returns (C, N) share, NaN where a view has no detection or no depth.
     """
     sizes, depth, focal = _ball_sizes_mm(cameras, points, areas, radii)
-    in_front = depth > 0  # a point behind a camera that saw it is wrong there: no size, no share
-    sizes = np.where(in_front, sizes, np.nan)
     with np.errstate(invalid="ignore", divide="ignore"):
         if not np.isfinite(sizes).any():
             return np.full(areas.shape, np.nan)
         radius_mm = np.nanmedian(sizes)
         expected = np.pi * (focal * radius_mm / depth) ** 2
-        return np.where((areas > 0) & in_front, areas / expected, np.nan)
+        return np.where((areas > 0) & (depth > 0), areas / expected, np.nan)
 
 
 _worker_queue: Any = None
