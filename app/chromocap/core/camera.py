@@ -252,6 +252,10 @@ class Rig:
         radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
         twice_p, p_swapped = self._tangential
         distorted = xy * radial + twice_p * (xy[..., :1] * xy[..., 1:]) + p_swapped * (r2 + 2 * xy * xy)
+        return self._to_pixels(distorted)
+
+    def _to_pixels(self, distorted: np.ndarray) -> np.ndarray:
+        """(C, N, 2) distorted normalised coordinates -> (C, N, 2) raw pixels."""
         return distorted @ self._focal_rows + self.matrices[:, None, :2, 2]
 
     @cached_property
@@ -264,12 +268,6 @@ class Rig:
     def _focal_rows(self) -> np.ndarray:
         """(C, 2, 2) with (xd, yd) @ it = the pixel offsets from the principal point."""
         return self.matrices[:, :2, :2].transpose(0, 2, 1)
-
-    def _to_pixels(self, xd: np.ndarray, yd: np.ndarray) -> np.ndarray:
-        """(C, N) distorted normalised coordinates -> (C, N, 2) pixels."""
-        m = self.matrices
-        return np.stack([m[:, 0, 0, None] * xd + m[:, 0, 1, None] * yd + m[:, 0, 2, None],
-                         m[:, 1, 1, None] * yd + m[:, 1, 2, None]], -1)
 
     def project_with_jacobian(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """`project`, with the derivatives of the pixels by the world point.
@@ -301,7 +299,7 @@ class Rig:
             np.stack([du_dx, du_dy, -(du_dx * x + du_dy * y)], -1),
             np.stack([dv_dx, dv_dy, -(dv_dx * x + dv_dy * y)], -1),
         ], -2) * inverse_z[..., None, None]  # (C, N, 2, 3) by camera coordinates
-        return self._to_pixels(xd, yd), np.matmul(rows, self.rotations[:, None])
+        return self._to_pixels(np.stack([xd, yd], -1)), np.matmul(rows, self.rotations[:, None])
 
 
 def fit_paper_focal_length(min_distance_mm: float = 1200.0) -> float:
