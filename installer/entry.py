@@ -2,8 +2,8 @@
 
 import multiprocessing
 
-from chromocap.cli import main
+from chromocap.cli import run
 
 if __name__ == "__main__":
     multiprocessing.freeze_support()  # worker processes of a frozen build start through here
-    raise SystemExit(main())
+    run()

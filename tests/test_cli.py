@@ -169,6 +169,21 @@ def test_console_script_reports_errors_without_traceback(tmp_path):
     assert "session.toml not found" in result.stderr
 
 
+def test_console_script_ends_with_every_output_whole(demo_session, tmp_path):
+    # The command ends its process without Python's teardown: what it printed and wrote must all be there.
+    out = tmp_path / "out"
+    result = subprocess.run([sys.executable, "-m", "chromocap", "process", str(demo_session.folder), "--out", str(out)],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("90 frames,") and result.stdout.endswith("process.toml\n")
+    assert "100% (" in result.stderr
+    with open(out / "joints.csv") as handle:
+        assert len(list(csv.reader(handle))) == 1 + 90
+    with open(out / "quality.csv") as handle:
+        assert len(list(csv.reader(handle))) == 1 + 90 * 12
+    assert len(read_csm(out / "capture.csm").frames) == 90
+
+
 def test_demo_with_a_take_lacking_markers_names_the_file(tmp_path, capsys):
     from chromocap.core.csm import format_csm
 

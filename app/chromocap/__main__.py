@@ -1,5 +1,5 @@
-from chromocap.cli import main
+from chromocap.cli import run
 
 # Guarded: worker processes started by "spawn" import this module again.
 if __name__ == "__main__":
-    raise SystemExit(main())
+    run()

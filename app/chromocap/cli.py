@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -263,8 +264,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit code."""
+def main(argv: Sequence[str] | None = None, quick_exit: bool = False) -> int:
+    """Run the command line; returns the exit code.
+
+    With `quick_exit` (the `chromocap` command itself), a command other than
+    the window ends the process as soon as it is done: it has written and
+    closed its files by then, and Python's own teardown of numpy, OpenCV and
+    the take's arrays would only add a tenth of a second to every run.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
@@ -272,10 +279,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         args = parser.parse_args(["gui"])
     try:
-        return args.run(args)
+        code = args.run(args)
     except ChromocapError as exc:
         print(f"chromocap: error: {exc}", file=sys.stderr)
-        return 2
+        code = 2
     except KeyboardInterrupt:
         print("chromocap: interrupted; existing files were left as they were", file=sys.stderr)
-        return 130
+        code = 130
+    if quick_exit and args.command != "gui":
+        logging.shutdown()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+def run() -> None:
+    """Entry point of the `chromocap` command."""
+    raise SystemExit(main(quick_exit=True))
