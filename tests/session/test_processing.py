@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from chromocap.core.blobs import Blobs, detect_blobs_in_frames
-from chromocap.session.processing import Cancelled, _pack, _unpack, open_session, process_session
+from chromocap.session.processing import CAMERA_LEAD, Cancelled, _Pacer, _pack, _unpack, open_session, process_session
 
 
 def test_threads_and_processes_give_the_same_result(demo_session):
@@ -101,3 +101,31 @@ def test_a_view_with_its_point_behind_the_camera_has_no_visible_share():
     assert np.isnan(share[0, 2])  # behind: no share, and it sways no other
     assert np.allclose(np.delete(share.ravel(), [2, 3]), 1.0, atol=0.02)  # every other fully seen view ...
     assert share[1, 0] == pytest.approx(0.5, abs=0.02)  # ... but the half-hidden one
+
+
+def test_a_camera_far_ahead_waits_for_the_others_and_none_waits_for_a_finished_one():
+    pacer = _Pacer([0, 0, 0])
+    stop = threading.Event()
+    ahead = threading.Thread(target=pacer.reached, args=(0, CAMERA_LEAD + 16, stop))
+    ahead.start()
+    ahead.join(0.2)
+    assert ahead.is_alive()  # cameras 1 and 2 are still at frame 0
+    pacer.reached(1, 8, stop)  # behind camera 0, so it goes on at once
+    pacer.finished(2)
+    ahead.join(0.2)
+    assert ahead.is_alive()  # camera 1 is still too far behind
+    pacer.reached(1, 32, stop)
+    ahead.join(2.0)
+    assert not ahead.is_alive()
+    pacer.finished(1)
+    pacer.reached(0, 10**6, stop)  # every other camera has finished: nothing to wait for
+
+
+def test_stopping_releases_a_waiting_camera():
+    pacer = _Pacer([0, 0])
+    stop = threading.Event()
+    ahead = threading.Thread(target=pacer.reached, args=(0, 10 * CAMERA_LEAD, stop))
+    ahead.start()
+    stop.set()
+    ahead.join(2.0)
+    assert not ahead.is_alive()

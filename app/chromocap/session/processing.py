@@ -11,6 +11,7 @@ import ctypes
 import multiprocessing
 import queue
 import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, replace
@@ -153,11 +154,43 @@ Deliver = Callable[[int, list[int] | None, list[Any]], None]
 and once at the end with (camera, None, the problems met reading its video)."""
 
 
+CAMERA_LEAD = 2 * DETECTION_BATCH
+"""Session frames a camera's worker may run ahead of the camera furthest behind before it waits."""
+
+_PACE_POLL_SECONDS = 0.003
+_FINISHED = 2**62
+
+
+class _Pacer:
+    """Keeps the camera workers abreast: a worker more than `CAMERA_LEAD` frames ahead of the
+    slowest camera still going waits for it.
+
+    There are more cameras than cores, and the system does not share the cores
+    fairly among the workers: one camera would finish early while another,
+    left with a shared core, ran on alone at the end. Waiting hands the core
+    over. `positions` holds each camera's next session frame (a shared array
+    between processes, a list between threads).
+    """
+
+    def __init__(self, positions: Any) -> None:
+        self.positions = positions
+
+    def reached(self, index: int, frame: int, stop: Any) -> None:
+        """Camera `index` has handed on the session frames before `frame`: wait while it is too far ahead."""
+        self.positions[index] = frame
+        while frame - min(self.positions) > CAMERA_LEAD and not stop.is_set():
+            time.sleep(_PACE_POLL_SECONDS)
+
+    def finished(self, index: int) -> None:
+        """Camera `index` has stopped (done or failed): no camera waits for it."""
+        self.positions[index] = _FINISHED
+
+
 def _detect_camera(
-    opened: OpenedSession, index: int, frame_count: int, deliver: Deliver, stop: threading.Event,
+    opened: OpenedSession, index: int, frame_count: int, deliver: Deliver, stop: Any, pacer: _Pacer,
 ) -> None:
     """Find the blobs of one camera at every session frame it has, in order, handing them
-    on a batch at a time (see `Deliver`)."""
+    on a batch at a time (see `Deliver`), kept abreast of the other cameras by `pacer`."""
     session = opened.session
     entry = session.cameras[index]
     batch_frames: list[int] = []
@@ -166,25 +199,29 @@ def _detect_camera(
     def hand_on() -> None:
         if batch_frames:
             deliver(index, list(batch_frames), detect_blobs_in_frames(batch_images, session.detection))
+            pacer.reached(index, batch_frames[-1] + 1, stop)
             batch_frames.clear()
             batch_images.clear()
 
-    with open_recording(session.video_path(index), session.fps) as video:
-        # Each batch is detected before the next frame is read: a ring of one batch's frames will do.
-        for video_index, frame in video.frames(max(0, entry.offset), reuse=DETECTION_BATCH):
-            if stop.is_set():
-                raise Cancelled("processing cancelled")
-            f = video_index - entry.offset
-            if f >= frame_count:
-                break
-            if batch_images and frame.shape != batch_images[0].shape:
-                hand_on()
-            batch_frames.append(f)
-            batch_images.append(frame)
-            if len(batch_frames) == DETECTION_BATCH:
-                hand_on()
-        hand_on()
-        problems = [p for p in video.problems() if p not in opened.warnings]
+    try:
+        with open_recording(session.video_path(index), session.fps) as video:
+            # Each batch is detected before the next frame is read: a ring of one batch's frames will do.
+            for video_index, frame in video.frames(max(0, entry.offset), reuse=DETECTION_BATCH):
+                if stop.is_set():
+                    raise Cancelled("processing cancelled")
+                f = video_index - entry.offset
+                if f >= frame_count:
+                    break
+                if batch_images and frame.shape != batch_images[0].shape:
+                    hand_on()
+                batch_frames.append(f)
+                batch_images.append(frame)
+                if len(batch_frames) == DETECTION_BATCH:
+                    hand_on()
+            hand_on()
+            problems = [p for p in video.problems() if p not in opened.warnings]
+    finally:
+        pacer.finished(index)
     deliver(index, None, problems)
 
 
@@ -329,6 +366,7 @@ def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, 
 
 _worker_queue: Any = None
 _worker_halt: Any = None
+_worker_pacer: Any = None
 
 
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
@@ -351,10 +389,11 @@ def _keep_freed_memory() -> None:
         pass
 
 
-def _init_worker(queue: Any, halt: Any) -> None:
-    """Runs once in each worker process: keep the queue to the main process and the stop flag."""
-    global _worker_queue, _worker_halt
-    _worker_queue, _worker_halt = queue, halt
+def _init_worker(queue: Any, halt: Any, positions: Any) -> None:
+    """Runs once in each worker process: keep the queue to the main process, the stop flag
+    and the cameras' shared positions."""
+    global _worker_queue, _worker_halt, _worker_pacer
+    _worker_queue, _worker_halt, _worker_pacer = queue, halt, _Pacer(positions)
     _keep_freed_memory()
     # Everything put is read unless processing stops early; then exiting must not wait on it.
     queue.cancel_join_thread()
@@ -381,7 +420,7 @@ def _receive_from_worker(index: int, frames: list[int] | None, payload: Any) -> 
 
 
 def _camera_in_worker(opened: OpenedSession, index: int, frame_count: int) -> None:
-    _detect_camera(opened, index, frame_count, _deliver_from_worker, _worker_halt)
+    _detect_camera(opened, index, frame_count, _deliver_from_worker, _worker_halt, _worker_pacer)
 
 
 def _analyse_all_cameras(
@@ -402,7 +441,9 @@ def _analyse_all_cameras(
         context = multiprocessing.get_context(start_method)
         messages: Any = context.Queue()
         halt: Any = context.Event()
-        executor = ProcessPoolExecutor(count, mp_context=context, initializer=_init_worker, initargs=(messages, halt))
+        positions = context.RawArray("q", count)  # read and written without a lock: a stale value only waits longer
+        executor = ProcessPoolExecutor(count, mp_context=context, initializer=_init_worker,
+                                       initargs=(messages, halt, positions))
         with executor:
             futures = [executor.submit(_camera_in_worker, opened, i, frame_count) for i in range(count)]
             _gather(futures, messages, halt, detections, total, progress, stop, on_ready, _receive_from_worker)
@@ -410,7 +451,8 @@ def _analyse_all_cameras(
     messages = queue.Queue()
     executor = ThreadPoolExecutor(count, thread_name_prefix="camera")
     with executor:
-        futures = [executor.submit(_detect_camera, opened, i, frame_count, lambda *m: messages.put(m), stop)
+        pacer = _Pacer([0] * count)
+        futures = [executor.submit(_detect_camera, opened, i, frame_count, lambda *m: messages.put(m), stop, pacer)
                    for i in range(count)]
         _gather(futures, messages, stop, detections, total, progress, stop, on_ready, lambda *m: m)
     return detections
