@@ -299,7 +299,10 @@ class Rig:
             np.stack([du_dx, du_dy, -(du_dx * x + du_dy * y)], -1),
             np.stack([dv_dx, dv_dy, -(dv_dx * x + dv_dy * y)], -1),
         ], -2) * inverse_z[..., None, None]  # (C, N, 2, 3) by camera coordinates
-        return self._to_pixels(np.stack([xd, yd], -1)), np.matmul(rows, self.rotations[:, None])
+        # One (2N, 3) @ (3, 3) product per camera: a stack of 2N tiny ones costs ten times as much.
+        count_c, count = rows.shape[:2]
+        by_world = (rows.reshape(count_c, 2 * count, 3) @ self.rotations).reshape(count_c, count, 2, 3)
+        return self._to_pixels(np.stack([xd, yd], -1)), by_world
 
 
 def fit_paper_focal_length(min_distance_mm: float = 1200.0) -> float:

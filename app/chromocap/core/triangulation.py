@@ -60,23 +60,31 @@ def _refine(
     rig: Rig, pixels: np.ndarray, weights: np.ndarray, points: np.ndarray,
     iterations: int = 6,
 ) -> np.ndarray:
-    """Gauss-Newton on weighted raw-pixel reprojection error, all points at once."""
+    """Gauss-Newton on weighted raw-pixel reprojection error, all points at once.
+
+    A point stops once its step falls under a micrometre; the rest go on, so
+    that the last rounds cost only the few points still moving.
+    """
+    points = points.copy()
+    active = np.arange(len(points))
     weight = np.sqrt(weights)[..., None]
     target = _zero_nan(pixels)
     for _ in range(iterations):
-        base, jac = rig.project_with_jacobian(points)
-        residual = _zero_nan(base - target) * weight  # (C, N, 2)
+        base, jac = rig.project_with_jacobian(points[active])
+        w = weight[:, active]
+        residual = _zero_nan(base - target[:, active]) * w  # (C, N, 2)
         # Each point's 2C residuals and their (2C, 3) Jacobian, for its normal equations.
         count_c, count = residual.shape[:2]
-        jac = (_zero_nan(jac) * weight[..., None]).transpose(1, 0, 2, 3).reshape(count, 2 * count_c, 3)
+        jac = (_zero_nan(jac) * w[..., None]).transpose(1, 0, 2, 3).reshape(count, 2 * count_c, 3)
         jac_t = jac.transpose(0, 2, 1)
         jtj = jac_t @ jac + 1e-9 * np.eye(3)
         jtr = (jac_t @ residual.transpose(1, 0, 2).reshape(count, 2 * count_c, 1))[..., 0]
         delta = solve_symmetric_3x3(jtj, -jtr)
         # A point projecting to infinity (on a camera's focal plane), or a singular system, takes no step.
         step = np.where(np.isfinite(delta), delta, 0.0)
-        points = points + step
-        if np.abs(step).max(initial=0.0) < 1e-3:
+        points[active] += step
+        active = active[np.abs(step).max(axis=1) >= 1e-3]
+        if not len(active):
             break
     return points
 
