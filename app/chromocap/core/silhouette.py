@@ -44,19 +44,30 @@ def silhouette_shapes(
     shifts = np.full((len(cameras), count, 2), np.nan)
     for c, cam in enumerate(cameras):
         local = cam.to_camera(points)  # (N, 3)
-        distance_sq = (local**2).sum(axis=1)
-        # The tangent cone: rays m with (m . P)^2 = |m|^2 (|P|^2 - r^2); on the plane z = 1, m = (x, y, 1).
-        apart = distance_sq - radius_mm**2
-        conic = local[:, :, None] * local[:, None, :] - apart[:, None, None] * np.eye(3)
-        quad, linear, constant = conic[:, :2, :2], conic[:, :2, 2], conic[:, 2, 2]
-        usable = (local[:, 2] > radius_mm) & (apart > 0) & np.isfinite(local).all(axis=1)
-        quad_safe = np.where(usable[:, None, None], quad, -np.eye(2))
-        middle = -_solve_2x2(quad_safe, linear)  # the ellipse centre, normalised
-        level = (linear * middle).sum(axis=1) + constant  # (x - m)^T A (x - m) = -level on the outline
-        shape_normalized = quad_safe / np.where(usable, -level, np.nan)[:, None, None]
+        px, py, pz = local[:, 0], local[:, 1], local[:, 2]
+        # The tangent cone: rays m with (m . P)^2 = |m|^2 (|P|^2 - r^2); on the plane z = 1, m = (x, y, 1),
+        # a conic with quadratic part A = P_xy P_xy^T - apart I, linear part P_xy P_z and constant P_z^2 - apart.
+        apart = (local**2).sum(axis=1) - radius_mm**2
+        usable = (pz > radius_mm) & (apart > 0) & np.isfinite(local).all(axis=1)
+        a00 = np.where(usable, px * px - apart, -1.0)
+        a01 = np.where(usable, px * py, 0.0)
+        a11 = np.where(usable, py * py - apart, -1.0)
+        l0, l1 = px * pz, py * pz
+        inverse_a = _inverse_2x2(np.stack([np.stack([a00, a01], -1), np.stack([a01, a11], -1)], -2))
+        middle = -np.stack([inverse_a[:, 0, 0] * l0 + inverse_a[:, 0, 1] * l1,
+                            inverse_a[:, 1, 0] * l0 + inverse_a[:, 1, 1] * l1], -1)  # the ellipse centre, normalised
+        level = l0 * middle[:, 0] + l1 * middle[:, 1] + pz * pz - apart  # (x - m)^T A (x - m) = -level on the outline
+        scale = 1.0 / np.where(usable, -level, np.nan)
+        s00, s01, s11 = a00 * scale, a01 * scale, a11 * scale  # the outline's shape, normalised
         jacobian = _lens_jacobian(cam, middle)  # d pixel / d normalised
         inverse = _inverse_2x2(np.where(usable[:, None, None], jacobian, np.eye(2)))
-        shapes[c] = inverse.transpose(0, 2, 1) @ shape_normalized @ inverse
+        i00, i01, i10, i11 = inverse[:, 0, 0], inverse[:, 0, 1], inverse[:, 1, 0], inverse[:, 1, 1]
+        # Q = inverse^T S inverse, written out: a stack of tiny matrix products costs far more.
+        t00, t01 = s00 * i00 + s01 * i10, s00 * i01 + s01 * i11
+        t10, t11 = s01 * i00 + s11 * i10, s01 * i01 + s11 * i11
+        q01 = i00 * t01 + i10 * t11
+        shapes[c] = np.stack([np.stack([i00 * t00 + i10 * t10, q01], -1),
+                              np.stack([q01, i01 * t01 + i11 * t11], -1)], -2)
         centres[c] = np.where(usable[:, None], cam.distort_normalized(middle), np.nan)
         with np.errstate(divide="ignore", invalid="ignore"):
             ball = cam.distort_normalized(local[:, :2] / local[:, 2:3])
@@ -67,14 +78,14 @@ def silhouette_shapes(
 def _inverse_2x2(m: np.ndarray) -> np.ndarray:
     """(N, 2, 2) inverses (inf or NaN where singular)."""
     det = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
-    adjugate = np.stack([np.stack([m[:, 1, 1], -m[:, 0, 1]], -1), np.stack([-m[:, 1, 0], m[:, 0, 0]], -1)], -2)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return adjugate / det[:, None, None]
-
-
-def _solve_2x2(m: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(N, 2) solutions x of m x = b, m (N, 2, 2)."""
-    return (_inverse_2x2(m) @ b[:, :, None])[:, :, 0]
+        share = 1.0 / det
+    adjugate = np.empty_like(m)
+    adjugate[:, 0, 0] = m[:, 1, 1] * share
+    adjugate[:, 0, 1] = -m[:, 0, 1] * share
+    adjugate[:, 1, 0] = -m[:, 1, 0] * share
+    adjugate[:, 1, 1] = m[:, 0, 0] * share
+    return adjugate
 
 
 def _lens_jacobian(cam: Camera, normalized: np.ndarray, step: float = 1e-6) -> np.ndarray:
