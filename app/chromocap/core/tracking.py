@@ -537,14 +537,19 @@ def _follow_in_views(
             continue
         predicted = predicted_all[c]
         open_ = open_all[c].tolist()
+        # The blobs no joint has here, by colour (naming one colour's joints leaves the others' blobs free).
+        taken = set(assignment[c][assignment[c] >= 0].tolist())
+        free: dict[int, list[int]] = {}
+        for i, colour in enumerate(b.colours.tolist()):
+            if i not in taken:
+                free.setdefault(colour, []).append(i)
         for colour, joints in colours.items():
+            if colour not in free:
+                continue
             wanted = [j for j in joints if open_[j]]
             if not wanted:
                 continue
-            taken = set(assignment[c][assignment[c] >= 0].tolist())
-            candidates = np.array([i for i in np.nonzero(b.colours == colour)[0] if int(i) not in taken], int)
-            if not len(candidates):
-                continue
+            candidates = np.array(free[colour], int)
             # A joint of this colour named elsewhere in the image still competes for its blob.
             rivals = [j for j in joints if j not in wanted and assignment[c, j] >= 0]
             for j in rivals:
@@ -567,16 +572,26 @@ def _follow_in_views(
     view_age[~named] += 1
 
 
-def _rigidity(points: np.ndarray, joints: tuple[int, int]) -> float:
-    """Summed relative spread of the lengths of rigid segments touching `joints` over frames (F, 12, 3)."""
-    total = 0.0
-    for a, b in BONE_INDEX:
-        if a in joints or b in joints:
-            length = np.linalg.norm(points[:, a] - points[:, b], axis=-1)
-            length = length[np.isfinite(length)]
-            if len(length) >= 3:
-                total += float(np.std(length) / max(np.median(length), 1.0))
-    return total
+def _segment_lengths(points: np.ndarray, joints: tuple[int, int]) -> np.ndarray:
+    """(S, F) lengths over frames (F, 12, 3) of the S rigid segments touching `joints`."""
+    bones = [(a, b) for a, b in BONE_INDEX if a in joints or b in joints]
+    ends = np.array(bones, int).reshape(-1, 2)
+    offsets = points[:, ends[:, 0]] - points[:, ends[:, 1]]  # (F, S, 3)
+    return np.sqrt((offsets * offsets).sum(axis=-1)).T
+
+
+def _rigidity(lengths: np.ndarray) -> float:
+    """Summed relative spread (standard deviation over median) of segment lengths (S, F) over frames,
+    NaN where unmeasured; a segment measured in fewer than 3 frames counts nothing."""
+    finite = np.isfinite(lengths)
+    count = finite.sum(axis=1)
+    share = 1.0 / np.maximum(count, 1)
+    mean = np.where(finite, lengths, 0.0).sum(axis=1) * share
+    spread = np.sqrt((np.where(finite, lengths - mean[:, None], 0.0) ** 2).sum(axis=1) * share)
+    ordered = np.sort(lengths, axis=1)  # NaN last: each row's measured lengths come first
+    middle = np.take_along_axis(ordered, np.stack([(count - 1) // 2, count // 2], 1).clip(0, None), axis=1)
+    median = middle.sum(axis=1) / 2
+    return float(np.where(count >= 3, spread / np.maximum(np.nan_to_num(median), 1.0), 0.0).sum())
 
 
 def swapped_runs(
@@ -600,16 +615,16 @@ def swapped_runs(
             continue
         j, k = joints
         starts = sorted({0, *np.nonzero(fresh[:, j] | fresh[:, k])[0].tolist()})
+        both_seen = np.isfinite(points[:, [j, k]]).all(axis=(1, 2))
+        swapped = points.copy()
+        swapped[:, [j, k]] = swapped[:, [k, j]]
+        as_named, as_swapped = _segment_lengths(points, (j, k)), _segment_lengths(swapped, (j, k))
         for start, stop in zip(starts, [*starts[1:], frames], strict=True):
             if stop - start < min_frames:
                 continue
-            run = points[start:stop]
-            seen = np.isfinite(run[:, [j, k]]).all(axis=-1)  # (frames, 2)
-            if not (seen.all(axis=1).mean() >= SWAP_BOTH_SEEN):
+            if not (both_seen[start:stop].mean() >= SWAP_BOTH_SEEN):
                 continue  # with one joint unseen, its segments say nothing of which is which
-            swapped = run.copy()
-            swapped[:, [j, k]] = swapped[:, [k, j]]
-            keep, swap = _rigidity(run, (j, k)), _rigidity(swapped, (j, k))
+            keep, swap = _rigidity(as_named[:, start:stop]), _rigidity(as_swapped[:, start:stop])
             if swap < SWAP_GAIN * keep and keep - swap > SWAP_MIN_GAIN:
                 out.append((j, k, start, stop))
     return out
