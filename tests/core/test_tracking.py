@@ -10,7 +10,7 @@ from chromocap.core.skeleton import JOINT_INDEX
 from chromocap.core.tracking import (
     AMBIGUOUS,
     MERGED,
-    _choose_mirrors,
+    _choose_namings,
     _fits_skeleton,
     _in_volume,
     _initialise,
@@ -139,18 +139,18 @@ def test_the_skeleton_overrules_the_upright_rule_for_an_actor_upside_down():
     assert np.allclose(upright_reading.points[E], pose[K], atol=1.0)  # the upright rule is fooled
     known = pose.copy()
     known[[E, K]] = np.nan
-    (chosen,) = _choose_mirrors([options], known)
+    (chosen,) = _choose_namings([options], known)
     assert np.allclose(chosen.points[E], pose[E], atol=1.0)
 
 
-def test_choose_mirrors_keeps_the_upright_reading_when_the_skeleton_does_not_care():
+def test_choose_namings_keeps_the_upright_reading_when_the_skeleton_does_not_care():
     pose = standing_pose()
     from chromocap.core.tracking import _Naming
 
     naming = _Naming({(0, E): 0}, {E: pose[E], K: pose[K]})
     mirror = _Naming({(0, E): 1}, {E: pose[K], K: pose[E]})
     known = np.full((12, 3), np.nan)  # nothing else known: no segment to judge by
-    (chosen,) = _choose_mirrors([[naming, mirror]], known)
+    (chosen,) = _choose_namings([[naming, mirror]], known)
     assert chosen is naming
 
 

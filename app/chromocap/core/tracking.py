@@ -55,8 +55,12 @@ LONE_VIEW_WEIGHT = 0.5
 """When naming afresh, a blob that no other view confirms counts this much of a confirmed view:
 it makes a hypothesis that names it a little better, never better than one more agreeing view."""
 MIRROR_MARGIN = 0.3
-"""The skeleton overrules the upright reading of a mirror pair only when its misfit is this much lower
+"""The skeleton overrules the upright reading of a colour's joints only when its misfit is this much lower
 (a real pose's misfit varies by about 0.1 with the actor's proportions)."""
+MAX_NAMINGS = 6
+"""Namings of one colour the views bear out equally that are offered to the skeleton."""
+_WHOLE_SEARCH = 256
+"""Combinations of the open colours' namings tried all together; beyond, one colour at a time."""
 MERGE_MARGIN_PX = 3.0
 """Two predictions within a blob's radius plus this of its centre mean the two balls merged into it."""
 VOLUME_RADIUS_SHARE = 0.9
@@ -236,10 +240,11 @@ def _initialise(
     """Name a colour's joints that have no prediction, from all views together.
 
     free : per camera, indices of this colour's blobs not yet given to a joint.
-    Returns the best naming first (the upright rule breaking the mirror tie)
-    and, where it fits as well, its mirror image (the two joints swapped in
-    every camera), for the skeleton to choose between; empty when the views
-    agree on nothing.
+    Returns the best naming first (the upright rule breaking ties) and the
+    others the views bear out as fully (its mirror image, the two joints
+    swapped in every camera; two views of two balls meeting by chance), up to
+    `MAX_NAMINGS` in all, for the skeleton to choose among; empty when the
+    views agree on nothing.
     """
     per_camera = []
     for blobs_idx in free:
@@ -288,13 +293,11 @@ def _initialise(
                   for slot, b in enumerate(option) if b >= 0 and solved[h, slot]}
         return _Naming(labels, {joints[s]: points[h, s] for s in range(len(joints)) if solved[h, s]})
 
-    out = [naming(best)]
-    if len(joints) == 2:
-        index = {h: i for i, h in enumerate(hypotheses)}
-        mirror = index.get(tuple(tuple(reversed(option)) for option in hypotheses[best]))
-        if mirror is not None and np.isfinite(score[mirror]) and used[mirror] == used[best]:
-            out.append(naming(mirror))
-    return out
+    # Other namings the views bear out as fully (the mirror image, or two views of two balls that meet
+    # by chance, as they do where only two cameras see a colour): the skeleton chooses among them.
+    rivals = [h for h in np.argsort(-score, kind="stable").tolist()
+              if h != best and np.isfinite(score[h]) and used[h] == used[best]]
+    return [naming(best)] + [naming(h) for h in rivals[: MAX_NAMINGS - 1]]
 
 
 _UNKNOWN_SEGMENT = 0.05
@@ -334,29 +337,43 @@ def _fits_skeleton(pose: np.ndarray, joint: int) -> bool:
     return True
 
 
-def _choose_mirrors(found: list[list[_Naming]], points: np.ndarray) -> list[_Naming]:
-    """Pick, for every colour being named afresh, the naming or its mirror whose
-    skeleton looks most human; `points` holds the joints already known this frame."""
+def _choose_namings(found: list[list[_Naming]], points: np.ndarray) -> list[_Naming]:
+    """Pick, for every colour being named afresh, the naming whose skeleton looks most human;
+    `points` holds the joints already known this frame. Each colour's first naming (the upright
+    reading) stands unless another fits the skeleton clearly better (by `MIRROR_MARGIN`)."""
     choices = [options[0] for options in found]
     open_ = [i for i, options in enumerate(found) if len(options) > 1]
     if not open_:
         return choices
 
-    def pose(combo: tuple[int, ...]) -> np.ndarray:
+    def pose(picks: list[_Naming]) -> np.ndarray:
         out = points.copy()
-        for i, options in enumerate(found):
-            pick = options[combo[open_.index(i)]] if i in open_ else options[0]
+        for pick in picks:
             for j, xyz in pick.points.items():
                 out[j] = xyz
         return out
 
-    combos = list(product((0, 1), repeat=len(open_)))
-    misfit = [skeleton_misfit(pose(combo)) for combo in combos]
-    best = int(np.argmin(misfit))
-    # Keep the upright reading unless the skeleton clearly prefers another.
-    if misfit[best] < misfit[0] - MIRROR_MARGIN:
-        for i, k in zip(open_, combos[best], strict=True):
-            choices[i] = found[i][k]
+    def with_options(combo: tuple[int, ...]) -> list[_Naming]:
+        picks = list(choices)
+        for i, k in zip(open_, combo, strict=True):
+            picks[i] = found[i][k]
+        return picks
+
+    if np.prod([len(found[i]) for i in open_]) <= _WHOLE_SEARCH:
+        combos = list(product(*(range(len(found[i])) for i in open_)))
+        misfit = [skeleton_misfit(pose(with_options(combo))) for combo in combos]
+        best = int(np.argmin(misfit))
+        # Keep the upright reading unless the skeleton clearly prefers another.
+        return with_options(combos[best]) if misfit[best] < misfit[0] - MIRROR_MARGIN else choices
+    # Too many colours at once (a take's first frame): one colour at a time, the others held.
+    current = skeleton_misfit(pose(choices))
+    for _ in range(2):
+        for i in open_:
+            for option in found[i]:
+                trial = [*choices[:i], option, *choices[i + 1:]]
+                misfit = skeleton_misfit(pose(trial))
+                if misfit < current - MIRROR_MARGIN:
+                    choices, current = trial, misfit
     return choices
 
 
@@ -495,7 +512,7 @@ class LabelTracker:
                 found.append(options)
         if found:
             known = _frame_points(cameras, assignment[f], normalized)
-            chosen = _choose_mirrors(found, known)
+            chosen = _choose_namings(found, known)
             pose = known.copy()
             for naming in chosen:
                 for j, xyz in naming.points.items():
