@@ -23,6 +23,7 @@ from chromocap.session.demo import DemoSpec, GroundTruth, write_demo_session
 from chromocap.session.processing import open_session, process_session
 from tests.conftest import csm_sample
 from tests.evaluation import Score, score
+from tests.session.test_accuracy import MIXED_MARKERS
 
 
 def fall_motion():
@@ -49,6 +50,10 @@ def lying_from_the_start() -> DemoSpec:
 
 MOTIONS = {
     "sit to stand": lambda: DemoSpec(frames=150, motion=read_csm(demo_motion_path("sit2stand")), seed=11),
+    # Seated with the hands in the lap, each wrist beside the hip it shares a colour with, and only two
+    # cameras seeing either: a wrong pairing of their blobs agrees as well as the right one.
+    "sitting, hands in the lap": lambda: DemoSpec(frames=60, motion=read_csm(demo_motion_path("sit2stand")),
+                                                  markers=MIXED_MARKERS, seed=21),
     "hop on one leg": lambda: DemoSpec(frames=64, motion=read_csm(csm_sample("hoponeleg.csm")), seed=12),
     "fall and lie": lambda: DemoSpec(frames=110, motion=fall_motion(), seed=13),
     "lying from the start": lying_from_the_start,
@@ -67,6 +72,12 @@ LONGEST_SWAP = {"lying from the start": 2}
 below it on nearly one line, and names them swapped for two frames twice in 110 (99.8 % right)."""
 
 
+COMPLETENESS = {"sitting, hands in the lap": 0.98}
+"""Takes allowed fewer than 99 % of the joint-frames two cameras see triangulated. Hands in the lap: each wrist
+and the hip beside it are seen by two cameras only, and where their blobs could pair either way the views
+are left out rather than named wrongly (98.1 %, every label right)."""
+
+
 def evaluate(session, labelling: str) -> Score:
     opened = open_session(session)
     result = process_session(opened, labelling=labelling)
@@ -82,7 +93,7 @@ def test_tracking_keeps_identity_through_hard_motions(hard_session, capsys):
     assert result.label_accuracy >= 0.995
     assert result.longest_swap <= LONGEST_SWAP.get(name, 1)
     assert result.recall >= 0.95  # balls seen by one camera alone are followed in its image
-    assert result.completeness >= 0.99
+    assert result.completeness >= COMPLETENESS.get(name, 0.99)
     assert result.rms_mm <= 6.0
 
 

@@ -129,3 +129,19 @@ def test_stopping_releases_a_waiting_camera():
     stop.set()
     ahead.join(2.0)
     assert not ahead.is_alive()
+
+
+def test_a_view_of_another_ball_loses_its_name_but_a_partly_hidden_one_keeps_it():
+    from chromocap.core.camera import Rig, ring_layout
+    from chromocap.core.triangulation import triangulate
+    from chromocap.session.processing import _views_of_other_balls
+
+    cams = ring_layout(560, aim_height_mm=950)
+    points = np.array([[0.0, 0.0, 1000.0], [100.0, 50.0, 1200.0]])
+    pixels = Rig.of(cams).project(points)  # (3, 2, 2)
+    pixels[1, 0] += [30.0, 0.0]  # camera 2 named another ball's blob for the first point
+    pixels[2, 1] += [3.0, 0.0]  # camera 3 sees the second ball partly hidden: off by less than its radius
+    radii = np.full((3, 2), 5.0)
+    solved = triangulate(cams, pixels)
+    other = _views_of_other_balls(cams, solved, pixels, radii)
+    assert other.tolist() == [[False, False], [True, False], [False, False]]

@@ -20,15 +20,16 @@ from typing import Any
 import numpy as np
 
 from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, detect_blobs_in_frames
-from chromocap.core.camera import Camera
+from chromocap.core.camera import Camera, Rig
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
 from chromocap.core.corrections import apply_corrections
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views
 from chromocap.core.plausibility import check_plausibility
+from chromocap.core.relabel import camera_swaps, doubtful_joints, take_lengths
 from chromocap.core.silhouette import refit_centres
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.tracking import LABELLINGS, LabelTracker, swapped_runs
-from chromocap.core.triangulation import triangulate
+from chromocap.core.triangulation import Triangulation, triangulate
 from chromocap.errors import ChromocapError, SessionError, VideoError
 from chromocap.session.outputs import JointTrack
 from chromocap.session.session import Session
@@ -304,6 +305,74 @@ def _camera_track(blobs: list[Blobs | None], assignment: np.ndarray, flags: np.n
                        moments[which])
 
 
+OTHER_BALL_PX = 12.0
+"""A left-out view whose blob lies farther than this (and than its ball's diameter) from the point's image
+shows another ball: a partly hidden ball's centre errs by its radius at most."""
+
+
+def _views_of_other_balls(cameras: list[Camera], solved: Triangulation, pixels: np.ndarray, radii: np.ndarray,
+                          ) -> np.ndarray:
+    """(C, N) bool: the named views that triangulation left out of a solved point and that lie too far
+    from its image to be that ball (`OTHER_BALL_PX`). pixels : (C, N, 2) raw; radii : (C, N) pixels."""
+    left_out = np.isfinite(pixels[..., 0]) & ~solved.views.T & np.isfinite(solved.points).all(axis=1)
+    if not left_out.any():
+        return left_out
+    with np.errstate(invalid="ignore"):
+        error = np.linalg.norm(Rig.of(cameras).project(solved.points) - pixels, axis=-1)
+        return left_out & (error > np.maximum(OTHER_BALL_PX, 2 * radii))
+
+
+_UNNAMED = (np.nan, 0, 0.0, np.nan, np.nan)
+"""What an unnamed view holds in each of `_mend_names`' arrays (as in `CameraTrack`)."""
+
+
+def _mend_names(
+    cameras: list[Camera], per_view: tuple[np.ndarray, ...], first: Triangulation, fresh: np.ndarray,
+    colour_joints: dict[int, tuple[int, ...]],
+) -> Triangulation:
+    """Mend, over the whole take, the names the tracker got wrong frame by frame, and triangulate again
+    where they changed: runs followed under swapped names (in every camera, then in one), views of other
+    balls the triangulation left out, and two-view points the actor's own segment lengths deny.
+
+    per_view : the labelled views' pixels (C, F, 12, 2) first, then their areas, radii, centroids and
+    outline moments, each (C, F, 12, ...), changed in place. first : the pixels' triangulation.
+    """
+    pixels = per_view[0]
+    count_c, frame_count = pixels.shape[:2]
+    flat_pixels = pixels.reshape(count_c, -1, 2)
+
+    def joints_of(solved: Triangulation) -> np.ndarray:
+        return solved.points.reshape(frame_count, len(JOINTS), 3)
+
+    # A run followed under swapped names shows in wandering segment lengths: swap it back.
+    runs = [(j, k, start, stop, slice(None)) for j, k, start, stop in swapped_runs(joints_of(first), fresh,
+                                                                                    colour_joints)]
+    if runs:
+        _swap_names(per_view, runs)
+        first = triangulate(cameras, flat_pixels)
+    # A run one camera named swapped shows in segments far from the actor's own lengths: swap it there.
+    one_camera = camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints)
+    if one_camera:
+        _swap_names(per_view, one_camera)
+        first = triangulate(cameras, flat_pixels)
+    # The triangulation left out these views: named wrongly, they must not show under that name either.
+    wrong = _views_of_other_balls(cameras, first, flat_pixels, per_view[2].reshape(count_c, -1))
+    # Two views of two balls that met by chance: the actor's own segment lengths deny the point.
+    met_by_chance = doubtful_joints(joints_of(first), first.views.sum(axis=1).reshape(frame_count, len(JOINTS)),
+                                    take_lengths(joints_of(first)))
+    wrong |= met_by_chance.reshape(1, -1) & np.isfinite(flat_pixels[..., 0])
+    for array, blank in zip(per_view, _UNNAMED, strict=True):
+        array.reshape(count_c, frame_count * len(JOINTS), -1)[wrong] = blank
+    return triangulate(cameras, flat_pixels) if met_by_chance.any() else first
+
+
+def _swap_names(per_view: tuple[np.ndarray, ...], runs: list[tuple[int, int, int, int, int | slice]]) -> None:
+    """Give joints j and k each other's views in frames start..stop of the camera(s) given, in every array."""
+    for j, k, start, stop, cameras in runs:
+        for array in per_view:
+            array[cameras, start:stop, [j, k]] = array[cameras, start:stop, [k, j]]
+
+
 KNOWN_OUTLINE_PASSES = 1
 """Rounds of fitting each ball's known outline around its triangulated point, then triangulating again
 (a second round moved the takes' RMS by 0.01 mm at most)."""
@@ -551,13 +620,8 @@ def process_session(
     flat_pixels = pixels.reshape(count_c, -1, 2)
     first = triangulate(opened.cameras, flat_pixels)
     if labelling != "paper":
-        # A run followed under swapped names shows in wandering segment lengths: swap it back.
-        runs = swapped_runs(first.points.reshape(frame_count, len(JOINTS), 3), tracked.fresh, colour_joints)
-        for j, k, start, stop in runs:
-            for array in (pixels, blob_areas, blob_radii, centroids, moments):
-                array[:, start:stop, [j, k]] = array[:, start:stop, [k, j]]
-        if runs:
-            first = triangulate(opened.cameras, flat_pixels)
+        first = _mend_names(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments), first,
+                            tracked.fresh, colour_joints)
     radius_mm, note = _ball_radius(opened, first.points, blob_areas.reshape(count_c, -1),
                                    blob_radii.reshape(count_c, -1))
     if note:

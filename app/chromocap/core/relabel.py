@@ -1,0 +1,183 @@
+"""Naming mistakes of one camera, found afterwards from the actor's own segment lengths.
+
+Where only two cameras see a colour's two joints, a wrong pairing of their
+blobs can agree just as well as the right one (two rays of two different balls
+meet by chance), and a seated actor with hands in the lap gives the skeleton's
+typical lengths nothing to choose by. The take itself knows better: over the
+whole take each segment keeps the actor's own length, so a run of frames in
+which one camera's two blobs of a colour went to each other's joints shows
+as segments far from their take-long lengths, even when the actor sits still.
+Swapping the two names in that camera, and only there, brings them back.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from chromocap.core.camera import Camera
+from chromocap.core.skeleton import BONE_INDEX
+from chromocap.core.triangulation import triangulate
+
+UNMEASURED = 0.15
+"""Misfit of a segment not measured in a frame (an end unseen): hiding a joint is no way to fit."""
+SUSPECT = 0.5
+"""A run whose segments miss their take-long lengths by this much (summed |log ratio|, per frame) is retried."""
+FIX_SHARE = 0.5
+"""A swap is taken when it leaves at most this share of the run's misfit ..."""
+FIX_GAIN = 0.3
+"""... and lowers it by at least this much."""
+
+
+def take_lengths(points: np.ndarray) -> np.ndarray:
+    """(S,) each segment's median length over the take (frames where both ends are known), NaN where never.
+
+    points : (F, 12, 3) millimetres, NaN where unknown.
+    """
+    lengths = _lengths(points, np.arange(len(BONE_INDEX)))
+    out = np.full(len(BONE_INDEX), np.nan)
+    for s in range(len(BONE_INDEX)):
+        known = lengths[:, s][np.isfinite(lengths[:, s])]
+        if len(known):
+            out[s] = np.median(known)
+    return out
+
+
+def _lengths(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """(F, S) lengths of `segments` (indices into BONE_INDEX) in frames (F, 12, 3)."""
+    ends = BONE_INDEX[segments]
+    offsets = points[:, ends[:, 0]] - points[:, ends[:, 1]]
+    return np.sqrt((offsets * offsets).sum(axis=-1))
+
+
+def run_misfit(points: np.ndarray, joints: Sequence[int], lengths: np.ndarray) -> float:
+    """Mean over frames (F, 12, 3) of the summed |log(length / take-long length)| of the segments
+    touching `joints`; a segment not measured costs `UNMEASURED`."""
+    segments = np.nonzero(np.isin(BONE_INDEX, joints).any(axis=1) & np.isfinite(lengths))[0]
+    if not len(segments) or not len(points):
+        return 0.0
+    measured = _lengths(points, segments)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        deviation = np.abs(np.log(np.maximum(measured, 1.0) / lengths[segments]))
+    return float(np.where(np.isfinite(measured), deviation, UNMEASURED).sum(axis=1).mean())
+
+
+def camera_swaps(
+    cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, fresh: np.ndarray,
+    colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
+) -> list[tuple[int, int, int, int, int]]:
+    """Runs of frames where one camera gave a colour's two joints each other's blobs.
+
+    Runs start where a joint of the colour was named afresh (as in
+    `tracking.swapped_runs`). A run whose segments miss the take-long lengths
+    (`SUSPECT`) is triangulated again with the two names swapped in each
+    camera in turn; the best swap is kept where it fits far better
+    (`FIX_SHARE`, `FIX_GAIN`).
+
+    cameras : the C cameras; pixels : (C, F, 12, 2) labelled raw pixels, NaN where none;
+    points : (F, 12, 3) their triangulation; fresh : (F, 12) bool.
+    Returns (joint, other joint, first frame, stop frame, camera) for each run to swap.
+    """
+    lengths = take_lengths(points)
+    frames = len(points)
+    out = []
+    for joints in colour_joints.values():
+        if len(joints) != 2:
+            continue
+        j, k = joints
+        starts = sorted({0, *np.nonzero(fresh[:, j] | fresh[:, k])[0].tolist()})
+        for start, stop in zip(starts, [*starts[1:], frames], strict=True):
+            if stop - start < min_frames:
+                continue
+            named = run_misfit(points[start:stop], joints, lengths)
+            if named < SUSPECT:
+                continue
+            views = pixels[:, start:stop][:, :, [j, k]]  # (C, n, 2, 2)
+            best: tuple[float, int] | None = None
+            for c in range(len(cameras)):
+                if not np.isfinite(views[c, ..., 0]).any():
+                    continue
+                trial = views.copy()
+                trial[c] = trial[c][:, ::-1]
+                solved = triangulate(cameras, trial.reshape(len(cameras), -1, 2)).points
+                swapped = points[start:stop].copy()
+                swapped[:, [j, k]] = solved.reshape(-1, 2, 3)
+                misfit = run_misfit(swapped, joints, lengths)
+                if best is None or misfit < best[0]:
+                    best = (misfit, c)
+            if best is not None and best[0] <= FIX_SHARE * named and named - best[0] >= FIX_GAIN:
+                out.append((j, k, start, stop, best[1]))
+    return out
+
+
+SEGMENT_OFF = np.log(1.2)
+"""A segment this far (in log ratio) from its take-long length is wrong in that frame; a joint whose segments
+miss theirs by this much on average is doubted."""
+
+
+def doubtful_joints(points: np.ndarray, views: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """(F, 12) bool: joints seen by two cameras only whose segments miss their take-long lengths by
+    `SEGMENT_OFF` on average, one of them to a joint that fits its other segments: two rays that met by chance.
+
+    With three views a wrong one is left out by triangulation; with two, a blob of another ball still
+    gives a point, and only the skeleton tells. The blame goes to the joint that fits nothing well, not
+    to its neighbour, which fits elsewhere.
+    points : (F, 12, 3) millimetres; views : (F, 12) cameras each point was solved from; lengths : (S,).
+    """
+    measured = _lengths(points, np.arange(len(BONE_INDEX)))  # (F, S)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        deviation = np.abs(np.log(np.maximum(measured, 1.0) / lengths))
+    known = np.isfinite(measured) & np.isfinite(lengths)
+    deviation = np.where(known, deviation, 0.0)
+    off = known & (deviation > SEGMENT_OFF)
+    count = np.zeros(points.shape[:2])
+    total = np.zeros(points.shape[:2])
+    for s, (a, b) in enumerate(BONE_INDEX):
+        for joint in (a, b):
+            count[:, joint] += known[:, s]
+            total[:, joint] += deviation[:, s]
+    blamed = np.zeros(points.shape[:2], bool)
+    for s, (a, b) in enumerate(BONE_INDEX):
+        # The neighbour across a segment that misses, if it fits another segment, is not to blame.
+        blamed[:, a] |= off[:, s] & _fits_elsewhere(known, off, b, s)
+        blamed[:, b] |= off[:, s] & _fits_elsewhere(known, off, a, s)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        far = total / count > SEGMENT_OFF
+    doubted = blamed & far & (views == 2)
+    # A real joint moves smoothly, whatever its segments say (markers slide on the skin): only a point
+    # off the path its own neighbouring frames trace is two rays meeting by chance.
+    for f, j in np.argwhere(doubted).tolist():
+        expected = _expected_position(points[:, j], doubted[:, j], f)
+        if not (np.linalg.norm(points[f, j] - expected) > JUMP_MM):  # no neighbours: no doubt
+            doubted[f, j] = False
+    return doubted
+
+
+JUMP_MM = 80.0
+"""A doubted point this far off the path of its neighbouring frames is rejected (limbs accelerate less
+than this in a frame's time squared at video rates, but for impacts)."""
+_NEIGHBOURS = 6
+"""Frames each side searched for a joint's path."""
+
+
+def _expected_position(track: np.ndarray, doubted: np.ndarray, frame: int) -> np.ndarray:
+    """Where `track` (F, 3) should be at `frame` from up to two undoubted known frames on each side
+    within `_NEIGHBOURS` (interpolated, else extrapolated at constant velocity); NaN without any."""
+    usable = np.isfinite(track).all(axis=1) & ~doubted
+    before = [g for g in range(frame - 1, max(frame - _NEIGHBOURS, 0) - 1, -1) if usable[g]][:2]
+    after = [g for g in range(frame + 1, min(frame + _NEIGHBOURS + 1, len(track))) if usable[g]][:2]
+    if before and after:
+        a, b = before[0], after[0]
+        return track[a] + (track[b] - track[a]) * (frame - a) / (b - a)
+    side = before or after
+    if len(side) == 2:
+        a, b = side
+        return track[a] + (track[a] - track[b]) * (frame - a) / (a - b)
+    return track[side[0]] if side else np.full(3, np.nan)
+
+
+def _fits_elsewhere(known: np.ndarray, off: np.ndarray, joint: int, segment: int) -> np.ndarray:
+    """(F,) whether `joint` has a measured segment other than `segment` that keeps its length."""
+    others = [s for s, ends in enumerate(BONE_INDEX) if joint in ends and s != segment]
+    return (known[:, others] & ~off[:, others]).any(axis=1)

@@ -1,0 +1,92 @@
+"""One camera's swapped names, found afterwards from the actor's own segment lengths."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from chromocap.core.camera import Rig, ring_layout
+from chromocap.core.relabel import SUSPECT, camera_swaps, run_misfit, take_lengths
+from chromocap.core.skeleton import JOINT_INDEX
+from chromocap.core.triangulation import triangulate
+from tests.core.test_tracking import standing_pose
+
+WRIST, HIP = JOINT_INDEX["RWRI"], JOINT_INDEX["LHIP"]
+
+
+def sitting_still(frames: int) -> np.ndarray:
+    """(F, 12, 3) an actor not moving but for a millimetre of jitter, the right wrist in front of the left hip."""
+    pose = standing_pose()
+    pose[WRIST] = pose[HIP] + [260.0, 60.0, 40.0]
+    rng = np.random.default_rng(5)
+    return pose[None] + rng.normal(0, 1.0, (frames, 12, 3))
+
+
+def labelled_views(cams, points: np.ndarray) -> np.ndarray:
+    """(C, F, 12, 2) every ball's image in every camera."""
+    frames = len(points)
+    return Rig.of(cams).project(points.reshape(-1, 3)).reshape(len(cams), frames, 12, 2)
+
+
+def test_a_run_one_camera_named_swapped_is_found_even_when_the_actor_sits_still():
+    cams = ring_layout(560, aim_height_mm=950)
+    truth = sitting_still(40)
+    pixels = labelled_views(cams, truth)
+    pixels[2, :, [WRIST, HIP]] = np.nan  # only two cameras see the pair: their wrong pairing agrees too
+    pixels[1, :15, [WRIST, HIP]] = pixels[1, :15, [HIP, WRIST]]
+    fresh = np.zeros((40, 12), bool)
+    fresh[0, :] = True
+    fresh[15, WRIST] = True
+    points = triangulate(cams, pixels.reshape(3, -1, 2)).points.reshape(40, 12, 3)
+    lengths = take_lengths(points)
+    assert run_misfit(points[:15], (WRIST, HIP), lengths) > SUSPECT  # sitting still, yet far off its own lengths
+    assert run_misfit(points[15:], (WRIST, HIP), lengths) < 0.1
+    assert camera_swaps(cams, pixels, points, fresh, {6: (WRIST, HIP)}) == [(WRIST, HIP, 0, 15, 1)]
+
+
+def test_a_take_named_right_is_left_alone():
+    cams = ring_layout(560, aim_height_mm=950)
+    truth = sitting_still(30)
+    pixels = labelled_views(cams, truth)
+    pixels[2, :, [WRIST, HIP]] = np.nan
+    fresh = np.zeros((30, 12), bool)
+    fresh[0, :] = fresh[10, WRIST] = True
+    points = triangulate(cams, pixels.reshape(3, -1, 2)).points.reshape(30, 12, 3)
+    assert camera_swaps(cams, pixels, points, fresh, {6: (WRIST, HIP)}) == []
+
+
+def test_an_unseen_segment_costs_its_share():
+    points = standing_pose()[None].repeat(4, axis=0)
+    lengths = take_lengths(points)
+    hidden = points.copy()
+    hidden[:, WRIST] = np.nan
+    assert run_misfit(points, (WRIST,), lengths) < 1e-9
+    assert run_misfit(hidden, (WRIST,), lengths) > 0.1
+
+
+def test_a_two_view_point_that_fits_no_segment_is_doubted_but_not_its_neighbours():
+    from chromocap.core.relabel import doubtful_joints
+
+    walk = np.repeat(standing_pose()[None], 20, axis=0)
+    lengths = take_lengths(walk)
+    seen = walk.copy()
+    seen[5, HIP] += [0.0, 180.0, 120.0]  # two rays of other balls met 200 mm off the hip
+    views = np.full((20, 12), 3)
+    views[:, HIP] = 2
+    doubted = doubtful_joints(seen, views, lengths)
+    assert np.argwhere(doubted).tolist() == [[5, HIP]]
+    views[:, HIP] = 3  # with three views the triangulation itself leaves a wrong one out
+    assert not doubtful_joints(seen, views, lengths).any()
+
+
+def test_a_point_moving_smoothly_is_not_doubted_whatever_its_segments_say():
+    """Markers slide on the skin: a knee may drift from its take-long lengths while it moves, and stays."""
+    from chromocap.core.relabel import doubtful_joints
+
+    walk = np.repeat(standing_pose()[None], 30, axis=0)
+    lengths = take_lengths(walk)
+    drift = np.clip(30 * (1 - np.abs(np.arange(30) - 15) / 8), 0, None)  # up to 240 mm and back, smoothly
+    seen = walk.copy()
+    seen[:, HIP, 1] += 8 * drift
+    views = np.full((30, 12), 2)
+    assert not doubtful_joints(seen, views, take_lengths(seen)).any()
+    assert not doubtful_joints(seen, views, lengths)[15, HIP]  # far off the standing lengths, yet on its path
