@@ -10,6 +10,7 @@ from chromocap.core.skeleton import JOINT_INDEX
 from chromocap.core.tracking import (
     AMBIGUOUS,
     MERGED,
+    MIRROR_MARGIN,
     _choose_namings,
     _fits_skeleton,
     _in_volume,
@@ -17,6 +18,7 @@ from chromocap.core.tracking import (
     _match_predictions,
     skeleton_misfit,
     swapped_runs,
+    upright_margin,
 )
 
 
@@ -139,7 +141,7 @@ def test_the_skeleton_overrules_the_upright_rule_for_an_actor_upside_down():
     assert np.allclose(upright_reading.points[E], pose[K], atol=1.0)  # the upright rule is fooled
     known = pose.copy()
     known[[E, K]] = np.nan
-    (chosen,) = _choose_namings([options], known)
+    (chosen,) = _choose_namings([options], known, [upright_margin([E, K])])
     assert np.allclose(chosen.points[E], pose[E], atol=1.0)
 
 
@@ -150,7 +152,7 @@ def test_choose_namings_keeps_the_upright_reading_when_the_skeleton_does_not_car
     naming = _Naming({(0, E): 0}, {E: pose[E], K: pose[K]})
     mirror = _Naming({(0, E): 1}, {E: pose[K], K: pose[E]})
     known = np.full((12, 3), np.nan)  # nothing else known: no segment to judge by
-    (chosen,) = _choose_namings([[naming, mirror]], known)
+    (chosen,) = _choose_namings([[naming, mirror]], known, [upright_margin([E, K])])
     assert chosen is naming
 
 
@@ -253,3 +255,10 @@ def test_a_tracker_fed_a_few_frames_at_a_time_labels_as_one_fed_all(rng):
     assert np.array_equal(whole.assignment, parts.assignment)
     assert np.array_equal(whole.flags, parts.flags) and np.array_equal(whole.fresh, parts.fresh)
     assert (whole.assignment >= 0).mean() > 0.9
+
+
+def test_a_pair_whose_standing_heights_lie_close_needs_less_to_overrule_height():
+    wrist, hip, shoulder = JOINT_INDEX["RWRI"], JOINT_INDEX["RHIP"], JOINT_INDEX["RSHO"]
+    assert upright_margin([shoulder, hip]) == MIRROR_MARGIN  # a shoulder stands 500 mm over the hip
+    assert upright_margin([E, K]) == MIRROR_MARGIN
+    assert upright_margin([wrist, hip]) < 0.25 * MIRROR_MARGIN  # a hanging wrist is 100 mm below it

@@ -57,6 +57,9 @@ it makes a hypothesis that names it a little better, never better than one more 
 MIRROR_MARGIN = 0.3
 """The skeleton overrules the upright reading of a colour's joints only when its misfit is this much lower
 (a real pose's misfit varies by about 0.1 with the actor's proportions)."""
+UPRIGHT_SURE_GAP_MM = 500.0
+"""Standing heights this far apart (a shoulder over a hip) make the upright reading of a pair sure enough to
+need the whole `MIRROR_MARGIN` to overrule; closer pairs need less."""
 MAX_NAMINGS = 6
 """Namings of one colour the views bear out equally that are offered to the skeleton."""
 _WHOLE_SEARCH = 256
@@ -300,7 +303,7 @@ def _initialise(
     return [naming(best)] + [naming(h) for h in rivals[: MAX_NAMINGS - 1]]
 
 
-_UNKNOWN_SEGMENT = 0.05
+_UNKNOWN_SEGMENT = 0.2
 """Misfit charged for a segment with an unknown end, so that hiding joints is no way to fit."""
 
 
@@ -337,10 +340,21 @@ def _fits_skeleton(pose: np.ndarray, joint: int) -> bool:
     return True
 
 
-def _choose_namings(found: list[list[_Naming]], points: np.ndarray) -> list[_Naming]:
+def upright_margin(joints: Sequence[int]) -> float:
+    """How much better the skeleton must fit to overrule the upright reading of a colour's joints:
+    `MIRROR_MARGIN`, less for a pair whose standing heights lie close (a wrist hangs 100 mm below the
+    hip, and swings above it at every running stride, so height says little of which is which)."""
+    if len(joints) != 2:
+        return MIRROR_MARGIN
+    gap = abs(upright_height_mm(JOINTS[joints[0]]) - upright_height_mm(JOINTS[joints[1]]))
+    return MIRROR_MARGIN * min(1.0, gap / UPRIGHT_SURE_GAP_MM)
+
+
+def _choose_namings(found: list[list[_Naming]], points: np.ndarray, margins: Sequence[float]) -> list[_Naming]:
     """Pick, for every colour being named afresh, the naming whose skeleton looks most human;
     `points` holds the joints already known this frame. Each colour's first naming (the upright
-    reading) stands unless another fits the skeleton clearly better (by `MIRROR_MARGIN`)."""
+    reading) stands unless another fits the skeleton clearly better: by that colour's margin
+    (`upright_margin`), by the largest of them where several colours change."""
     choices = [options[0] for options in found]
     open_ = [i for i, options in enumerate(found) if len(options) > 1]
     if not open_:
@@ -361,10 +375,11 @@ def _choose_namings(found: list[list[_Naming]], points: np.ndarray) -> list[_Nam
 
     if np.prod([len(found[i]) for i in open_]) <= _WHOLE_SEARCH:
         combos = list(product(*(range(len(found[i])) for i in open_)))
-        misfit = [skeleton_misfit(pose(with_options(combo))) for combo in combos]
-        best = int(np.argmin(misfit))
+        cost = [skeleton_misfit(pose(with_options(combo)))
+                + max((margins[i] for i, k in zip(open_, combo, strict=True) if k), default=0.0)
+                for combo in combos]
         # Keep the upright reading unless the skeleton clearly prefers another.
-        return with_options(combos[best]) if misfit[best] < misfit[0] - MIRROR_MARGIN else choices
+        return with_options(combos[int(np.argmin(cost))])
     # Too many colours at once (a take's first frame): one colour at a time, the others held.
     current = skeleton_misfit(pose(choices))
     for _ in range(2):
@@ -372,7 +387,7 @@ def _choose_namings(found: list[list[_Naming]], points: np.ndarray) -> list[_Nam
             for option in found[i]:
                 trial = [*choices[:i], option, *choices[i + 1:]]
                 misfit = skeleton_misfit(pose(trial))
-                if misfit < current - MIRROR_MARGIN:
+                if misfit < current - (margins[i] if option is not found[i][0] else 0.0):
                     choices, current = trial, misfit
     return choices
 
@@ -492,6 +507,7 @@ class LabelTracker:
         named_views = (assignment[f] >= 0).sum(axis=0).tolist()
         predicted_joints = has_prediction.tolist()
         found: list[list[_Naming]] = []
+        margins: list[float] = []
         for colour, joints in colours.items():
             # Joints with no prediction, or whose prediction no two cameras bore out.
             lost = [j for j in joints if not predicted_joints[j] or named_views[j] < 2]
@@ -510,9 +526,10 @@ class LabelTracker:
             options = _initialise(cameras, frame_blobs, normalized, free, lost)
             if options:
                 found.append(options)
+                margins.append(upright_margin(joints))
         if found:
             known = _frame_points(cameras, assignment[f], normalized)
-            chosen = _choose_namings(found, known)
+            chosen = _choose_namings(found, known, margins)
             pose = known.copy()
             for naming in chosen:
                 for j, xyz in naming.points.items():
