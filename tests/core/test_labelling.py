@@ -71,3 +71,35 @@ def test_every_joint_has_a_height_rank():
 
     ranks = {j: upright_rank(j) for j in JOINTS}
     assert ranks["LSHO"] > ranks["LELB"] > ranks["LHIP"] > ranks["LWRI"] > ranks["LKNE"] > ranks["LANK"]
+
+
+def test_a_ball_only_one_camera_sees_is_named_by_elimination():
+    from chromocap.core.camera import Rig, ring_layout
+    from chromocap.core.labelling import SpareBlobs, label_lone_balls
+    from chromocap.core.skeleton import JOINT_INDEX
+
+    cams = ring_layout(560, aim_height_mm=950)
+    elbow, hip = JOINT_INDEX["RELB"], JOINT_INDEX["LHIP"]
+    balls = np.zeros((1, 12, 3))
+    balls[0, elbow] = [0.0, -250.0, 1170.0]
+    balls[0, hip] = [0.0, 125.0, 950.0]
+    seen = Rig.of(cams).project(balls[0])  # (3, 12, 2)
+    points = np.full((3, 1, 12, 2), np.nan)
+    points[:2, 0, hip] = seen[:2, hip]  # the hip named in cameras 1 and 2; camera 3 sees only the elbow
+    areas = np.zeros((3, 1, 12))
+    radii = np.zeros((3, 1, 12))
+    solved = np.full((1, 12, 3), np.nan)
+    solved[0, hip] = balls[0, hip]
+
+    def spare(centres):
+        n = len(centres)
+        return SpareBlobs(np.zeros(n, int), np.full(n, 5, np.uint8), np.array(centres, float).reshape(-1, 2),
+                          np.full(n, 60), np.full(n, 4.5))
+
+    spares = [spare([]), spare([]), spare([seen[2, elbow]])]
+    assert label_lone_balls(cams, points, areas, radii, spares, {5: (elbow, hip)}, solved) == 1
+    assert np.allclose(points[2, 0, elbow], seen[2, elbow]) and np.isnan(points[2, 0, hip]).all()
+    # Where the other cameras put the hip on the blob itself, the blob may be either: it is left alone.
+    points[2, 0, elbow] = np.nan
+    spares = [spare([]), spare([]), spare([seen[2, hip]])]
+    assert label_lone_balls(cams, points, areas, radii, spares, {5: (elbow, hip)}, solved) == 0

@@ -90,3 +90,14 @@ def test_a_point_moving_smoothly_is_not_doubted_whatever_its_segments_say():
     views = np.full((30, 12), 2)
     assert not doubtful_joints(seen, views, take_lengths(seen)).any()
     assert not doubtful_joints(seen, views, lengths)[15, HIP]  # far off the standing lengths, yet on its path
+
+
+def test_a_one_frame_spike_seen_twice_is_doubted_even_where_its_segments_fit():
+    """A hip mirrored across the line from its shoulder to its knee keeps both segments' lengths."""
+    from chromocap.core.relabel import doubtful_joints
+
+    walk = np.repeat(standing_pose()[None], 10, axis=0)
+    seen = walk.copy()
+    seen[4, HIP, 1] += 300.0
+    views = np.full((10, 12), 2)
+    assert np.argwhere(doubtful_joints(seen, views, take_lengths(walk))).tolist() == [[4, HIP]]

@@ -48,6 +48,19 @@ def lying_from_the_start() -> DemoSpec:
     return DemoSpec(frames=110, motion=tip_over(walk, start=0, duration=1, axis_deg=90), seed=8)
 
 
+PAIRS_A = {"LSHO": "green", "RKNE": "green", "LELB": "cyan", "LHIP": "cyan", "LWRI": "magenta", "LANK": "magenta",
+           "RSHO": "blue", "LKNE": "blue", "RELB": "red", "RANK": "red", "RWRI": "yellow", "RHIP": "yellow"}
+"""A random pairing of arm and leg joints: a wrist and the hip beside it share a colour, and a shoulder a knee."""
+PAIRS_B = {"LSHO": "green", "RHIP": "green", "LELB": "red", "RANK": "red", "LWRI": "blue", "LANK": "blue",
+           "RSHO": "cyan", "RKNE": "cyan", "RELB": "yellow", "LHIP": "yellow", "RWRI": "magenta", "LKNE": "magenta"}
+"""Another: an elbow and a hip share a colour, and a wrist and a knee."""
+
+
+def take(name: str, frames: int, markers: dict[str, str], seed: int, facing_deg: float) -> DemoSpec:
+    return DemoSpec(frames=frames, motion=read_csm(csm_sample(name)), markers=markers, seed=seed,
+                    facing_deg=facing_deg)
+
+
 MOTIONS = {
     "sit to stand": lambda: DemoSpec(frames=150, motion=read_csm(demo_motion_path("sit2stand")), seed=11),
     # Seated with the hands in the lap, each wrist beside the hip it shares a colour with, and only two
@@ -57,6 +70,11 @@ MOTIONS = {
     "hop on one leg": lambda: DemoSpec(frames=64, motion=read_csm(csm_sample("hoponeleg.csm")), seed=12),
     "fall and lie": lambda: DemoSpec(frames=110, motion=fall_motion(), seed=13),
     "lying from the start": lying_from_the_start,
+    # Found by a sweep of random pairings: the first frame named a lone ball by its height (a skip's raised
+    # knee, a sprinter's wrist over the hip), and the skeleton, which knew better, was not heard.
+    "sprint, a wrist paired with the hip beside it": lambda: take("sprint.csm", 60, PAIRS_A, 1, 147.0),
+    "skip, a shoulder paired with a knee": lambda: take("skip.csm", 60, PAIRS_A, 1, 147.0),
+    "standing pose, an elbow paired with a hip": lambda: take("meshpose.csm", 45, PAIRS_B, 2, 20.0),
     "across the volume": lambda: across_the_volume(200),
 }
 

@@ -169,3 +169,51 @@ def label_by_other_views(
         used.add((c, s))
         labelled += 1
     return labelled
+
+
+def label_lone_balls(
+    cameras: Sequence[Camera], points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
+    spares: Sequence[SpareBlobs], colour_joints: Mapping[int, Sequence[int]], solved: np.ndarray,
+    gate_share: float = 0.06,
+) -> int:
+    """Name a ball that only one camera sees, by elimination.
+
+    In camera c, the only unnamed blob of a colour goes to the one joint of
+    that colour that camera has not named and no other cameras place in 3D:
+    every other joint of the colour is named there already, or triangulated
+    from the other views to somewhere in c's image farther than `gate_share`
+    of its width from the blob (so it is not this ball). A ball near one
+    camera, or the only one of its pair that camera sees, is then named
+    although nothing can follow it in 3D.
+
+    points, areas, radii : (C, F, 12, ...) as in `label_by_other_views`, filled in place;
+    solved : (F, 12, 3) the joints triangulated from the named views, NaN where not.
+    Returns the number of blobs named.
+    """
+    named = 0
+    for c, (cam, spare) in enumerate(zip(cameras, spares, strict=True)):
+        if not len(spare.frames):
+            continue
+        gate = gate_share * cam.size[0]
+        # Each colour's spare blobs per frame: only a frame's one spare blob of a colour is named.
+        key = spare.frames.astype(np.int64) * 8 + spare.colours
+        unique, first, count = np.unique(key, return_index=True, return_counts=True)
+        for s in first[count == 1].tolist():
+            f, colour = int(spare.frames[s]), int(spare.colours[s])
+            joints = colour_joints.get(colour, ())
+            open_ = []
+            for j in joints:
+                if np.isfinite(points[c, f, j, 0]):
+                    continue  # named here already
+                if np.isfinite(solved[f, j]).all():
+                    seen_at = cam.project(solved[f, j][None])[0]
+                    if np.isfinite(seen_at).all() and np.linalg.norm(seen_at - spare.centres[s]) > gate:
+                        continue  # the other cameras put this joint elsewhere in the image
+                open_.append(j)
+            if len(open_) == 1 and len(joints) > 1:
+                j = open_[0]
+                points[c, f, j] = spare.centres[s]
+                areas[c, f, j] = spare.areas[s]
+                radii[c, f, j] = spare.radii[s]
+                named += 1
+    return named

@@ -117,8 +117,9 @@ miss theirs by this much on average is doubted."""
 
 
 def doubtful_joints(points: np.ndarray, views: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """(F, 12) bool: joints seen by two cameras only whose segments miss their take-long lengths by
-    `SEGMENT_OFF` on average, one of them to a joint that fits its other segments: two rays that met by chance.
+    """(F, 12) bool: joints seen by two cameras only that are two rays met by chance: off their own path
+    (`JUMP_MM`) with segments that miss their take-long lengths by `SEGMENT_OFF` on average, one of them to a
+    joint that fits its other segments; or twice as far off the line between the frames either side.
 
     With three views a wrong one is left out by triangulation; with two, a blob of another ball still
     gives a point, and only the skeleton tells. The blame goes to the joint that fits nothing well, not
@@ -151,7 +152,12 @@ def doubtful_joints(points: np.ndarray, views: np.ndarray, lengths: np.ndarray) 
         expected = _expected_position(points[:, j], doubted[:, j], f)
         if not (np.linalg.norm(points[f, j] - expected) > JUMP_MM):  # no neighbours: no doubt
             doubted[f, j] = False
-    return doubted
+    # However well it fits its segments, a point far off the line between the frames either side is a spike.
+    between = np.full(points.shape, np.nan)
+    between[1:-1] = (points[:-2] + points[2:]) / 2
+    with np.errstate(invalid="ignore"):
+        spike = np.linalg.norm(points - between, axis=-1) > 2 * JUMP_MM
+    return doubted | (spike & (views == 2))
 
 
 JUMP_MM = 80.0

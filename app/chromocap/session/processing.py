@@ -23,7 +23,7 @@ from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, detect_blobs_in_frames
 from chromocap.core.camera import Camera, Rig
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
 from chromocap.core.corrections import apply_corrections
-from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views
+from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views, label_lone_balls
 from chromocap.core.plausibility import check_plausibility
 from chromocap.core.relabel import camera_swaps, doubtful_joints, take_lengths
 from chromocap.core.silhouette import refit_centres
@@ -622,6 +622,11 @@ def process_session(
     if labelling != "paper":
         first = _mend_names(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments), first,
                             tracked.fresh, colour_joints)
+        # Balls only one camera sees, named by elimination: they add no 3D, but they are those joints.
+        lone = pixels.copy()
+        label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
+                         first.points.reshape(frame_count, len(JOINTS), 3))
+        moments[~(pixels == lone).all(axis=-1)] = np.nan
     radius_mm, note = _ball_radius(opened, first.points, blob_areas.reshape(count_c, -1),
                                    blob_radii.reshape(count_c, -1))
     if note:
