@@ -51,16 +51,27 @@ def _lengths(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
     return np.sqrt((offsets * offsets).sum(axis=-1))
 
 
-def run_misfit(points: np.ndarray, joints: Sequence[int], lengths: np.ndarray) -> float:
-    """Mean over frames (F, 12, 3) of the summed |log(length / take-long length)| of the segments
-    touching `joints`; a segment not measured costs `UNMEASURED`."""
+def frame_misfits(points: np.ndarray, joints: Sequence[int], lengths: np.ndarray) -> np.ndarray:
+    """(F,) per frame (F, 12, 3), the summed |log(length / take-long length)| of the segments touching
+    `joints`; a segment not measured costs `UNMEASURED`."""
     segments = np.nonzero(np.isin(BONE_INDEX, joints).any(axis=1) & np.isfinite(lengths))[0]
-    if not len(segments) or not len(points):
-        return 0.0
+    if not len(segments):
+        return np.zeros(len(points))
     measured = _lengths(points, segments)
     with np.errstate(divide="ignore", invalid="ignore"):
         deviation = np.abs(np.log(np.maximum(measured, 1.0) / lengths[segments]))
-    return float(np.where(np.isfinite(measured), deviation, UNMEASURED).sum(axis=1).mean())
+    return np.where(np.isfinite(measured), deviation, UNMEASURED).sum(axis=1)
+
+
+def run_misfit(points: np.ndarray, joints: Sequence[int], lengths: np.ndarray) -> float:
+    """`frame_misfits` averaged over the frames (F, 12, 3); 0 for none."""
+    return float(frame_misfits(points, joints, lengths).mean()) if len(points) else 0.0
+
+
+def _stretches(flags: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) of each run of True in a (F,) bool array."""
+    edges = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
+    return list(zip(np.nonzero(edges == 1)[0].tolist(), np.nonzero(edges == -1)[0].tolist(), strict=True))
 
 
 def camera_swaps(
@@ -70,7 +81,8 @@ def camera_swaps(
     """Runs of frames where one camera gave a colour's two joints each other's blobs.
 
     Runs start where a joint of the colour was named afresh (as in
-    `tracking.swapped_runs`). A run whose segments miss the take-long lengths
+    `tracking.swapped_runs`), or are the stretches of frames whose segments miss
+    their lengths. A run whose segments miss the take-long lengths
     (`SUSPECT`) is triangulated again with the two names swapped in each
     camera in turn; the best swap is kept where it fits far better
     (`FIX_SHARE`, `FIX_GAIN`).
@@ -87,7 +99,12 @@ def camera_swaps(
             continue
         j, k = joints
         starts = sorted({0, *np.nonzero(fresh[:, j] | fresh[:, k])[0].tolist()})
-        for start, stop in zip(starts, [*starts[1:], frames], strict=True):
+        runs = list(zip(starts, [*starts[1:], frames], strict=True))
+        # A camera may also follow a joint onto its twin's ball midway through a run: the frames that
+        # miss their lengths, taken alone.
+        runs += [run for run in _stretches(frame_misfits(points, joints, lengths) >= SUSPECT) if run not in runs]
+        fixes: list[tuple[float, int, int, int]] = []  # (misfit removed, start, stop, camera)
+        for start, stop in runs:
             if stop - start < min_frames:
                 continue
             named = run_misfit(points[start:stop], joints, lengths)
@@ -107,8 +124,14 @@ def camera_swaps(
                 if best is None or misfit < best[0]:
                     best = (misfit, c)
             if best is not None and best[0] <= FIX_SHARE * named and named - best[0] >= FIX_GAIN:
-                out.append((j, k, start, stop, best[1]))
-    return out
+                fixes.append(((named - best[0]) * (stop - start), start, stop, best[1]))
+        # The runs overlap (a stretch inside a run): the fix that gains most is kept, and none over it.
+        kept: list[tuple[int, int]] = []
+        for _, start, stop, c in sorted(fixes, reverse=True):
+            if all(stop <= a or start >= b for a, b in kept):
+                kept.append((start, stop))
+                out.append((j, k, start, stop, c))
+    return sorted(out)
 
 
 SEGMENT_OFF = np.log(1.2)
