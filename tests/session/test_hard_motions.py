@@ -54,6 +54,9 @@ PAIRS_A = {"LSHO": "green", "RKNE": "green", "LELB": "cyan", "LHIP": "cyan", "LW
 PAIRS_B = {"LSHO": "green", "RHIP": "green", "LELB": "red", "RANK": "red", "LWRI": "blue", "LANK": "blue",
            "RSHO": "cyan", "RKNE": "cyan", "RELB": "yellow", "LHIP": "yellow", "RWRI": "magenta", "LKNE": "magenta"}
 """Another: an elbow and a hip share a colour, and a wrist and a knee."""
+PAIRS_C = {"LSHO": "cyan", "LANK": "cyan", "LELB": "magenta", "RANK": "magenta", "LWRI": "red", "RKNE": "red",
+           "RSHO": "green", "LKNE": "green", "RELB": "yellow", "RHIP": "yellow", "RWRI": "blue", "LHIP": "blue"}
+"""A third: an elbow and the hip below it, a wrist and the other hip."""
 
 
 def take(name: str, frames: int, markers: dict[str, str], seed: int, facing_deg: float) -> DemoSpec:
@@ -75,6 +78,8 @@ MOTIONS = {
     "sprint, a wrist paired with the hip beside it": lambda: take("sprint.csm", 60, PAIRS_A, 1, 147.0),
     "skip, a shoulder paired with a knee": lambda: take("skip.csm", 60, PAIRS_A, 1, 147.0),
     "standing pose, an elbow paired with a hip": lambda: take("meshpose.csm", 45, PAIRS_B, 2, 20.0),
+    # A wrong wrist/hip naming made the elbow/hip pair look steadier swapped: swaps are now taken one at a time.
+    "hop, an elbow paired with the hip below it": lambda: take("hoponeleg.csm", 60, PAIRS_C, 3, 172.0),
     "across the volume": lambda: across_the_volume(200),
 }
 

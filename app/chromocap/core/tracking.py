@@ -636,29 +636,43 @@ def swapped_runs(
     A one-frame naming can be fooled where two joints of a colour stand where
     the other could (a jogger's wrist beside the hip); over the run that
     follows, the swap shows: the segments' lengths wander instead of staying
-    put. Runs start where a joint of the colour was named afresh.
+    put. Runs start where a joint of the colour was named afresh. One colour's
+    swap also unsettles the segments it shares with others, so the swaps are
+    taken one at a time, the steadiest gain first, each judged on the joints
+    as the swaps before it left them.
 
     points : (F, 12, 3) triangulated joints; fresh : (F, 12) from `TrackedLabels`.
     Returns (joint, other joint, first frame, stop frame) for each run that
-    fits a body far better swapped.
+    fits a body far better swapped, in the order they were found.
     """
-    out = []
+    out: list[tuple[int, int, int, int]] = []
+    points = points.copy()
     frames = len(points)
+    runs = []
     for joints in colour_joints.values():
         if len(joints) != 2:
             continue
         j, k = joints
         starts = sorted({0, *np.nonzero(fresh[:, j] | fresh[:, k])[0].tolist()})
-        both_seen = np.isfinite(points[:, [j, k]]).all(axis=(1, 2))
-        swapped = points.copy()
-        swapped[:, [j, k]] = swapped[:, [k, j]]
-        as_named, as_swapped = _segment_lengths(points, (j, k)), _segment_lengths(swapped, (j, k))
-        for start, stop in zip(starts, [*starts[1:], frames], strict=True):
-            if stop - start < min_frames:
-                continue
-            if not (both_seen[start:stop].mean() >= SWAP_BOTH_SEEN):
-                continue  # with one joint unseen, its segments say nothing of which is which
-            keep, swap = _rigidity(as_named[:, start:stop]), _rigidity(as_swapped[:, start:stop])
-            if swap < SWAP_GAIN * keep and keep - swap > SWAP_MIN_GAIN:
-                out.append((j, k, start, stop))
-    return out
+        runs += [(j, k, start, stop) for start, stop in zip(starts, [*starts[1:], frames], strict=True)
+                 if stop - start >= min_frames]
+    while True:
+        gains = [(_swap_gain(points, *run), run) for run in runs if run not in out]
+        gains = [(gain, run) for gain, run in gains if gain is not None]
+        if not gains:
+            return out
+        _, (j, k, start, stop) = max(gains)
+        points[start:stop, [j, k]] = points[start:stop, [k, j]]
+        out.append((j, k, start, stop))
+
+
+def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> float | None:
+    """How much steadier (summed relative spread) swapping joints j and k over frames start..stop makes
+    their segments, where it is enough to swap (`SWAP_GAIN`, `SWAP_MIN_GAIN`, `SWAP_BOTH_SEEN`); else None."""
+    run = points[start:stop]
+    if not (np.isfinite(run[:, [j, k]]).all(axis=(1, 2)).mean() >= SWAP_BOTH_SEEN):
+        return None  # with one joint unseen, its segments say nothing of which is which
+    swapped = run.copy()
+    swapped[:, [j, k]] = swapped[:, [k, j]]
+    keep, swap = _rigidity(_segment_lengths(run, (j, k))), _rigidity(_segment_lengths(swapped, (j, k)))
+    return keep - swap if swap < SWAP_GAIN * keep and keep - swap > SWAP_MIN_GAIN else None
