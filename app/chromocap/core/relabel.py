@@ -18,6 +18,7 @@ import numpy as np
 
 from chromocap.core.camera import Camera
 from chromocap.core.skeleton import BONE_INDEX
+from chromocap.core.tracking import fresh_runs
 from chromocap.core.triangulation import triangulate
 
 UNMEASURED = 0.15
@@ -92,14 +93,12 @@ def camera_swaps(
     Returns (joint, other joint, first frame, stop frame, camera) for each run to swap.
     """
     lengths = take_lengths(points)
-    frames = len(points)
     out = []
-    for joints in colour_joints.values():
-        if len(joints) != 2:
-            continue
-        j, k = joints
-        starts = sorted({0, *np.nonzero(fresh[:, j] | fresh[:, k])[0].tolist()})
-        runs = list(zip(starts, [*starts[1:], frames], strict=True))
+    by_pair: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for j, k, start, stop in fresh_runs(fresh, colour_joints):
+        by_pair.setdefault((j, k), []).append((start, stop))
+    for (j, k), runs in by_pair.items():
+        joints = (j, k)
         # A camera may also follow a joint onto its twin's ball midway through a run: the frames that
         # miss their lengths, taken alone.
         runs += [run for run in _stretches(frame_misfits(points, joints, lengths) >= SUSPECT) if run not in runs]

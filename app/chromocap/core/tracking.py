@@ -628,6 +628,20 @@ def _rigidity(lengths: np.ndarray) -> float:
     return float(np.where(count >= 3, spread / np.maximum(np.nan_to_num(median), 1.0), 0.0).sum())
 
 
+def fresh_runs(fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]]) -> list[tuple[int, int, int, int]]:
+    """(joint, other joint, first frame, stop frame) of each run of frames from one fresh naming of a
+    colour's two joints to the next (the take's first frame starts one too); fresh : (F, 12) from
+    `TrackedLabels`. Colours worn by other than two joints have none."""
+    out = []
+    for joints in colour_joints.values():
+        if len(joints) != 2:
+            continue
+        j, k = joints
+        starts = sorted({0, *np.nonzero(fresh[:, j] | fresh[:, k])[0].tolist()})
+        out += [(j, k, start, stop) for start, stop in zip(starts, [*starts[1:], len(fresh)], strict=True)]
+    return out
+
+
 def swapped_runs(
     points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
 ) -> list[tuple[int, int, int, int]]:
@@ -647,15 +661,7 @@ def swapped_runs(
     """
     out: list[tuple[int, int, int, int]] = []
     points = points.copy()
-    frames = len(points)
-    runs = []
-    for joints in colour_joints.values():
-        if len(joints) != 2:
-            continue
-        j, k = joints
-        starts = sorted({0, *np.nonzero(fresh[:, j] | fresh[:, k])[0].tolist()})
-        runs += [(j, k, start, stop) for start, stop in zip(starts, [*starts[1:], frames], strict=True)
-                 if stop - start >= min_frames]
+    runs = [run for run in fresh_runs(fresh, colour_joints) if run[3] - run[2] >= min_frames]
     while True:
         gains = [(_swap_gain(points, *run), run) for run in runs if run not in out]
         gains = [(gain, run) for gain, run in gains if gain is not None]
