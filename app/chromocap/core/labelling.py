@@ -174,7 +174,7 @@ def label_by_other_views(
 def label_lone_balls(
     cameras: Sequence[Camera], points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
     spares: Sequence[SpareBlobs], colour_joints: Mapping[int, Sequence[int]], solved: np.ndarray,
-    gate_share: float = 0.06,
+    fixed: np.ndarray | None = None, gate_share: float = 0.06,
 ) -> int:
     """Name a ball that only one camera sees, by elimination.
 
@@ -187,7 +187,8 @@ def label_lone_balls(
     although nothing can follow it in 3D.
 
     points, areas, radii : (C, F, 12, ...) as in `label_by_other_views`, filled in place;
-    solved : (F, 12, 3) the joints triangulated from the named views, NaN where not.
+    solved : (F, 12, 3) the joints triangulated from the named views, NaN where not;
+    fixed : (C, F, 12) bool, views not to name (the user cleared them by hand).
     Returns the number of blobs named.
     """
     named = 0
@@ -202,6 +203,8 @@ def label_lone_balls(
             f, colour = int(spare.frames[s]), int(spare.colours[s])
             joints = colour_joints.get(colour, ())
             open_ = []
+            if fixed is not None and fixed[c, f, list(joints)].any():
+                continue  # the user named this colour here by hand
             for j in joints:
                 if np.isfinite(points[c, f, j, 0]):
                     continue  # named here already

@@ -22,7 +22,7 @@ import numpy as np
 from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, detect_blobs_in_frames
 from chromocap.core.camera import Camera, Rig
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
-from chromocap.core.corrections import apply_corrections
+from chromocap.core.corrections import CORRECTED, apply_corrections
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views, label_lone_balls
 from chromocap.core.plausibility import check_plausibility
 from chromocap.core.relabel import camera_swaps, doubtful_joints, take_lengths
@@ -328,7 +328,7 @@ _UNNAMED = (np.nan, 0, 0.0, np.nan, np.nan)
 
 def _mend_names(
     cameras: list[Camera], per_view: tuple[np.ndarray, ...], first: Triangulation, fresh: np.ndarray,
-    colour_joints: dict[int, tuple[int, ...]],
+    colour_joints: dict[int, tuple[int, ...]], corrected: np.ndarray,
 ) -> Triangulation:
     """Mend, over the whole take, the names the tracker got wrong frame by frame, and triangulate again
     where they changed: runs followed under swapped names (in every camera, then in one), views of other
@@ -336,6 +336,7 @@ def _mend_names(
 
     per_view : the labelled views' pixels (C, F, 12, 2) first, then their areas, radii, centroids and
     outline moments, each (C, F, 12, ...), changed in place. first : the pixels' triangulation.
+    corrected : (C, F, 12) bool, views the user named by hand: never changed here.
     """
     pixels = per_view[0]
     count_c, frame_count = pixels.shape[:2]
@@ -346,12 +347,15 @@ def _mend_names(
 
     # A run followed under swapped names shows in wandering segment lengths: swap it back.
     runs = [(j, k, start, stop, slice(None)) for j, k, start, stop in swapped_runs(joints_of(first), fresh,
-                                                                                    colour_joints)]
+                                                                                    colour_joints)
+            if not corrected[:, start:stop][..., [j, k]].any()]
     if runs:
         _swap_names(per_view, runs)
         first = triangulate(cameras, flat_pixels)
     # A run one camera named swapped shows in segments far from the actor's own lengths: swap it there.
-    one_camera = camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints)
+    one_camera = [(j, k, start, stop, c) for j, k, start, stop, c in
+                  camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints)
+                  if not corrected[c, start:stop][:, [j, k]].any()]
     if one_camera:
         _swap_names(per_view, one_camera)
         first = triangulate(cameras, flat_pixels)
@@ -361,6 +365,7 @@ def _mend_names(
     met_by_chance = doubtful_joints(joints_of(first), first.views.sum(axis=1).reshape(frame_count, len(JOINTS)),
                                     take_lengths(joints_of(first)))
     wrong |= met_by_chance.reshape(1, -1) & np.isfinite(flat_pixels[..., 0])
+    wrong &= ~corrected.reshape(count_c, -1)
     for array, blank in zip(per_view, _UNNAMED, strict=True):
         array.reshape(count_c, frame_count * len(JOINTS), -1)[wrong] = blank
     return triangulate(cameras, flat_pixels) if met_by_chance.any() else first
@@ -620,12 +625,14 @@ def process_session(
     flat_pixels = pixels.reshape(count_c, -1, 2)
     first = triangulate(opened.cameras, flat_pixels)
     if labelling != "paper":
+        # What the user corrected by hand stays as they left it.
+        corrected = (np.stack([t.flags for t in tracks]) & CORRECTED) > 0  # (C, F, 12)
         first = _mend_names(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments), first,
-                            tracked.fresh, colour_joints)
+                            tracked.fresh, colour_joints, corrected)
         # Balls only one camera sees, named by elimination: they add no 3D, but they are those joints.
         lone = pixels.copy()
         label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
-                         first.points.reshape(frame_count, len(JOINTS), 3))
+                         first.points.reshape(frame_count, len(JOINTS), 3), corrected)
         moments[~(pixels == lone).all(axis=-1)] = np.nan
     radius_mm, note = _ball_radius(opened, first.points, blob_areas.reshape(count_c, -1),
                                    blob_radii.reshape(count_c, -1))
