@@ -152,7 +152,9 @@ class TrajectoryPanel(QWidget):
         suspect = result.suspect[:, j]
         for values, curve, marks, jumps in zip(series, self.curves, self.filled, self.jumps, strict=True):
             curve.setData(x=frames, y=values)
-            marks.setData(x=frames[filled], y=values[filled])
+            # A filled frame has no reprojection error: only the frames with a value get a mark.
+            shown = filled & np.isfinite(values)
+            marks.setData(x=frames[shown], y=values[shown])
             ok = suspect & np.isfinite(values)
             jumps.setData(x=frames[ok], y=values[ok])
 
