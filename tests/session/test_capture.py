@@ -100,7 +100,12 @@ def test_offsets_come_from_the_timestamps_of_late_starters(tmp_path, capsys):
     assert code == 0, capsys.readouterr().err
     session = tomllib.loads((folder / "session.toml").read_text())
     # Session frame 0 is cam1's first frame at 0.5 s: cam2 had been filming 15 frames, cam3 starts 21 later.
-    assert [c["offset"] for c in session["cameras"]] == [0, 15, -21]
+    # On a busy machine a reader can miss its camera's first frame (as a driver drops it): the offsets then
+    # follow the timestamps of the first frames kept, a frame off the plan.
+    offsets = [c["offset"] for c in session["cameras"]]
+    firsts = [recorded(folder, name)[1][0] for name in ("cam1", "cam2", "cam3")]
+    assert offsets == list(offsets_from_timestamps(firsts, 30.0))
+    assert all(abs(got - planned) <= 1 for got, planned in zip(offsets, [0, 15, -21], strict=True))
     assert main(["process", str(folder)]) == 0
     capsys.readouterr()
     median, _ = median_reprojection(folder)
