@@ -198,13 +198,13 @@ def label_lone_balls(
         gate = gate_share * cam.size[0]
         # Each colour's spare blobs per frame: only a frame's one spare blob of a colour is named.
         key = spare.frames.astype(np.int64) * 8 + spare.colours
-        unique, first, count = np.unique(key, return_index=True, return_counts=True)
+        _, first, count = np.unique(key, return_index=True, return_counts=True)
         for s in first[count == 1].tolist():
             f, colour = int(spare.frames[s]), int(spare.colours[s])
             joints = colour_joints.get(colour, ())
-            open_ = []
             if fixed is not None and fixed[c, f, list(joints)].any():
                 continue  # the user named this colour here by hand
+            open_ = []
             for j in joints:
                 if np.isfinite(points[c, f, j, 0]):
                     continue  # named here already

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from chromocap.core.camera import Camera
-from chromocap.core.skeleton import BONE_INDEX
+from chromocap.core.skeleton import segment_lengths
 from chromocap.core.sync import normalize, pair_error
 
 MAX_MEDIAN_ERROR_PX = 2.0
@@ -66,7 +66,7 @@ class PlausibilityReport:
 
 def _segment_spread(joints: np.ndarray) -> tuple[float, float]:
     """(median relative deviation of segment lengths, median segment length in mm) over (F, 12, 3)."""
-    lengths = np.linalg.norm(joints[:, BONE_INDEX[:, 0]] - joints[:, BONE_INDEX[:, 1]], axis=-1)  # (F, B)
+    lengths = segment_lengths(joints)  # (F, B)
     usable = np.isfinite(lengths).sum(0) >= 5
     if not usable.any():
         return np.nan, np.nan

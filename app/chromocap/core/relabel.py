@@ -17,7 +17,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from chromocap.core.camera import Camera
-from chromocap.core.skeleton import BONE_INDEX
+from chromocap.core.skeleton import BONE_INDEX, segment_lengths
 from chromocap.core.tracking import fresh_runs
 from chromocap.core.triangulation import triangulate
 
@@ -36,7 +36,7 @@ def take_lengths(points: np.ndarray) -> np.ndarray:
 
     points : (F, 12, 3) millimetres, NaN where unknown.
     """
-    lengths = _lengths(points, np.arange(len(BONE_INDEX)))
+    lengths = segment_lengths(points)
     out = np.full(len(BONE_INDEX), np.nan)
     for s in range(len(BONE_INDEX)):
         known = lengths[:, s][np.isfinite(lengths[:, s])]
@@ -45,20 +45,13 @@ def take_lengths(points: np.ndarray) -> np.ndarray:
     return out
 
 
-def _lengths(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
-    """(F, S) lengths of `segments` (indices into BONE_INDEX) in frames (F, 12, 3)."""
-    ends = BONE_INDEX[segments]
-    offsets = points[:, ends[:, 0]] - points[:, ends[:, 1]]
-    return np.sqrt((offsets * offsets).sum(axis=-1))
-
-
 def frame_misfits(points: np.ndarray, joints: Sequence[int], lengths: np.ndarray) -> np.ndarray:
     """(F,) per frame (F, 12, 3), the summed |log(length / take-long length)| of the segments touching
     `joints`; a segment not measured costs `UNMEASURED`."""
     segments = np.nonzero(np.isin(BONE_INDEX, joints).any(axis=1) & np.isfinite(lengths))[0]
     if not len(segments):
         return np.zeros(len(points))
-    measured = _lengths(points, segments)
+    measured = segment_lengths(points, segments)
     with np.errstate(divide="ignore", invalid="ignore"):
         deviation = np.abs(np.log(np.maximum(measured, 1.0) / lengths[segments]))
     return np.where(np.isfinite(measured), deviation, UNMEASURED).sum(axis=1)
@@ -148,7 +141,7 @@ def doubtful_joints(points: np.ndarray, views: np.ndarray, lengths: np.ndarray) 
     to its neighbour, which fits elsewhere.
     points : (F, 12, 3) millimetres; views : (F, 12) cameras each point was solved from; lengths : (S,).
     """
-    measured = _lengths(points, np.arange(len(BONE_INDEX)))  # (F, S)
+    measured = segment_lengths(points)  # (F, S)
     with np.errstate(divide="ignore", invalid="ignore"):
         deviation = np.abs(np.log(np.maximum(measured, 1.0) / lengths))
     known = np.isfinite(measured) & np.isfinite(lengths)

@@ -47,6 +47,14 @@ BONE_LENGTHS_MM: np.ndarray = np.array(list(SEGMENT_LENGTHS_MM.values()))
 """(12,) typical length of each segment, in `BONES` order."""
 
 
+def segment_lengths(points: np.ndarray, segments: np.ndarray | None = None) -> np.ndarray:
+    """(..., S) lengths in millimetres of `segments` (indices into `BONE_INDEX`, all twelve by default)
+    in poses (..., 12, 3) millimetres; NaN where an end is unknown."""
+    ends = BONE_INDEX if segments is None else BONE_INDEX[segments]
+    offsets = points[..., ends[:, 0], :] - points[..., ends[:, 1], :]
+    return np.sqrt((offsets * offsets).sum(axis=-1))
+
+
 UPRIGHT_HEIGHT_RANK: dict[str, int] = {
     "SHO": 6, "ELB": 5, "HIP": 4, "WRI": 3, "KNE": 2, "ANK": 1,
 }

@@ -24,7 +24,14 @@ import numpy as np
 
 from chromocap.core.blobs import Blobs
 from chromocap.core.camera import Camera, Rig
-from chromocap.core.skeleton import BONE_INDEX, BONE_LENGTHS_MM, JOINTS, upright_height_mm, upright_rank
+from chromocap.core.skeleton import (
+    BONE_INDEX,
+    BONE_LENGTHS_MM,
+    JOINTS,
+    segment_lengths,
+    upright_height_mm,
+    upright_rank,
+)
 from chromocap.core.triangulation import normalized_errors, triangulate_normalized
 
 LABELLINGS = ("tracking", "paper")
@@ -314,7 +321,7 @@ def skeleton_misfit(points: np.ndarray) -> float:
     0.1-0.5 over the twelve segments; a swapped pair of joints (say shoulder
     and hip) adds a whole unit or more.
     """
-    length = np.linalg.norm(points[BONE_INDEX[:, 0]] - points[BONE_INDEX[:, 1]], axis=-1)
+    length = segment_lengths(points)
     known = np.isfinite(length) & (length > 1.0)
     ratio = np.log(np.where(known, length, 1.0) / BONE_LENGTHS_MM)
     return float(np.sum(np.where(known, ratio**2, _UNKNOWN_SEGMENT)))
@@ -608,10 +615,7 @@ def _follow_in_views(
 
 def _segment_lengths(points: np.ndarray, joints: tuple[int, int]) -> np.ndarray:
     """(S, F) lengths over frames (F, 12, 3) of the S rigid segments touching `joints`."""
-    bones = [(a, b) for a, b in BONE_INDEX if a in joints or b in joints]
-    ends = np.array(bones, int).reshape(-1, 2)
-    offsets = points[:, ends[:, 0]] - points[:, ends[:, 1]]  # (F, S, 3)
-    return np.sqrt((offsets * offsets).sum(axis=-1)).T
+    return segment_lengths(points, np.nonzero(np.isin(BONE_INDEX, joints).any(axis=1))[0]).T
 
 
 def _rigidity(lengths: np.ndarray) -> float:
