@@ -33,10 +33,8 @@ def check_cleanup(cleanup: CleanupSettings, fps: float) -> None:
 
 
 def _cmd_process(args: argparse.Namespace) -> int:
-    from chromocap.progress import ProgressBar
+    from chromocap.session.detection import CameraWorkers, open_session
     from chromocap.session.files import check_writable
-    from chromocap.session.processing import open_session, process_session
-    from chromocap.session.results import write_outputs
     from chromocap.session.session import load_session
 
     session = load_session(args.session)
@@ -46,8 +44,14 @@ def _cmd_process(args: argparse.Namespace) -> int:
     opened = open_session(session)
     _warn(opened.warnings)
     check_writable(out_dir)
-    bar = ProgressBar(f"processing {session.name}")
-    result = process_session(opened, progress=bar, labelling=args.labelling, cleanup=cleanup)
+    # The videos start decoding here, while the rest of the pipeline loads.
+    with CameraWorkers(opened) as workers:
+        from chromocap.progress import ProgressBar
+        from chromocap.session.processing import process_session
+        from chromocap.session.results import write_outputs
+
+        bar = ProgressBar(f"processing {session.name}")
+        result = process_session(opened, progress=bar, labelling=args.labelling, cleanup=cleanup, workers=workers)
     bar.finish()
     written = write_outputs(result, session, out_dir, args.csm_derivation)
     _warn(w for w in result.warnings if w not in opened.warnings)

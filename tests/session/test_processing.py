@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from chromocap.core.blobs import Blobs, detect_blobs_in_frames
-from chromocap.session.processing import CAMERA_LEAD, Cancelled, _Pacer, _pack, _unpack, open_session, process_session
+from chromocap.session.detection import CAMERA_LEAD, _Pacer, _pack, _unpack
+from chromocap.session.processing import Cancelled, open_session, process_session
 
 
 def test_threads_and_processes_give_the_same_result(demo_session):

@@ -15,7 +15,7 @@ is the ball's silhouette, whose centre is unbiased by shading.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -66,6 +66,18 @@ class Blobs:
             np.empty((0, 2)), np.empty((0, 2)), np.empty(0, np.int64),
             np.empty(0, np.uint8), np.empty((0, 4), np.int32), np.empty(0), np.empty((0, len(OUTLINE_MOMENTS))),
         )
+
+
+BLOB_FIELDS = ("centres", "centroids", "areas", "colours", "bboxes", "radii", "moments")
+"""The arrays of `Blobs`, in order."""
+
+
+def join_blob_arrays(found: Sequence[Blobs]) -> list[np.ndarray]:
+    """The seven arrays of several Blobs (`BLOB_FIELDS`), each joined over the list, for passing or
+    indexing many frames' blobs at once; NaN moments where a Blobs kept none."""
+    full = [b if b.moments is not None else replace(b, moments=np.full((len(b), len(OUTLINE_MOMENTS)), np.nan))
+            for b in found]
+    return [np.concatenate([getattr(b, name) for b in full]) for name in BLOB_FIELDS]
 
 
 def _component_labels(

@@ -7,19 +7,12 @@ labelled points triangulated in one vectorised pass.
 
 from __future__ import annotations
 
-import ctypes
-import multiprocessing
-import queue
 import threading
-import time
-from collections.abc import Callable
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
-from dataclasses import dataclass, replace
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 
-from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, detect_blobs_in_frames
+from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, join_blob_arrays
 from chromocap.core.camera import Camera, Rig
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
 from chromocap.core.corrections import CORRECTED, apply_corrections
@@ -30,20 +23,17 @@ from chromocap.core.silhouette import refit_centres
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.tracking import LABELLINGS, LabelTracker, swapped_runs
 from chromocap.core.triangulation import Triangulation, triangulate
-from chromocap.errors import ChromocapError, SessionError, VideoError
+from chromocap.session.detection import (  # noqa: F401 (Cancelled and open_session: processing's own API)
+    CameraWorkers,
+    Cancelled,
+    OpenedSession,
+    ProgressCallback,
+    _Detections,
+    open_session,
+)
 from chromocap.session.outputs import JointTrack
-from chromocap.session.session import Session
-from chromocap.session.video import open_recording
 
 DEFAULT_CLEANUP = CleanupSettings()
-
-ProgressCallback = Callable[[int, int], None]
-"""Called with (frames done, frames in all) as camera frames are analysed."""
-
-
-class Cancelled(ChromocapError):
-    """Processing was stopped on request."""
-
 
 @dataclass(frozen=True)
 class CameraTrack:
@@ -107,155 +97,6 @@ class ProcessResult:
                 f"{int(self.filled.sum())} filled")
 
 
-@dataclass(frozen=True)
-class OpenedSession:
-    """A session whose calibration and videos have been checked."""
-
-    session: Session
-    cameras: list[Camera]
-    frame_counts: list[int]
-    warnings: tuple[str, ...] = ()
-
-    @property
-    def session_frames(self) -> int:
-        """Number of session frames: up to the last frame any camera has."""
-        return max(0, max(n - c.offset for n, c in zip(self.frame_counts, self.session.cameras, strict=True)))
-
-
-def open_session(session: Session) -> OpenedSession:
-    """Check that the calibration names every camera and each video opens with its size.
-
-    Raises a ChromocapError naming the file and the problem. A recording cut
-    short (its header promising more frames than decode) is not an error:
-    its decodable frames are used and `warnings` says so.
-    """
-    cameras = session.load_cameras()
-    counts = []
-    warnings = []
-    for i, (entry, cam) in enumerate(zip(session.cameras, cameras, strict=True)):
-        with open_recording(session.video_path(i), session.fps) as video:
-            if video.size != cam.size:
-                raise VideoError(
-                    f"frames are {video.width}x{video.height} but calibration camera {entry.name!r} "
-                    f"is {cam.size[0]}x{cam.size[1]}", video.path,
-                )
-            counts.append(video.frame_count)
-            warnings.extend(video.problems())
-    opened = OpenedSession(session, cameras, counts, tuple(warnings))
-    if opened.session_frames == 0:
-        raise SessionError("no session frame has an image from any camera (check the offsets)", session.path)
-    return opened
-
-
-DETECTION_BATCH = 16
-"""Frames of a camera detected together (numpy's cost per call shared) and handed on as one message."""
-
-Deliver = Callable[[int, list[int] | None, list[Any]], None]
-"""Called by a camera worker with (camera, session frames, their Blobs) for each batch,
-and once at the end with (camera, None, the problems met reading its video)."""
-
-
-CAMERA_LEAD = 2 * DETECTION_BATCH
-"""Session frames a camera's worker may run ahead of the camera furthest behind before it waits."""
-
-_PACE_POLL_SECONDS = 0.003
-_FINISHED = 2**62
-
-
-class _Pacer:
-    """Keeps the camera workers abreast: a worker more than `CAMERA_LEAD` frames ahead of the
-    slowest camera still going waits for it.
-
-    There are more cameras than cores, and the system does not share the cores
-    fairly among the workers: one camera would finish early while another,
-    left with a shared core, ran on alone at the end. Waiting hands the core
-    over. `positions` holds each camera's next session frame (a shared array
-    between processes, a list between threads).
-    """
-
-    def __init__(self, positions: Any) -> None:
-        self.positions = positions
-
-    def reached(self, index: int, frame: int, stop: Any) -> None:
-        """Camera `index` has handed on the session frames before `frame`: wait while it is too far ahead."""
-        self.positions[index] = frame
-        while frame - min(self.positions) > CAMERA_LEAD and not stop.is_set():
-            time.sleep(_PACE_POLL_SECONDS)
-
-    def finished(self, index: int) -> None:
-        """Camera `index` has stopped (done or failed): no camera waits for it."""
-        self.positions[index] = _FINISHED
-
-
-def _detect_camera(
-    opened: OpenedSession, index: int, frame_count: int, deliver: Deliver, stop: Any, pacer: _Pacer,
-) -> None:
-    """Find the blobs of one camera at every session frame it has, in order, handing them
-    on a batch at a time (see `Deliver`), kept abreast of the other cameras by `pacer`."""
-    session = opened.session
-    entry = session.cameras[index]
-    batch_frames: list[int] = []
-    batch_images: list[np.ndarray] = []
-
-    def hand_on() -> None:
-        if batch_frames:
-            deliver(index, list(batch_frames), detect_blobs_in_frames(batch_images, session.detection))
-            pacer.reached(index, batch_frames[-1] + 1, stop)
-            batch_frames.clear()
-            batch_images.clear()
-
-    try:
-        with open_recording(session.video_path(index), session.fps) as video:
-            # Each batch is detected before the next frame is read: a ring of one batch's frames will do.
-            for video_index, frame in video.frames(max(0, entry.offset), reuse=DETECTION_BATCH):
-                if stop.is_set():
-                    raise Cancelled("processing cancelled")
-                f = video_index - entry.offset
-                if f >= frame_count:
-                    break
-                if batch_images and frame.shape != batch_images[0].shape:
-                    hand_on()
-                batch_frames.append(f)
-                batch_images.append(frame)
-                if len(batch_frames) == DETECTION_BATCH:
-                    hand_on()
-            hand_on()
-            problems = [p for p in video.problems() if p not in opened.warnings]
-    finally:
-        pacer.finished(index)
-    deliver(index, None, problems)
-
-
-class _Detections:
-    """What the camera workers have handed on so far."""
-
-    def __init__(self, cameras: int, frame_count: int) -> None:
-        self.frame_count = frame_count
-        self.blobs: list[list[Blobs | None]] = [[None] * frame_count for _ in range(cameras)]
-        self.complete = [0] * cameras  # each camera's session frames before this are all in
-        self.problems: list[list[str] | None] = [None] * cameras
-        self.frames_in = 0
-
-    def take(self, index: int, frames: list[int] | None, payload: list[Any]) -> None:
-        if frames is None:
-            self.problems[index] = payload
-            self.complete[index] = self.frame_count
-            return
-        for f, found in zip(frames, payload, strict=True):
-            self.blobs[index][f] = found
-        self.complete[index] = frames[-1] + 1
-        self.frames_in += len(frames)
-
-    @property
-    def ready(self) -> int:
-        """Session frames before this have every camera's blobs (or none where a camera has no image)."""
-        return min(self.complete)
-
-    @property
-    def finished(self) -> bool:
-        return all(p is not None for p in self.problems)
-
-
 def label_paper(blobs: list[Blobs | None], colour_joints: dict[int, tuple[int, ...]]) -> np.ndarray:
     """The thesis' labelling in one camera: the higher of two blobs is the upper joint,
     a lone blob the nearest last-seen joint. Returns (F, 12) blob indices, -1 where none."""
@@ -268,16 +109,6 @@ def label_paper(blobs: list[Blobs | None], colour_joints: dict[int, tuple[int, .
         named = assignment[f] >= 0
         last_known[named] = found.centres[assignment[f, named]]
     return assignment
-
-
-_BLOB_FIELDS = ("centres", "centroids", "areas", "colours", "bboxes", "radii", "moments")
-
-
-def _concatenated(found: list[Blobs]) -> list[np.ndarray]:
-    """The Blobs' seven arrays (`_BLOB_FIELDS`), each joined over the list; NaN moments where none were kept."""
-    full = [b if b.moments is not None else replace(b, moments=np.full((len(b), len(OUTLINE_MOMENTS)), np.nan))
-            for b in found]
-    return [np.concatenate([getattr(b, name) for b in full]) for name in _BLOB_FIELDS]
 
 
 def _camera_track(blobs: list[Blobs | None], assignment: np.ndarray, flags: np.ndarray) -> CameraTrack:
@@ -293,7 +124,7 @@ def _camera_track(blobs: list[Blobs | None], assignment: np.ndarray, flags: np.n
     # The take's blobs in one list, with one blank blob at the end for the joints not named.
     blank = Blobs(np.full((1, 2), np.nan), np.full((1, 2), np.nan), np.zeros(1, np.int64), np.zeros(1, np.uint8),
                   np.zeros((1, 4), np.int32), np.zeros(1), np.full((1, len(OUTLINE_MOMENTS)), np.nan))
-    centres, centroids, areas, colours, _, radii, moments = _concatenated([*found, blank])
+    centres, centroids, areas, colours, _, radii, moments = join_blob_arrays([*found, blank])
     named = assignment >= 0
     which = np.where(named, first[:-1, None] + assignment, first[-1])  # (F, 12) into the list
     used = np.zeros(first[-1], bool)
@@ -438,155 +269,28 @@ def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, 
         return np.where((areas > 0) & (depth > 0), areas / expected, np.nan)
 
 
-_worker_queue: Any = None
-_worker_halt: Any = None
-_worker_pacer: Any = None
-
-
-_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
-_WORKER_HEAP_BYTES = 256 * 2**20
-
-
-def _keep_freed_memory() -> None:
-    """Let this process reuse the memory it frees rather than hand it back to the system (glibc).
-
-    Detecting a batch makes and frees arrays of a few hundred kilobytes over and
-    over; by default glibc maps each afresh and returns it when freed, and the
-    kernel's page faults then cost a fifth as much as the detection. A worker
-    lives for one take, so keeping its heap is harmless. Elsewhere this does nothing.
-    """
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-        libc.mallopt(_M_MMAP_THRESHOLD, _WORKER_HEAP_BYTES // 4)
-        libc.mallopt(_M_TRIM_THRESHOLD, _WORKER_HEAP_BYTES)
-    except (OSError, AttributeError):
-        pass
-
-
-def _init_worker(queue: Any, halt: Any, positions: Any) -> None:
-    """Runs once in each worker process: keep the queue to the main process, the stop flag
-    and the cameras' shared positions."""
-    global _worker_queue, _worker_halt, _worker_pacer
-    _worker_queue, _worker_halt, _worker_pacer = queue, halt, _Pacer(positions)
-    _keep_freed_memory()
-    # Everything put is read unless processing stops early; then exiting must not wait on it.
-    queue.cancel_join_thread()
-
-
-def _pack(found: list[Blobs]) -> tuple[np.ndarray, list[np.ndarray]]:
-    """A batch's Blobs as their counts and seven arrays: one pickle of a few arrays costs
-    a tenth of pickling sixteen small objects of seven arrays each."""
-    return np.array([len(b) for b in found]), _concatenated(found)
-
-
-def _unpack(packed: tuple[np.ndarray, list[np.ndarray]]) -> list[Blobs]:
-    counts, arrays = packed
-    cuts = np.concatenate([[0], np.cumsum(counts)]).tolist()
-    return [Blobs(*(a[start:stop] for a in arrays)) for start, stop in zip(cuts[:-1], cuts[1:], strict=True)]
-
-
-def _deliver_from_worker(index: int, frames: list[int] | None, payload: list[Any]) -> None:
-    _worker_queue.put((index, frames, payload if frames is None else _pack(payload)))
-
-
-def _receive_from_worker(index: int, frames: list[int] | None, payload: Any) -> tuple[int, list[int] | None, list[Any]]:
-    return index, frames, payload if frames is None else _unpack(payload)
-
-
-def _camera_in_worker(opened: OpenedSession, index: int, frame_count: int) -> None:
-    _detect_camera(opened, index, frame_count, _deliver_from_worker, _worker_halt, _worker_pacer)
-
-
-def _analyse_all_cameras(
-    opened: OpenedSession, frame_count: int, total: int, progress: ProgressCallback | None,
-    stop: threading.Event, use_processes: bool, start_method: str | None,
-    on_ready: Callable[[_Detections], None],
-) -> _Detections:
-    """Run `_detect_camera` for every camera in parallel; this thread gathers what they hand on,
-    calls `on_ready` whenever more session frames are complete, and reports progress."""
-    count = len(opened.session.cameras)
-    detections = _Detections(count, frame_count)
-    executor: Executor
-    if use_processes:
-        if start_method is None:
-            # Forking is fastest, but unsafe once the parent runs other threads.
-            can_fork = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
-            start_method = "fork" if can_fork else "spawn"
-        context = multiprocessing.get_context(start_method)
-        messages: Any = context.Queue()
-        halt: Any = context.Event()
-        positions = context.RawArray("q", count)  # read and written without a lock: a stale value only waits longer
-        executor = ProcessPoolExecutor(count, mp_context=context, initializer=_init_worker,
-                                       initargs=(messages, halt, positions))
-        with executor:
-            futures = [executor.submit(_camera_in_worker, opened, i, frame_count) for i in range(count)]
-            _gather(futures, messages, halt, detections, total, progress, stop, on_ready, _receive_from_worker)
-        return detections
-    messages = queue.Queue()
-    executor = ThreadPoolExecutor(count, thread_name_prefix="camera")
-    with executor:
-        pacer = _Pacer([0] * count)
-        futures = [executor.submit(_detect_camera, opened, i, frame_count, lambda *m: messages.put(m), stop, pacer)
-                   for i in range(count)]
-        _gather(futures, messages, stop, detections, total, progress, stop, on_ready, lambda *m: m)
-    return detections
-
-
-def _gather(
-    futures: list[Future], messages: Any, halt: Any, detections: _Detections, total: int,
-    progress: ProgressCallback | None, stop: threading.Event, on_ready: Callable[[_Detections], None],
-    receive: Callable[..., tuple[int, list[int] | None, list[Any]]],
-) -> None:
-    try:
-        while not detections.finished:
-            try:
-                detections.take(*receive(*messages.get(timeout=0.05)))
-                while True:  # take all that waits, so that the tracker gets whole runs of frames
-                    detections.take(*receive(*messages.get_nowait()))
-            except queue.Empty:
-                pass
-            for future in futures:
-                if future.done():
-                    future.result()  # raises a worker's error here
-            if stop.is_set():
-                halt.set()
-                raise Cancelled("processing cancelled")
-            on_ready(detections)
-            if progress is not None:
-                progress(detections.frames_in, total)
-    except BaseException:
-        halt.set()
-        for future in futures:
-            future.cancel()
-        raise
-
-
 def process_session(
     opened: OpenedSession, progress: ProgressCallback | None = None, stop: threading.Event | None = None,
     use_processes: bool = True, start_method: str | None = None, labelling: str = "tracking",
-    cleanup: CleanupSettings = DEFAULT_CLEANUP,
+    cleanup: CleanupSettings = DEFAULT_CLEANUP, workers: CameraWorkers | None = None,
 ) -> ProcessResult:
     """Detect, label and triangulate every session frame.
 
-    Each camera is analysed in its own worker (a process by default, a thread
-    with `use_processes=False`; `start_method` picks how processes start, by
-    default "fork" where it is safe and "spawn" elsewhere, as in a GUI).
+    Each camera is analysed in its own worker (`detection.CameraWorkers`: a
+    process by default, a thread with `use_processes=False`; `start_method`
+    picks how processes start, by default "fork" where it is safe and "spawn"
+    elsewhere, as in a GUI), or by `workers` already started on `opened`.
     `labelling` is "tracking" (joints followed in 3D across views and time,
     see `core.tracking`) or "paper" (the thesis rule, camera by camera).
     `cleanup` says how long a gap to fill and whether to smooth. `progress(done, total)` is called from the
     calling thread about twenty times a second; setting `stop` cancels
     (raises Cancelled).
     """
+    if labelling not in LABELLINGS:
+        raise ValueError(f"labelling must be one of {LABELLINGS}")
     session = opened.session
     frame_count = opened.session_frames
     stop = stop or threading.Event()
-    totals = [
-        max(0, min(n - c.offset, frame_count) - max(0, -c.offset))
-        for n, c in zip(opened.frame_counts, session.cameras, strict=True)
-    ]
-    total = sum(totals)
-    if labelling not in LABELLINGS:
-        raise ValueError(f"labelling must be one of {LABELLINGS}")
     colour_joints = session.colour_joints()
     count_c = len(session.cameras)
     tracker = LabelTracker(opened.cameras, colour_joints, frame_count) if labelling != "paper" else None
@@ -597,8 +301,9 @@ def process_session(
             tracker.add([[detections.blobs[c][f] for c in range(count_c)]
                          for f in range(tracker.frames_added, detections.ready)])
 
-    analysed = _analyse_all_cameras(opened, frame_count, total, progress, stop, use_processes, start_method,
-                                    track_ready)
+    with workers or CameraWorkers(opened, use_processes, start_method) as started:
+        analysed = started.gather(progress, stop, track_ready)
+    total = started.total
     detected = analysed.blobs
     warnings = list(opened.warnings) + [line for problems in analysed.problems for line in problems or ()]
     if progress is not None:

@@ -1,0 +1,346 @@
+"""The camera workers: each camera's video decoded and its blobs found, in parallel.
+
+Each camera has its own worker (a process by default, so that the cameras
+decode on every core); the main process gathers the blobs they hand on as
+they come. Kept apart from the rest of processing, and light to import, so
+that the command line can set the videos decoding before it loads the rest
+of the pipeline.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import multiprocessing
+import queue
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from dataclasses import dataclass
+from types import TracebackType
+from typing import Any
+
+import cv2
+import numpy as np
+
+from chromocap.core.blobs import Blobs, detect_blobs_in_frames, join_blob_arrays
+from chromocap.core.camera import Camera
+from chromocap.errors import ChromocapError, SessionError, VideoError
+from chromocap.session.session import Session
+from chromocap.session.video import open_recording
+
+ProgressCallback = Callable[[int, int], None]
+"""Called with (frames done, frames in all) as camera frames are analysed."""
+
+
+class Cancelled(ChromocapError):
+    """Processing was stopped on request."""
+
+
+@dataclass(frozen=True)
+class OpenedSession:
+    """A session whose calibration and videos have been checked."""
+
+    session: Session
+    cameras: list[Camera]
+    frame_counts: list[int]
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def session_frames(self) -> int:
+        """Number of session frames: up to the last frame any camera has."""
+        return max(0, max(n - c.offset for n, c in zip(self.frame_counts, self.session.cameras, strict=True)))
+
+
+def open_session(session: Session) -> OpenedSession:
+    """Check that the calibration names every camera and each video opens with its size.
+
+    Raises a ChromocapError naming the file and the problem. A recording cut
+    short (its header promising more frames than decode) is not an error:
+    its decodable frames are used and `warnings` says so.
+    """
+    cameras = session.load_cameras()
+    counts = []
+    warnings = []
+    for i, (entry, cam) in enumerate(zip(session.cameras, cameras, strict=True)):
+        with open_recording(session.video_path(i), session.fps) as video:
+            if video.size != cam.size:
+                raise VideoError(
+                    f"frames are {video.width}x{video.height} but calibration camera {entry.name!r} "
+                    f"is {cam.size[0]}x{cam.size[1]}", video.path,
+                )
+            counts.append(video.frame_count)
+            warnings.extend(video.problems())
+    opened = OpenedSession(session, cameras, counts, tuple(warnings))
+    if opened.session_frames == 0:
+        raise SessionError("no session frame has an image from any camera (check the offsets)", session.path)
+    return opened
+
+
+DETECTION_BATCH = 16
+"""Frames of a camera detected together (numpy's cost per call shared) and handed on as one message."""
+
+Deliver = Callable[[int, list[int] | None, list[Any]], None]
+"""Called by a camera worker with (camera, session frames, their Blobs) for each batch,
+and once at the end with (camera, None, the problems met reading its video)."""
+
+
+CAMERA_LEAD = 2 * DETECTION_BATCH
+"""Session frames a camera's worker may run ahead of the camera furthest behind before it waits."""
+
+_PACE_POLL_SECONDS = 0.003
+_FINISHED = 2**62
+
+
+class _Pacer:
+    """Keeps the camera workers abreast: a worker more than `CAMERA_LEAD` frames ahead of the
+    slowest camera still going waits for it.
+
+    There are more cameras than cores, and the system does not share the cores
+    fairly among the workers: one camera would finish early while another,
+    left with a shared core, ran on alone at the end. Waiting hands the core
+    over. `positions` holds each camera's next session frame (a shared array
+    between processes, a list between threads).
+    """
+
+    def __init__(self, positions: Any) -> None:
+        self.positions = positions
+
+    def reached(self, index: int, frame: int, stop: Any) -> None:
+        """Camera `index` has handed on the session frames before `frame`: wait while it is too far ahead."""
+        self.positions[index] = frame
+        while frame - min(self.positions) > CAMERA_LEAD and not stop.is_set():
+            time.sleep(_PACE_POLL_SECONDS)
+
+    def finished(self, index: int) -> None:
+        """Camera `index` has stopped (done or failed): no camera waits for it."""
+        self.positions[index] = _FINISHED
+
+
+def _detect_camera(
+    opened: OpenedSession, index: int, frame_count: int, deliver: Deliver, stop: Any, pacer: _Pacer,
+) -> None:
+    """Find the blobs of one camera at every session frame it has, in order, handing them
+    on a batch at a time (see `Deliver`), kept abreast of the other cameras by `pacer`."""
+    session = opened.session
+    entry = session.cameras[index]
+    batch_frames: list[int] = []
+    batch_images: list[np.ndarray] = []
+
+    def hand_on() -> None:
+        if batch_frames:
+            deliver(index, list(batch_frames), detect_blobs_in_frames(batch_images, session.detection))
+            pacer.reached(index, batch_frames[-1] + 1, stop)
+            batch_frames.clear()
+            batch_images.clear()
+
+    try:
+        with open_recording(session.video_path(index), session.fps) as video:
+            # Each batch is detected before the next frame is read: a ring of one batch's frames will do.
+            for video_index, frame in video.frames(max(0, entry.offset), reuse=DETECTION_BATCH):
+                if stop.is_set():
+                    raise Cancelled("processing cancelled")
+                f = video_index - entry.offset
+                if f >= frame_count:
+                    break
+                if batch_images and frame.shape != batch_images[0].shape:
+                    hand_on()
+                batch_frames.append(f)
+                batch_images.append(frame)
+                if len(batch_frames) == DETECTION_BATCH:
+                    hand_on()
+            hand_on()
+            problems = [p for p in video.problems() if p not in opened.warnings]
+    finally:
+        pacer.finished(index)
+    deliver(index, None, problems)
+
+
+class _Detections:
+    """What the camera workers have handed on so far."""
+
+    def __init__(self, cameras: int, frame_count: int) -> None:
+        self.frame_count = frame_count
+        self.blobs: list[list[Blobs | None]] = [[None] * frame_count for _ in range(cameras)]
+        self.complete = [0] * cameras  # each camera's session frames before this are all in
+        self.problems: list[list[str] | None] = [None] * cameras
+        self.frames_in = 0
+
+    def take(self, index: int, frames: list[int] | None, payload: list[Any]) -> None:
+        if frames is None:
+            self.problems[index] = payload
+            self.complete[index] = self.frame_count
+            return
+        for f, found in zip(frames, payload, strict=True):
+            self.blobs[index][f] = found
+        self.complete[index] = frames[-1] + 1
+        self.frames_in += len(frames)
+
+    @property
+    def ready(self) -> int:
+        """Session frames before this have every camera's blobs (or none where a camera has no image)."""
+        return min(self.complete)
+
+    @property
+    def finished(self) -> bool:
+        return all(p is not None for p in self.problems)
+
+
+_worker_queue: Any = None
+_worker_halt: Any = None
+_worker_pacer: Any = None
+
+
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
+_WORKER_HEAP_BYTES = 256 * 2**20
+
+
+def _keep_freed_memory() -> None:
+    """Let this process reuse the memory it frees rather than hand it back to the system (glibc).
+
+    Detecting a batch makes and frees arrays of a few hundred kilobytes over and
+    over; by default glibc maps each afresh and returns it when freed, and the
+    kernel's page faults then cost a fifth as much as the detection. A worker
+    lives for one take, so keeping its heap is harmless. Elsewhere this does nothing.
+    """
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        libc.mallopt(_M_MMAP_THRESHOLD, _WORKER_HEAP_BYTES // 4)
+        libc.mallopt(_M_TRIM_THRESHOLD, _WORKER_HEAP_BYTES)
+    except (OSError, AttributeError):
+        pass
+
+
+def _init_worker(queue: Any, halt: Any, positions: Any, fresh: bool) -> None:
+    """Runs once in each worker process: keep the queue to the main process, the stop flag
+    and the cameras' shared positions; `fresh` when the process was started afresh, not forked."""
+    global _worker_queue, _worker_halt, _worker_pacer
+    _worker_queue, _worker_halt, _worker_pacer = queue, halt, _Pacer(positions)
+    _keep_freed_memory()
+    if fresh:  # a forked worker has its parent's setting (see `CameraWorkers`)
+        cv2.setNumThreads(1)
+    # Everything put is read unless processing stops early; then exiting must not wait on it.
+    queue.cancel_join_thread()
+
+
+def _pack(found: list[Blobs]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """A batch's Blobs as their counts and seven arrays: one pickle of a few arrays costs
+    a tenth of pickling sixteen small objects of seven arrays each."""
+    return np.array([len(b) for b in found]), join_blob_arrays(found)
+
+
+def _unpack(packed: tuple[np.ndarray, list[np.ndarray]]) -> list[Blobs]:
+    counts, arrays = packed
+    cuts = np.concatenate([[0], np.cumsum(counts)]).tolist()
+    return [Blobs(*(a[start:stop] for a in arrays)) for start, stop in zip(cuts[:-1], cuts[1:], strict=True)]
+
+
+def _deliver_from_worker(index: int, frames: list[int] | None, payload: list[Any]) -> None:
+    _worker_queue.put((index, frames, payload if frames is None else _pack(payload)))
+
+
+def _receive_from_worker(index: int, frames: list[int] | None, payload: Any) -> tuple[int, list[int] | None, list[Any]]:
+    return index, frames, payload if frames is None else _unpack(payload)
+
+
+def _camera_in_worker(opened: OpenedSession, index: int, frame_count: int) -> None:
+    _detect_camera(opened, index, frame_count, _deliver_from_worker, _worker_halt, _worker_pacer)
+
+
+class CameraWorkers:
+    """`_detect_camera` running for every camera of a take, started at once (decoding begins
+    as soon as this is made); `gather` then collects what they hand on.
+
+    Each camera has its own worker: a process by default, a thread with
+    `use_processes=False`. `start_method` picks how processes start: by
+    default "fork" where it is safe (no other thread running) and "spawn"
+    elsewhere, as in a GUI. Use as a context manager: leaving it stops the
+    workers still going and waits for them.
+
+    frame_count : session frames of the take; total : camera frames the workers will hand on.
+    """
+
+    def __init__(self, opened: OpenedSession, use_processes: bool = True, start_method: str | None = None) -> None:
+        session = opened.session
+        self.frame_count = frame_count = opened.session_frames
+        self.total = sum(max(0, min(n - c.offset, frame_count) - max(0, -c.offset))
+                         for n, c in zip(opened.frame_counts, session.cameras, strict=True))
+        count = len(session.cameras)
+        self._detections = _Detections(count, frame_count)
+        self._executor: Executor
+        if use_processes:
+            if start_method is None:
+                # Forking is fastest, but unsafe once the parent runs other threads.
+                can_fork = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
+                start_method = "fork" if can_fork else "spawn"
+            context = multiprocessing.get_context(start_method)
+            self._messages: Any = context.Queue()
+            self._halt: Any = context.Event()
+            positions = context.RawArray("q", count)  # read and written without a lock: a stale value only waits longer
+            fresh = start_method != "fork"
+            self._executor = ProcessPoolExecutor(count, mp_context=context, initializer=_init_worker,
+                                                 initargs=(self._messages, self._halt, positions, fresh))
+            # One OpenCV thread in each worker: the cameras already share the cores between them, and
+            # OpenCV's own threads would split each frame's gate over them and spin waiting for each
+            # other (a quarter more processor time for detection, and no sooner done). A forked worker
+            # must not change it itself (OpenCV's threads did not come with it, and it would wait for
+            # them forever): it is set here while the workers fork (all at the first submit).
+            threads = cv2.getNumThreads()
+            cv2.setNumThreads(1)
+            try:
+                self._futures = [self._executor.submit(_camera_in_worker, opened, i, frame_count)
+                                 for i in range(count)]
+            finally:
+                cv2.setNumThreads(threads)
+            self._receive: Callable[..., tuple[int, list[int] | None, list[Any]]] = _receive_from_worker
+        else:
+            self._messages = queue.Queue()
+            self._halt = threading.Event()
+            self._executor = ThreadPoolExecutor(count, thread_name_prefix="camera")
+            pacer = _Pacer([0] * count)
+            self._futures = [self._executor.submit(_detect_camera, opened, i, frame_count,
+                                                   lambda *m: self._messages.put(m), self._halt, pacer)
+                             for i in range(count)]
+            self._receive = lambda *m: m
+
+    def gather(self, progress: ProgressCallback | None, stop: threading.Event,
+               on_ready: Callable[[_Detections], None]) -> _Detections:
+        """Collect the workers' blobs until every camera is done, calling `on_ready` whenever more
+        session frames are complete and `progress(done, total)` about twenty times a second.
+        Raises Cancelled when `stop` is set, or a worker's own error."""
+        detections, messages = self._detections, self._messages
+        try:
+            while not detections.finished:
+                try:
+                    detections.take(*self._receive(*messages.get(timeout=0.05)))
+                    while True:  # take all that waits, so that the tracker gets whole runs of frames
+                        detections.take(*self._receive(*messages.get_nowait()))
+                except queue.Empty:
+                    pass
+                for future in self._futures:
+                    if future.done():
+                        future.result()  # raises a worker's error here
+                if stop.is_set():
+                    raise Cancelled("processing cancelled")
+                on_ready(detections)
+                if progress is not None:
+                    progress(detections.frames_in, self.total)
+        except BaseException:
+            self.halt()
+            raise
+        return detections
+
+    def halt(self) -> None:
+        """Ask the workers to stop where they are."""
+        self._halt.set()
+        for future in self._futures:
+            future.cancel()
+
+    def __enter__(self) -> CameraWorkers:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
+                 trace: TracebackType | None) -> None:
+        if kind is not None:
+            self.halt()
+        self._executor.shutdown(wait=True)
