@@ -146,3 +146,36 @@ def test_a_view_of_another_ball_loses_its_name_but_a_partly_hidden_one_keeps_it(
     solved = triangulate(cams, pixels)
     other = _views_of_other_balls(cams, solved, pixels, radii)
     assert other.tolist() == [[False, False], [True, False], [False, False]]
+
+
+def test_forked_workers_finish_and_the_parent_keeps_its_opencv_threads(demo_session):
+    """OpenCV's threads spin in every camera worker unless each runs one; a forked worker cannot set it
+    itself (it would wait forever on threads that did not come with it), even after the parent used them."""
+    import cv2
+
+    cv2.threshold(np.zeros((1000, 1000), np.uint8), 1, 255, cv2.THRESH_BINARY)  # the parent's threads run
+    before = cv2.getNumThreads()
+    finished = []
+    runner = threading.Thread(target=lambda: finished.append(
+        process_session(open_session(demo_session), start_method="fork")))
+    runner.start()
+    runner.join(timeout=120)
+    assert finished, "forked camera workers did not finish"
+    assert cv2.getNumThreads() == before
+
+
+def test_camera_workers_see_one_opencv_thread(demo_session):
+    """Each camera worker, forked or started afresh, detects on one OpenCV thread."""
+    from chromocap.session.detection import CameraWorkers
+
+    for method in ("fork", "spawn"):
+        with CameraWorkers(open_session(demo_session), start_method=method) as workers:
+            counts = [workers._executor.submit(_opencv_threads).result() for _ in range(3)]
+            workers.gather(None, threading.Event(), lambda detections: None)
+        assert counts == [1, 1, 1], (method, counts)
+
+
+def _opencv_threads() -> int:
+    import cv2
+
+    return cv2.getNumThreads()
