@@ -373,6 +373,49 @@ def _find_blobs_in_batch(pixels: PixelsOfFrames, min_area: float, frames: Sequen
     ]
 
 
+@dataclass(frozen=True)
+class BlobOutline:
+    """The outline of one blob in raw image pixels.
+
+    points : (P, 2) sub-pixel outline points, x y; weights : (P,) how sharp a silhouette edge
+    each is (0-1, as `find_blobs` weighs them); area : the blob's pixel count.
+    """
+
+    points: np.ndarray
+    weights: np.ndarray
+    area: int
+
+
+_OUTLINE_MARGIN = _PROFILE_OUTER + 1
+"""Pixels kept around a box so that every outline point's brightness profile lies inside the crop."""
+
+
+def blob_outline(frame: np.ndarray, box: Sequence[int], colour: int, settings: DetectionSettings,
+                 ) -> BlobOutline | None:
+    """The outline of the largest blob of `colour` inside `box` (x0 y0 x1 y1, inclusive pixels) of a
+    BGR frame, found as `find_blobs` finds it; None where the box holds no pixel of that colour."""
+    height, width = frame.shape[:2]
+    x0, y0 = max(int(box[0]) - _OUTLINE_MARGIN, 0), max(int(box[1]) - _OUTLINE_MARGIN, 0)
+    x1, y1 = min(int(box[2]) + _OUTLINE_MARGIN, width - 1), min(int(box[3]) + _OUTLINE_MARGIN, height - 1)
+    if x1 < x0 or y1 < y0:
+        return None
+    crop = np.ascontiguousarray(frame[y0:y1 + 1, x0:x1 + 1])
+    pixels = classify_frames([crop], settings)
+    mine = pixels.classes == colour
+    if not mine.any():
+        return None
+    xs, ys, classes = pixels.xs[mine], pixels.ys[mine], pixels.classes[mine]
+    order, labels, same_4, _ = _component_labels(xs, ys, classes, np.zeros(len(xs), np.int64), crop.shape[:2])
+    largest = labels == np.argmax(np.bincount(labels))
+    px, py = xs[order][largest], ys[order][largest]
+    centroid = np.array([[px.mean(), py.mean()]])
+    outline = _outline_points(px, py, same_4[:, largest], np.zeros(len(px), np.int64), centroid,
+                              np.zeros(1, np.int64), [crop])
+    keep = outline.weight > 0
+    points = np.stack([outline.u, outline.v], axis=-1)[keep] + centroid + (x0, y0)
+    return BlobOutline(points, outline.weight[keep], int(largest.sum()))
+
+
 def detect_blobs(frame: np.ndarray, settings: DetectionSettings) -> Blobs:
     """Blobs of a BGR frame with the session's detection settings (gates and noise threshold)."""
     return detect_blobs_in_frames([frame], settings)[0]
