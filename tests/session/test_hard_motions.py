@@ -127,3 +127,37 @@ def test_thesis_rule_is_still_available_and_fails_lying_down(hard_session, capsy
         print(f"\n  {name} (thesis rule): {result.summary()}")
     if name in ("fall and lie", "lying from the start"):
         assert result.label_accuracy < 0.9 and result.longest_swap > 10
+
+
+SIDE_PAIRS = {"LSHO": "red", "RKNE": "red", "LELB": "yellow", "RANK": "yellow", "LWRI": "green", "LHIP": "green",
+              "RSHO": "cyan", "LKNE": "cyan", "RELB": "blue", "LANK": "blue", "RWRI": "magenta", "RHIP": "magenta"}
+"""Each wrist shares a colour with the hip beside it: seated, a camera sees the two balls touch as one blob."""
+
+
+@pytest.fixture(scope="module")
+def side_pairs_session(tmp_path_factory):
+    spec = DemoSpec(frames=60, motion=read_csm(demo_motion_path("sit2stand")), markers=SIDE_PAIRS, seed=21)
+    return write_demo_session(tmp_path_factory.mktemp("side-pairs"), spec)
+
+
+def test_two_touching_balls_of_one_colour_are_split_and_both_named(side_pairs_session, capsys):
+    """Where a wrist and the hip beside it make one blob in a camera, the blob is split into the two balls
+    and each is named from its own part: both views are kept, near where the balls are."""
+    from chromocap.core.split import SPLIT
+    from chromocap.core.tracking import MERGED
+
+    opened = open_session(side_pairs_session)
+    result = process_session(opened)
+    truth = GroundTruth.load(side_pairs_session.folder)
+    colours = np.array([COLOURS.index(side_pairs_session.markers[j]) + 1 for j in JOINTS])
+    scored = score(result, truth, colours, cameras=opened.cameras)
+    with capsys.disabled():
+        print(f"\n  sitting, wrists paired with the hips beside them: {scored.summary()}")
+    flags = np.stack([t.flags for t in result.cameras])
+    split = (flags & SPLIT) > 0
+    assert split.sum() >= 2
+    assert not (split & ((flags & MERGED) > 0)).any()
+    points = np.stack([t.points for t in result.cameras])
+    error = np.linalg.norm(points[split] - truth.pixels[split], axis=-1)
+    assert error.max() < 1.5, error  # the blob's own centre lies several pixels from either ball
+    assert scored.label_accuracy >= 0.995 and scored.recall >= 0.99 and scored.rms_mm <= 3.5

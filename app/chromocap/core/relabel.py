@@ -164,7 +164,7 @@ def doubtful_joints(points: np.ndarray, views: np.ndarray, lengths: np.ndarray) 
     # A real joint moves smoothly, whatever its segments say (markers slide on the skin): only a point
     # off the path its own neighbouring frames trace is two rays meeting by chance.
     for f, j in np.argwhere(doubted).tolist():
-        expected = _expected_position(points[:, j], doubted[:, j], f)
+        expected = expected_position(points[:, j], doubted[:, j], f)
         if not (np.linalg.norm(points[f, j] - expected) > JUMP_MM):  # no neighbours: no doubt
             doubted[f, j] = False
     # However well it fits its segments, a point far off the line between the frames either side is a spike.
@@ -182,7 +182,7 @@ _NEIGHBOURS = 6
 """Frames each side searched for a joint's path."""
 
 
-def _expected_position(track: np.ndarray, doubted: np.ndarray, frame: int) -> np.ndarray:
+def expected_position(track: np.ndarray, doubted: np.ndarray, frame: int) -> np.ndarray:
     """Where `track` (F, 3) should be at `frame` from up to two undoubted known frames on each side
     within `_NEIGHBOURS` (interpolated, else extrapolated at constant velocity); NaN without any."""
     usable = np.isfinite(track).all(axis=1) & ~doubted

@@ -10,9 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
+from chromocap.core.corrections import CORRECTED
 from chromocap.core.csm import CSM_MARKERS, derive_markers, format_csm
 from chromocap.core.numbers import format_rows
 from chromocap.core.skeleton import JOINTS
+from chromocap.core.split import SPLIT
+from chromocap.core.tracking import AMBIGUOUS, MERGED
 from chromocap.errors import FormatError
 
 JOINTS_CSV = "joints.csv"
@@ -133,6 +136,10 @@ def csm_text(track: JointTrack, derivation: str = "body", name: str = CAPTURE_CS
                       comments=f"Chromocap capture, {derivation} marker derivation")
 
 
+VIEW_NOTES = {"merged": MERGED, "ambiguous": AMBIGUOUS, "split": SPLIT, "corrected": CORRECTED}
+"""quality.csv's notes on a view ("merged in cam2") and the flag bit each stands for."""
+
+
 def quality_csv_text(
     camera_names: list[str] | tuple[str, ...], views: np.ndarray, errors: np.ndarray, status: np.ndarray,
     suspect: np.ndarray, flags: np.ndarray,
@@ -143,8 +150,6 @@ def quality_csv_text(
     suspect : (F, 12) bool; flags : (C, F, 12) tracking flags.
     """
     from chromocap.core.cleanup import status_name
-    from chromocap.core.corrections import CORRECTED
-    from chromocap.core.tracking import AMBIGUOUS, MERGED
 
     frames, joints, count_c = views.shape
     # The cameras used, as a bit mask per joint-frame: each distinct set is named once.
@@ -154,10 +159,8 @@ def quality_csv_text(
     statuses = {int(v): status_name(int(v)) for v in np.unique(status)}
     error_text = format_rows(np.where(masks > 0, errors, np.nan).reshape(-1, 1), 3, ",")
     notes = [""] * (frames * joints)
-    for c, f, j in zip(*np.nonzero(flags & (MERGED | AMBIGUOUS | CORRECTED)), strict=True):
-        name = camera_names[c]
-        said = [text for bit, text in ((MERGED, f"merged in {name}"), (AMBIGUOUS, f"ambiguous in {name}"),
-                                       (CORRECTED, f"corrected in {name}")) if flags[c, f, j] & bit]
+    for c, f, j in zip(*np.nonzero(flags & sum(VIEW_NOTES.values())), strict=True):
+        said = [f"{word} in {camera_names[c]}" for word, bit in VIEW_NOTES.items() if flags[c, f, j] & bit]
         k = f * joints + j
         notes[k] = "; ".join(filter(None, [notes[k], *said]))
     lines = ["frame,joint,cameras,views,reprojection_px,status,bone_check,notes"]

@@ -9,19 +9,22 @@ from __future__ import annotations
 
 import threading
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, join_blob_arrays
+from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, blob_outline, join_blob_arrays
 from chromocap.core.camera import Camera, Rig
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
+from chromocap.core.colour import DetectionSettings
 from chromocap.core.corrections import CORRECTED, apply_corrections
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views, label_lone_balls
 from chromocap.core.plausibility import check_plausibility
-from chromocap.core.relabel import camera_swaps, doubtful_joints, take_lengths
-from chromocap.core.silhouette import refit_centres
+from chromocap.core.relabel import camera_swaps, doubtful_joints, expected_position, take_lengths
+from chromocap.core.silhouette import refit_centres, silhouette_shapes
 from chromocap.core.skeleton import JOINTS
-from chromocap.core.tracking import LABELLINGS, LabelTracker, swapped_runs
+from chromocap.core.split import SPLIT, split_blob
+from chromocap.core.tracking import LABELLINGS, MERGE_MARGIN_PX, MERGED, LabelTracker, swapped_runs
 from chromocap.core.triangulation import Triangulation, triangulate
 from chromocap.session.detection import (  # noqa: F401 (Cancelled and open_session: processing's own API)
     CameraWorkers,
@@ -32,6 +35,7 @@ from chromocap.session.detection import (  # noqa: F401 (Cancelled and open_sess
     open_session,
 )
 from chromocap.session.outputs import JointTrack
+from chromocap.session.video import open_recording
 
 DEFAULT_CLEANUP = CleanupSettings()
 
@@ -209,6 +213,95 @@ def _swap_names(per_view: tuple[np.ndarray, ...], runs: list[tuple[int, int, int
             array[cameras, start:stop, [j, k]] = array[cameras, start:stop, [k, j]]
 
 
+SPLIT_MARGIN_PX = 2.0
+"""Two balls' expected outlines this close (or overlapping) in an image may have made one blob there."""
+_MERGED_AREA_SHARE = 1.2
+"""A blob that two balls made is at least this much larger than the larger ball alone."""
+
+
+def _split_merged_views(
+    opened: OpenedSession, detected: list[list[Blobs | None]], per_view: tuple[np.ndarray, ...], flags: np.ndarray,
+    joints: np.ndarray, radius_mm: float, colour_joints: dict[int, tuple[int, ...]], corrected: np.ndarray,
+) -> int:
+    """Split the blobs where two balls of one colour met in an image into the two balls (`core.split`),
+    and name each from its own part: the tracker could name neither from one blob.
+
+    detected : each camera's Blobs per session frame; per_view : as in `_mend_names`, changed in place;
+    flags : (C, F, 12) tracking flags, SPLIT set (MERGED cleared) where a view was split; joints :
+    (F, 12, 3) the first triangulation, millimetres. Returns the number of views named so.
+    """
+    cameras = opened.cameras
+    count_c, frame_count = flags.shape[:2]
+    joints = joints.copy()
+    # Where a ball the tracker saw merged is not triangulated, the frames around it tell where it was.
+    for f, j in zip(*np.nonzero((flags & MERGED).any(axis=0) & ~np.isfinite(joints).all(axis=-1)), strict=True):
+        joints[f, j] = expected_position(joints[:, j], np.zeros(frame_count, bool), int(f))
+    rig = Rig.of(cameras)
+    flat = joints.reshape(-1, 3)
+    images = rig.project(flat).reshape(count_c, frame_count, len(JOINTS), 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        depth = np.stack([cam.to_camera(flat)[:, 2] for cam in cameras]).reshape(count_c, frame_count, len(JOINTS))
+        ball_px = np.array([cam.matrix[0, 0] for cam in cameras])[:, None, None] * radius_mm / depth
+    candidates = []
+    for colour, pair in colour_joints.items():
+        if len(pair) != 2:
+            continue
+        j, k = pair
+        with np.errstate(invalid="ignore"):
+            apart = np.linalg.norm(images[:, :, j] - images[:, :, k], axis=-1)
+            touching = apart < ball_px[:, :, j] + ball_px[:, :, k] + SPLIT_MARGIN_PX
+        touching &= ~(corrected[:, :, j] & corrected[:, :, k])
+        candidates += [(int(c), int(f), colour, j, k) for c, f in zip(*np.nonzero(touching), strict=True)]
+    named = 0
+    for c in sorted({c for c, *_ in candidates}):
+        entry = opened.session.cameras[c]
+        with open_recording(opened.session.video_path(c), opened.session.fps) as video:
+            for _, f, colour, j, k in (m for m in candidates if m[0] == c):
+                named += _split_view(video, entry.offset, cameras[c], detected[c][f], c, f, colour, (j, k),
+                                     joints[f], images[c, f], ball_px[c, f], radius_mm, per_view, flags, corrected,
+                                     opened.session.detection)
+    return named
+
+
+def _split_view(video: Any, offset: int, camera: Camera, found: Blobs | None, c: int, f: int, colour: int,
+                pair: tuple[int, int], joints: np.ndarray, images: np.ndarray, ball_px: np.ndarray, radius_mm: float,
+                per_view: tuple[np.ndarray, ...], flags: np.ndarray, corrected: np.ndarray,
+                settings: DetectionSettings) -> int:
+    """`_split_merged_views` for one camera frame and one pair of joints; the number of views named."""
+    if found is None or not len(found):
+        return 0
+    j, k = pair
+    with np.errstate(invalid="ignore"):
+        reach = found.radii[:, None] + MERGE_MARGIN_PX
+        near = np.linalg.norm(found.centres[:, None] - images[[j, k]][None], axis=-1) <= reach
+        big = found.areas >= _MERGED_AREA_SHARE * np.pi * np.nanmax(ball_px[[j, k]]) ** 2
+    merged = np.nonzero((found.colours == colour) & near.all(axis=1) & big)[0]
+    frame = video.read(f + offset) if len(merged) else None
+    if frame is None:
+        return 0
+    blob = int(merged[0])
+    outline = blob_outline(frame, found.bboxes[blob], colour, settings)
+    if outline is None:
+        return 0
+    shapes, centres, shifts = silhouette_shapes([camera], joints[[j, k]], radius_mm)
+    split = split_blob(outline.points, outline.weights, shapes[0], centres[0])
+    if split is None:
+        return 0
+    pixels, areas, radii, centroids, moments = per_view
+    named = 0
+    for slot, joint in enumerate(pair):
+        if corrected[c, f, joint]:
+            continue
+        centre = split.centres[slot] + shifts[0, slot]
+        pixels[c, f, joint] = centroids[c, f, joint] = centre
+        areas[c, f, joint] = max(1, round(outline.area * split.shares[slot]))
+        radii[c, f, joint] = ball_px[joint]
+        moments[c, f, joint] = np.nan  # placed already from its known outline
+        flags[c, f, joint] = (flags[c, f, joint] & (0xFF ^ MERGED)) | SPLIT
+        named += 1
+    return named
+
+
 KNOWN_OUTLINE_PASSES = 1
 """Rounds of fitting each ball's known outline around its triangulated point, then triangulating again
 (a second round moved the takes' RMS by 0.01 mm at most)."""
@@ -343,6 +436,10 @@ def process_session(
                                    blob_radii.reshape(count_c, -1))
     if note:
         warnings.append(note)
+    view_flags = np.stack([t.flags for t in tracks])  # (C, F, 12)
+    if labelling != "paper":
+        _split_merged_views(opened, detected, (pixels, blob_areas, blob_radii, centroids, moments), view_flags,
+                            first.points.reshape(frame_count, len(JOINTS), 3), radius_mm, colour_joints, corrected)
     free_centres = flat_pixels.copy()
     for done in range(1, KNOWN_OUTLINE_PASSES + 1):
         flat_pixels[...] = refit_centres(opened.cameras, first.points, free_centres, centroids.reshape(count_c, -1, 2),
@@ -350,7 +447,8 @@ def process_session(
         if done < KNOWN_OUTLINE_PASSES:  # the last round's depths serve the weights below as they are
             first = triangulate(opened.cameras, flat_pixels)
     tracks = tuple(
-        CameraTrack(pixels[c], blob_areas[c], blob_radii[c], t.has_image, t.spare, t.flags, centroids[c], moments[c])
+        CameraTrack(pixels[c], blob_areas[c], blob_radii[c], t.has_image, t.spare, view_flags[c], centroids[c],
+                    moments[c])
         for c, t in enumerate(tracks)
     )
     share = visible_share(opened.cameras, first.points, blob_areas.reshape(len(tracks), -1),

@@ -18,10 +18,8 @@ import numpy as np
 
 from chromocap import __version__
 from chromocap.core.cleanup import FILLED, MEASURED, SMOOTHED
-from chromocap.core.corrections import CORRECTED
 from chromocap.core.labelling import SpareBlobs
 from chromocap.core.skeleton import JOINT_INDEX, JOINTS
-from chromocap.core.tracking import AMBIGUOUS, MERGED
 from chromocap.errors import FormatError
 from chromocap.session.files import dumps_toml, read_toml, write_file_set
 from chromocap.session.outputs import (
@@ -29,6 +27,7 @@ from chromocap.session.outputs import (
     DETECTIONS_CSV,
     JOINTS_CSV,
     QUALITY_CSV,
+    VIEW_NOTES,
     csm_text,
     detections_csv_text,
     joints_csv_text,
@@ -40,7 +39,6 @@ from chromocap.session.session import Session
 
 MANIFEST = "process.toml"
 _STATUS_BITS = {"measured": MEASURED, "filled": FILLED, "smoothed": SMOOTHED}
-_NOTE_FLAGS = {"merged": MERGED, "ambiguous": AMBIGUOUS, "corrected": CORRECTED}
 
 
 def _processed_with(session: Session) -> dict[str, Any]:
@@ -133,7 +131,7 @@ def load_outputs(session: Session, frame_counts: list[int], out_dir: Path | None
             suspect[f, j] = row["bone_check"] == "jump"
             for note in filter(None, row["notes"].split("; ")):
                 kind, _, camera = note.partition(" in ")
-                flags[camera_index[camera], f, j] |= _NOTE_FLAGS[kind]
+                flags[camera_index[camera], f, j] |= VIEW_NOTES[kind]
     except (KeyError, ValueError, IndexError) as exc:
         raise FormatError(f"does not match this session ({exc}); process the session again", out_dir) from None
     offsets = session.offsets
