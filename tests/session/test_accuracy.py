@@ -105,3 +105,24 @@ def test_colour_pairs_whose_heights_cross(mixed_session, capsys):
         print(f"\n  crossing pairs, tracking: {tracked.summary()}\n  crossing pairs, thesis rule: {paper.summary()}")
     assert tracked.label_accuracy >= 0.99 and tracked.completeness >= 0.99
     assert paper.label_accuracy < 0.95  # the height rule cannot tell a raised wrist from a hip
+
+
+TWIN_MARKERS = {
+    "LSHO": "red", "RSHO": "red", "LELB": "yellow", "RELB": "yellow", "LWRI": "green", "RWRI": "green",
+    "LHIP": "cyan", "RHIP": "cyan", "LKNE": "blue", "RKNE": "blue", "LANK": "magenta", "RANK": "magenta",
+}
+"""Each colour on a joint and its twin on the other side: outside the thesis' scheme, and where one camera
+sees only one twin, the other twin's ball is easily given to the one that camera cannot see."""
+
+
+@pytest.fixture(scope="module")
+def twin_session(tmp_path_factory):
+    return write_demo_session(tmp_path_factory.mktemp("twins"), DemoSpec(frames=120, markers=TWIN_MARKERS, seed=5))
+
+
+def test_left_and_right_twins_of_one_colour(twin_session, capsys):
+    """A followed joint given the blob of its hidden twin in one camera is caught by its other views, and the
+    twin, which that blob shows, is found again (before: 96.6 % right, 87.9 % triangulated)."""
+    result = evaluate(twin_session)
+    check(result, capsys, "left and right twins")
+    assert result.completeness >= 0.99 and result.recall >= 0.99

@@ -145,3 +145,17 @@ def test_the_ball_diameter_defaults_to_50_mm(tmp_path):
     assert load_session(tmp_path).ball_diameter_mm == 50.0
     session.path.write_text(session.path.read_text() + "\n[calibration.balls]\ndiameter_mm = 38\n")
     assert load_session(tmp_path).ball_diameter_mm == 38.0
+
+
+def test_a_wrist_on_the_colour_of_its_elbow_is_warned_of(tmp_path):
+    """A limb's last joint on the colour of the joint before it cannot always be named (a folded arm
+    keeps both segments' lengths either way round): the session says so; the usual pairings do not."""
+    from dataclasses import replace
+
+    session = make_session(tmp_path)
+    assert session.marker_warnings() == ()
+    markers = dict(session.markers)  # each colour on an arm joint and the leg joint below it
+    markers["RWRI"], markers["RKNE"] = markers["RKNE"], markers["RWRI"]  # elbow with wrist, knee with ankle
+    warned = replace(session, markers=markers).marker_warnings()
+    assert len(warned) == 1 and "folded" in warned[0]
+    assert "RELB and RWRI" in warned[0] and "RKNE and RANK" in warned[0] and "LWRI" not in warned[0]

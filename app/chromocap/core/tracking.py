@@ -53,6 +53,8 @@ AGREEMENT_PX = 4.0
 DISAGREEMENT_PX = 3 * AGREEMENT_PX
 """A followed joint whose views miss their point by more than this is dropped for the frame:
 the labels are wrong somewhere, and a wrong point would mislead the next prediction."""
+CONTRADICTION_REACH_MM = 150.0
+"""A joint's views that agree once one is left out must meet within this of its prediction to overrule it."""
 MAX_VIEW_AGE = 6
 """Frames a joint may go unnamed in one camera and still be followed there in the image alone
 (while no two cameras see it, there is nothing to follow in 3D)."""
@@ -404,17 +406,108 @@ def _frame_points(
 ) -> np.ndarray:
     """(12, 3) joints triangulated from one frame's labels; NaN where fewer than
     two views, or where the views disagree."""
-    pixels = np.full((len(cameras), len(JOINTS), 2), np.nan)
-    for c in range(len(cameras)):
-        named = assignment[c] >= 0
-        if named.any():
-            pixels[c, named] = normalized[c][assignment[c, named]]
+    pixels = _view_pixels(assignment, normalized)
     points = triangulate_normalized(cameras, pixels)
     if np.isfinite(points).any():
         errors = normalized_errors(cameras, pixels, points)
         worst = np.where(np.isfinite(errors), errors, -1.0).max(axis=0)
         points[worst > DISAGREEMENT_PX] = np.nan
     return points
+
+
+def _view_pixels(assignment: np.ndarray, normalized: Sequence[np.ndarray | None]) -> np.ndarray:
+    """(C, 12, 2) the named blobs' normalised coordinates of one frame, NaN where a camera names none."""
+    pixels = np.full((len(assignment), len(JOINTS), 2), np.nan)
+    for c in range(len(assignment)):
+        named = assignment[c] >= 0
+        if named.any():
+            pixels[c, named] = normalized[c][assignment[c, named]]
+    return pixels
+
+
+def _drop_contradicted_views(
+    cameras: Sequence[Camera] | Rig, frame_blobs: Sequence[Blobs | None], assignment: np.ndarray,
+    normalized: Sequence[np.ndarray | None], predicted: np.ndarray, joint_colours: np.ndarray,
+) -> None:
+    """Unname, in place, the one view of a joint that its other views contradict.
+
+    A followed joint is given the blob nearest its prediction in each camera; where it is hidden there,
+    that may be the other ball of its colour, not yet found again (it has no prediction to claim its
+    blob). Left named, the blob would keep that ball from ever being found: freed, it is named afresh.
+    Of a joint's three or more views that disagree, the one left out is the view without which the rest
+    agree on a point near the prediction (two views of different balls can agree by chance, but far off),
+    and only where its blob and an unnamed blob of its colour in another camera agree on a ball there: a
+    wrong prediction also makes the others agree without a right view, and must not overrule it.
+
+    assignment : (C, 12) this frame's blob per camera and joint, changed in place; predicted : (12, 3) mm;
+    joint_colours : (12,) each joint's colour id (0 for none).
+    """
+    count_c = len(assignment)
+    several = ((assignment >= 0).sum(axis=0) >= 3) & np.isfinite(predicted).all(axis=1)
+    if not several.any():
+        return
+    # Only a ball some camera left unnamed can be the one a wrong view shows: most frames have none.
+    unnamed = set()
+    for c, found in enumerate(frame_blobs):
+        if found is not None and len(found) > (assignment[c] >= 0).sum():
+            taken = np.zeros(len(found), bool)
+            taken[assignment[c][assignment[c] >= 0]] = True
+            unnamed.update(found.colours[~taken].tolist())
+    several &= np.isin(joint_colours, list(unnamed))
+    if not several.any():
+        return
+    pixels = _view_pixels(assignment, normalized)
+    errors = normalized_errors(cameras, pixels, triangulate_normalized(cameras, pixels))
+    worst = np.where(np.isfinite(errors), errors, -1.0).max(axis=0)
+    suspects = np.nonzero(several & (worst > AGREEMENT_PX))[0]
+    if not len(suspects):
+        return
+    # Each camera left out in turn: (C cameras, C trials, S joints, 2).
+    trials = np.repeat(pixels[:, None, suspects], count_c, axis=1)
+    trials[np.arange(count_c), np.arange(count_c)] = np.nan
+    flat = trials.reshape(count_c, -1, 2)
+    points = triangulate_normalized(cameras, flat)
+    errors = normalized_errors(cameras, flat, points)
+    without = np.where(np.isfinite(errors), errors, -1.0).max(axis=0).reshape(count_c, len(suspects))
+    solved = np.isfinite(points).all(axis=1).reshape(count_c, len(suspects))
+    agree = solved & (without <= AGREEMENT_PX) & (assignment[:, suspects] >= 0)  # (C left out, S)
+    with np.errstate(invalid="ignore"):
+        off = np.linalg.norm(points.reshape(count_c, len(suspects), 3) - predicted[suspects], axis=-1)
+    off = np.where(agree, off, np.inf)
+    order = np.sort(off, axis=0)
+    nearest = np.argmin(off, axis=0)
+    clear = (order[0] <= CONTRADICTION_REACH_MM) & (order[1] > 2 * order[0])
+    for s in np.nonzero(clear)[0]:
+        c, joint = int(nearest[s]), int(suspects[s])
+        if _another_ball_there(cameras, frame_blobs, normalized, assignment, c, int(assignment[c, joint])):
+            assignment[c, joint] = -1
+
+
+def _another_ball_there(
+    cameras: Sequence[Camera] | Rig, frame_blobs: Sequence[Blobs | None], normalized: Sequence[np.ndarray | None],
+    assignment: np.ndarray, camera: int, blob: int,
+) -> bool:
+    """Whether `blob` of `camera` and a blob of its colour that no joint has in another camera agree on a
+    point in the capture space: a ball of that colour no joint was given is there."""
+    colour = frame_blobs[camera].colours[blob]
+    pixels, pairs = [], 0
+    for c, found in enumerate(frame_blobs):
+        if c == camera or found is None:
+            continue
+        for other in np.nonzero(found.colours == colour)[0]:
+            if other in assignment[c]:
+                continue
+            pair = np.full((len(cameras), 2), np.nan)
+            pair[camera], pair[c] = normalized[camera][blob], normalized[c][other]
+            pixels.append(pair)
+            pairs += 1
+    if not pairs:
+        return False
+    views = np.stack(pixels, axis=1)  # (C, pairs, 2)
+    points = triangulate_normalized(cameras, views)
+    errors = normalized_errors(cameras, views, points)
+    worst = np.where(np.isfinite(errors), errors, -1.0).max(axis=0)
+    return bool(((worst <= AGREEMENT_PX) & np.isfinite(points).all(axis=1) & _in_volume(cameras, points)).any())
 
 
 def _undistort_all(cameras: Sequence[Camera], blobs: Sequence[Sequence[Blobs | None]]) -> list[list[np.ndarray | None]]:
@@ -467,6 +560,9 @@ class LabelTracker:
         self._view_velocity = np.zeros((count_c, len(JOINTS), 2))
         self._view_age = np.full((count_c, len(JOINTS)), 10**6)
         self._colours = {int(k): list(v) for k, v in colour_joints.items()}
+        self._joint_colours = np.zeros(len(JOINTS), int)
+        for colour, joints in self._colours.items():
+            self._joint_colours[joints] = colour
 
     def add(self, blobs: Sequence[Sequence[Blobs | None]]) -> None:
         """Label the next frames: per frame, per camera, the Blobs found."""
@@ -511,6 +607,7 @@ class LabelTracker:
                     assignment[f, c, j] = blob
                 if flag:
                     flags[f, c, wanted] |= flag
+        _drop_contradicted_views(cameras, frame_blobs, assignment[f], normalized, predicted3d, self._joint_colours)
         named_views = (assignment[f] >= 0).sum(axis=0).tolist()
         predicted_joints = has_prediction.tolist()
         found: list[list[_Naming]] = []

@@ -61,7 +61,7 @@ def open_session(session: Session) -> OpenedSession:
     """
     cameras = session.load_cameras()
     counts = []
-    warnings = []
+    warnings = list(session.marker_warnings())
     for i, (entry, cam) in enumerate(zip(session.cameras, cameras, strict=True)):
         with open_recording(session.video_path(i), session.fps) as video:
             if video.size != cam.size:

@@ -10,7 +10,7 @@ from typing import Any
 from chromocap.core.camera import Camera
 from chromocap.core.colour import DetectionSettings
 from chromocap.core.corrections import LabelCorrection
-from chromocap.core.skeleton import COLOURS, JOINTS, colour_name
+from chromocap.core.skeleton import BONES, COLOURS, JOINTS, colour_name
 from chromocap.errors import SessionError
 from chromocap.session.calibration import load_calibration
 from chromocap.session.files import backup_and_write, dumps_toml, read_toml, write_text_atomic
@@ -94,6 +94,18 @@ class Session:
             raise ValueError("one offset per camera")
         cameras = tuple(replace(c, offset=int(o)) for c, o in zip(self.cameras, offsets, strict=True))
         return replace(self, cameras=cameras)
+
+    def marker_warnings(self) -> tuple[str, ...]:
+        """What `[markers]` asks that no footage can answer: a limb's last joint (a wrist, an ankle) on the
+        colour of the joint before it. Only their segment joins them, and it keeps its length whichever way
+        the two balls are named; on a limb held folded, the next segment (upper arm, thigh) does too."""
+        ends = [j for j in JOINTS if sum(j in bone for bone in BONES) == 1]
+        pairs = [f"{a} and {b} ({self.markers[a]})" for a, b in BONES
+                 if b in ends and self.markers[a] == self.markers[b]]
+        if not pairs:
+            return ()
+        return (f"[markers] puts {', '.join(pairs)} on one colour: on a limb held folded the two can be named the "
+                "wrong way round; give each the colour of a joint on another limb",)
 
     def colour_joints(self) -> dict[int, tuple[int, ...]]:
         """Colour class id (1..6) -> indices of the joints wearing that colour."""
