@@ -24,3 +24,18 @@ def test_a_group_with_a_missing_value_is_missing_whole():
 def test_columns_must_fill_whole_groups():
     with pytest.raises(ValueError):
         format_rows(np.zeros((2, 4)), 3, " ", group=3, group_separator="  ")
+
+
+def test_no_rows_make_no_lines():
+    assert format_rows(np.zeros((0, 6)), 3, "\t", group=3, group_separator="\t") == []
+    assert format_rows(np.zeros((0, 2)), 3, ",") == []
+
+
+def test_each_row_alone_matches_the_whole_table():
+    """The table is formatted in one call: every row still reads as it would on its own."""
+    rng = np.random.default_rng(5)
+    values = rng.normal(0, 500, (40, 6))
+    values[rng.random(values.shape) < 0.15] = np.nan
+    whole = format_rows(values, 2, " ", missing="DROPOUT", group=3, group_separator="\t")
+    assert whole == [format_rows(row[None], 2, " ", missing="DROPOUT", group=3, group_separator="\t")[0]
+                     for row in values]

@@ -26,6 +26,8 @@ def format_rows(values: np.ndarray, decimals: int, separator: str, missing: str 
     rows, columns = values.shape
     if columns % group:
         raise ValueError(f"{columns} columns do not come in groups of {group}")
+    if rows == 0:
+        return []
     values = np.where(np.isfinite(values), values, np.nan)
     if group > 1:
         grouped = values.reshape(rows, -1, group)
@@ -34,12 +36,11 @@ def format_rows(values: np.ndarray, decimals: int, separator: str, missing: str 
     one_group = separator.join([number] * group)
     line = (separator if group_separator is None else group_separator).join([one_group] * (columns // group))
     nan_group = separator.join(["nan"] * group)
-    out = []
-    has_missing = np.isnan(values).any(axis=1).tolist()
-    for row, gaps in zip(values.tolist(), has_missing, strict=True):
-        text = line % tuple(row)
-        out.append(_fill_missing(text, nan_group, missing, separator if group == 1 else group_separator)
-                   if gaps else text)
+    # One formatting call for the whole table: a call per row costs as much again as the numbers.
+    out = ((line + "\n") * rows % tuple(values.ravel().tolist())).split("\n")[:rows]
+    between = separator if group == 1 else group_separator
+    for r in np.nonzero(np.isnan(values).any(axis=1))[0].tolist():
+        out[r] = _fill_missing(out[r], nan_group, missing, between)
     return out
 
 
