@@ -280,8 +280,7 @@ def _initialise(
                 if b >= 0:
                     pixels[c, h * len(joints) + slot] = frame_normalized[c][b]
     points = triangulate_normalized(cameras, pixels)
-    errors = normalized_errors(cameras, pixels, points)
-    worst = np.where(np.isfinite(errors), errors, -1.0).max(axis=0).reshape(len(hypotheses), len(joints))
+    worst = _worst_errors(cameras, pixels, points).reshape(len(hypotheses), len(joints))
     views = np.isfinite(pixels[..., 0]).sum(0).reshape(len(hypotheses), len(joints))
     # Two views of two different balls can meet by chance; such a meeting point
     # usually lies outside the space the cameras look into.
@@ -409,10 +408,14 @@ def _frame_points(
     pixels = _view_pixels(assignment, normalized)
     points = triangulate_normalized(cameras, pixels)
     if np.isfinite(points).any():
-        errors = normalized_errors(cameras, pixels, points)
-        worst = np.where(np.isfinite(errors), errors, -1.0).max(axis=0)
-        points[worst > DISAGREEMENT_PX] = np.nan
+        points[_worst_errors(cameras, pixels, points) > DISAGREEMENT_PX] = np.nan
     return points
+
+
+def _worst_errors(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(N,) the largest distance in pixels of any view (C, N, 2) from its point (N, 3); -1 where none."""
+    errors = normalized_errors(cameras, normalized, points)
+    return np.where(np.isfinite(errors), errors, -1.0).max(axis=0)
 
 
 def _view_pixels(assignment: np.ndarray, normalized: Sequence[np.ndarray | None]) -> np.ndarray:
@@ -457,8 +460,7 @@ def _drop_contradicted_views(
     if not several.any():
         return
     pixels = _view_pixels(assignment, normalized)
-    errors = normalized_errors(cameras, pixels, triangulate_normalized(cameras, pixels))
-    worst = np.where(np.isfinite(errors), errors, -1.0).max(axis=0)
+    worst = _worst_errors(cameras, pixels, triangulate_normalized(cameras, pixels))
     suspects = np.nonzero(several & (worst > AGREEMENT_PX))[0]
     if not len(suspects):
         return
@@ -467,8 +469,7 @@ def _drop_contradicted_views(
     trials[np.arange(count_c), np.arange(count_c)] = np.nan
     flat = trials.reshape(count_c, -1, 2)
     points = triangulate_normalized(cameras, flat)
-    errors = normalized_errors(cameras, flat, points)
-    without = np.where(np.isfinite(errors), errors, -1.0).max(axis=0).reshape(count_c, len(suspects))
+    without = _worst_errors(cameras, flat, points).reshape(count_c, len(suspects))
     solved = np.isfinite(points).all(axis=1).reshape(count_c, len(suspects))
     agree = solved & (without <= AGREEMENT_PX) & (assignment[:, suspects] >= 0)  # (C left out, S)
     with np.errstate(invalid="ignore"):
@@ -490,7 +491,7 @@ def _another_ball_there(
     """Whether `blob` of `camera` and a blob of its colour that no joint has in another camera agree on a
     point in the capture space: a ball of that colour no joint was given is there."""
     colour = frame_blobs[camera].colours[blob]
-    pixels, pairs = [], 0
+    pixels = []
     for c, found in enumerate(frame_blobs):
         if c == camera or found is None:
             continue
@@ -500,13 +501,11 @@ def _another_ball_there(
             pair = np.full((len(cameras), 2), np.nan)
             pair[camera], pair[c] = normalized[camera][blob], normalized[c][other]
             pixels.append(pair)
-            pairs += 1
-    if not pairs:
+    if not pixels:
         return False
     views = np.stack(pixels, axis=1)  # (C, pairs, 2)
     points = triangulate_normalized(cameras, views)
-    errors = normalized_errors(cameras, views, points)
-    worst = np.where(np.isfinite(errors), errors, -1.0).max(axis=0)
+    worst = _worst_errors(cameras, views, points)
     return bool(((worst <= AGREEMENT_PX) & np.isfinite(points).all(axis=1) & _in_volume(cameras, points)).any())
 
 

@@ -239,9 +239,9 @@ def _split_merged_views(
     rig = Rig.of(cameras)
     flat = joints.reshape(-1, 3)
     images = rig.project(flat).reshape(count_c, frame_count, len(JOINTS), 2)
+    depth, focal = _depths(cameras, flat)
     with np.errstate(invalid="ignore", divide="ignore"):
-        depth = np.stack([cam.to_camera(flat)[:, 2] for cam in cameras]).reshape(count_c, frame_count, len(JOINTS))
-        ball_px = np.array([cam.matrix[0, 0] for cam in cameras])[:, None, None] * radius_mm / depth
+        ball_px = (focal * radius_mm / depth).reshape(count_c, frame_count, len(JOINTS))
     candidates = []
     for colour, pair in colour_joints.items():
         if len(pair) != 2:
@@ -318,10 +318,15 @@ def _ball_sizes_mm(cameras: list[Camera], points: np.ndarray, areas: np.ndarray,
 
     points : (N, 3) triangulated; areas, radii : (C, N) blob areas and fitted pixel radii.
     """
-    depth = np.stack([cam.to_camera(points)[:, 2] for cam in cameras])
-    focal = np.array([cam.matrix[0, 0] for cam in cameras])[:, None]
+    depth, focal = _depths(cameras, points)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where((areas > 0) & (depth > 0), radii * depth / focal, np.nan), depth, focal
+
+
+def _depths(cameras: list[Camera], points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each camera's depth (C, N) millimetres of points (N, 3), and its focal length (C, 1) pixels."""
+    return (np.stack([cam.to_camera(points)[:, 2] for cam in cameras]),
+            np.array([cam.matrix[0, 0] for cam in cameras])[:, None])
 
 
 def _ball_radius(opened: OpenedSession, points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
