@@ -15,12 +15,17 @@ def pixels_from_labels(labels: np.ndarray) -> ColourPixels:
     return ColourPixels(xs.astype(np.int32), ys.astype(np.int32), labels[ys, xs], labels.shape)
 
 
-def test_components_match_opencv_per_colour(rng):
+@pytest.mark.parametrize("pattern", ["rectangles", "scattered pixels"])
+def test_components_match_opencv_per_colour(rng, pattern):
     labels = np.zeros((120, 160), np.uint8)
-    for _ in range(400):
-        x, y = rng.integers(0, 160), rng.integers(0, 120)
-        size = rng.integers(1, 6)
-        labels[y:y + size, x:x + rng.integers(1, 6)] = rng.integers(1, 7)
+    if pattern == "rectangles":
+        for _ in range(400):
+            x, y = rng.integers(0, 160), rng.integers(0, 120)
+            size = rng.integers(1, 6)
+            labels[y:y + size, x:x + rng.integers(1, 6)] = rng.integers(1, 7)
+    else:  # many pixels touching only at a corner, of two colours, up to the image's edges
+        labels[rng.random(labels.shape) < 0.35] = 1
+        labels[rng.random(labels.shape) < 0.1] = 2
     frame = np.zeros((120, 160, 3), np.uint8)
     blobs = find_blobs(pixels_from_labels(labels), 1, frame)
     want = []

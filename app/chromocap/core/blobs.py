@@ -103,34 +103,47 @@ def _component_labels(
     count = len(keys)
     same_4 = np.zeros((4, count), bool)
     last = count - 1
-    # Forward neighbours: right, down-left, down, down-right (each edge once). Keys are sorted and
-    # distinct, so the right neighbour can only be the next key, and the three below follow one
-    # another from where the first of them would be.
+    # Keys are sorted and distinct, so a pixel's right neighbour can only be the next key.
     right = np.zeros(count, bool)
     right[:-1] = (keys[1:] == keys[:-1] + 1) & (xs[:-1] < width - 1)
     head = np.nonzero(right)[0]
-    heads, tails = [head], [head + 1]
     same_4[0, head] = True
     same_4[1, head + 1] = True
+    # Pixels joined left to right make runs, each named by its first pixel: the union-find below
+    # then joins runs, a few per ball row, not pixels.
+    index = np.arange(count)
+    run_start = np.zeros(count, bool)
+    run_start[0] = True
+    run_start[1:] = ~right[:-1]
+    run_of = np.maximum.accumulate(np.where(run_start, index, 0))
+    run_end = np.append(run_start[1:], True)
+    # Two runs on neighbouring rows touch where a pixel of the upper has one straight below, or where
+    # the upper's first pixel has one below to the left, or its last pixel one below to the right.
+    # The three below follow one another from where the first of them would be.
+    heads, tails = [], []
     position = np.searchsorted(keys, keys + (width - 1))
     for dx in (-1, 0, 1):
         at = np.minimum(position, last)
         hit = keys[at] == keys + (width + dx)
         position = position + hit  # the next one below, if present, comes after this one
         if dx == -1:
-            hit &= xs > 0
+            hit &= (xs > 0) & run_start
         elif dx == 1:
-            hit &= xs < width - 1
+            hit &= (xs < width - 1) & run_end
         head = np.nonzero(hit)[0]
         tail = at[head]
-        heads.append(head)
-        tails.append(tail)
         if dx == 0:
             same_4[2, head] = True
             same_4[3, tail] = True
-    a = np.concatenate(heads)
-    b = np.concatenate(tails)
-    parent = np.arange(count)
+        heads.append(head)
+        tails.append(tail)
+    a = run_of[np.concatenate(heads)]
+    b = run_of[np.concatenate(tails)]
+    # Neighbouring pixels of one run over another give the same pair of runs: keep one of each stretch.
+    once = np.ones(len(a), bool)
+    once[1:] = (a[1:] != a[:-1]) | (b[1:] != b[:-1])
+    a, b = a[once], b[once]
+    parent = run_of.copy()
     # Hook-and-compress union-find, vectorised over all edges at once.
     while True:
         pa, pb = parent[a], parent[b]
