@@ -41,11 +41,11 @@ def _cmd_process(args: argparse.Namespace) -> int:
     cleanup = CleanupSettings(max_gap=args.fill_gaps, smooth_hz=args.smooth_hz)
     check_cleanup(cleanup, session.fps)
     out_dir = Path(args.out) if args.out else session.folder / "out"
-    opened = open_session(session)
-    _warn(opened.warnings)
     check_writable(out_dir)
-    # The videos start decoding here, while the rest of the pipeline loads.
-    with CameraWorkers(opened) as workers:
+    # The videos start decoding here, while the session is checked and the rest of the pipeline loads.
+    with CameraWorkers(session) as workers:
+        opened = open_session(session)
+        _warn(opened.warnings)
         from chromocap.progress import ProgressBar
         from chromocap.session.processing import process_session
         from chromocap.session.results import write_outputs

@@ -169,9 +169,9 @@ def test_camera_workers_see_one_opencv_thread(demo_session):
     from chromocap.session.detection import CameraWorkers
 
     for method in ("fork", "spawn"):
-        with CameraWorkers(open_session(demo_session), start_method=method) as workers:
+        with CameraWorkers(demo_session, start_method=method) as workers:
             counts = [workers._executor.submit(_opencv_threads).result() for _ in range(3)]
-            workers.gather(None, threading.Event(), lambda detections: None)
+            workers.gather(open_session(demo_session), None, threading.Event(), lambda detections: None)
         assert counts == [1, 1, 1], (method, counts)
 
 

@@ -117,12 +117,9 @@ class _Pacer:
         self.positions[index] = _FINISHED
 
 
-def _detect_camera(
-    opened: OpenedSession, index: int, frame_count: int, deliver: Deliver, stop: Any, pacer: _Pacer,
-) -> None:
+def _detect_camera(session: Session, index: int, deliver: Deliver, stop: Any, pacer: _Pacer) -> None:
     """Find the blobs of one camera at every session frame it has, in order, handing them
     on a batch at a time (see `Deliver`), kept abreast of the other cameras by `pacer`."""
-    session = opened.session
     entry = session.cameras[index]
     batch_frames: list[int] = []
     batch_images: list[np.ndarray] = []
@@ -141,8 +138,6 @@ def _detect_camera(
                 if stop.is_set():
                     raise Cancelled("processing cancelled")
                 f = video_index - entry.offset
-                if f >= frame_count:
-                    break
                 if batch_images and frame.shape != batch_images[0].shape:
                     hand_on()
                 batch_frames.append(f)
@@ -150,25 +145,36 @@ def _detect_camera(
                 if len(batch_frames) == DETECTION_BATCH:
                     hand_on()
             hand_on()
-            problems = [p for p in video.problems() if p not in opened.warnings]
+            problems = video.problems()
     finally:
         pacer.finished(index)
     deliver(index, None, problems)
 
 
-class _Detections:
-    """What the camera workers have handed on so far."""
+class Detections:
+    """What the camera workers have handed on so far, of a take checked as `opened`.
 
-    def __init__(self, cameras: int, frame_count: int) -> None:
-        self.frame_count = frame_count
+    blobs : per camera, per session frame, the Blobs found (None until handed on, or where the
+    camera has no image); problems : per camera, what reading its video met that `opened` did not
+    already warn of (None until the camera is done); frames_in : camera frames handed on so far,
+    of `total`.
+    """
+
+    def __init__(self, opened: OpenedSession) -> None:
+        self.frame_count = frame_count = opened.session_frames
+        self.total = sum(max(0, min(n - c.offset, frame_count) - max(0, -c.offset))
+                         for n, c in zip(opened.frame_counts, opened.session.cameras, strict=True))
+        cameras = len(opened.cameras)
+        self._known = set(opened.warnings)
         self.blobs: list[list[Blobs | None]] = [[None] * frame_count for _ in range(cameras)]
         self.complete = [0] * cameras  # each camera's session frames before this are all in
         self.problems: list[list[str] | None] = [None] * cameras
         self.frames_in = 0
 
     def take(self, index: int, frames: list[int] | None, payload: list[Any]) -> None:
+        """Keep what camera `index`'s worker handed on (see `Deliver`)."""
         if frames is None:
-            self.problems[index] = payload
+            self.problems[index] = [p for p in payload if p not in self._known]
             self.complete[index] = self.frame_count
             return
         for f, found in zip(frames, payload, strict=True):
@@ -243,30 +249,24 @@ def _receive_from_worker(index: int, frames: list[int] | None, payload: Any) -> 
     return index, frames, payload if frames is None else _unpack(payload)
 
 
-def _camera_in_worker(opened: OpenedSession, index: int, frame_count: int) -> None:
-    _detect_camera(opened, index, frame_count, _deliver_from_worker, _worker_halt, _worker_pacer)
+def _camera_in_worker(session: Session, index: int) -> None:
+    _detect_camera(session, index, _deliver_from_worker, _worker_halt, _worker_pacer)
 
 
 class CameraWorkers:
-    """`_detect_camera` running for every camera of a take, started at once (decoding begins
-    as soon as this is made); `gather` then collects what they hand on.
+    """`_detect_camera` running for every camera of a session, started at once (decoding begins
+    as soon as this is made, so that checking the session with `open_session` can go on meanwhile);
+    `gather` then collects what they hand on.
 
     Each camera has its own worker: a process by default, a thread with
     `use_processes=False`. `start_method` picks how processes start: by
     default "fork" where it is safe (no other thread running) and "spawn"
     elsewhere, as in a GUI. Use as a context manager: leaving it stops the
     workers still going and waits for them.
-
-    frame_count : session frames of the take; total : camera frames the workers will hand on.
     """
 
-    def __init__(self, opened: OpenedSession, use_processes: bool = True, start_method: str | None = None) -> None:
-        session = opened.session
-        self.frame_count = frame_count = opened.session_frames
-        self.total = sum(max(0, min(n - c.offset, frame_count) - max(0, -c.offset))
-                         for n, c in zip(opened.frame_counts, session.cameras, strict=True))
+    def __init__(self, session: Session, use_processes: bool = True, start_method: str | None = None) -> None:
         count = len(session.cameras)
-        self._detections = _Detections(count, frame_count)
         self._executor: Executor
         if use_processes:
             if start_method is None:
@@ -288,8 +288,7 @@ class CameraWorkers:
             threads = cv2.getNumThreads()
             cv2.setNumThreads(1)
             try:
-                self._futures = [self._executor.submit(_camera_in_worker, opened, i, frame_count)
-                                 for i in range(count)]
+                self._futures = [self._executor.submit(_camera_in_worker, session, i) for i in range(count)]
             finally:
                 cv2.setNumThreads(threads)
             self._receive: Callable[..., tuple[int, list[int] | None, list[Any]]] = _receive_from_worker
@@ -298,17 +297,17 @@ class CameraWorkers:
             self._halt = threading.Event()
             self._executor = ThreadPoolExecutor(count, thread_name_prefix="camera")
             pacer = _Pacer([0] * count)
-            self._futures = [self._executor.submit(_detect_camera, opened, i, frame_count,
-                                                   lambda *m: self._messages.put(m), self._halt, pacer)
+            self._futures = [self._executor.submit(_detect_camera, session, i, lambda *m: self._messages.put(m),
+                                                   self._halt, pacer)
                              for i in range(count)]
             self._receive = lambda *m: m
 
-    def gather(self, progress: ProgressCallback | None, stop: threading.Event,
-               on_ready: Callable[[_Detections], None]) -> _Detections:
-        """Collect the workers' blobs until every camera is done, calling `on_ready` whenever more
-        session frames are complete and `progress(done, total)` about twenty times a second.
-        Raises Cancelled when `stop` is set, or a worker's own error."""
-        detections, messages = self._detections, self._messages
+    def gather(self, opened: OpenedSession, progress: ProgressCallback | None, stop: threading.Event,
+               on_ready: Callable[[Detections], None]) -> Detections:
+        """Collect the workers' blobs of the session, checked as `opened`, until every camera is done,
+        calling `on_ready` whenever more session frames are complete and `progress(done, total)`
+        about twenty times a second. Raises Cancelled when `stop` is set, or a worker's own error."""
+        detections, messages = Detections(opened), self._messages
         try:
             while not detections.finished:
                 try:
@@ -324,7 +323,7 @@ class CameraWorkers:
                     raise Cancelled("processing cancelled")
                 on_ready(detections)
                 if progress is not None:
-                    progress(detections.frames_in, self.total)
+                    progress(detections.frames_in, detections.total)
         except BaseException:
             self.halt()
             raise

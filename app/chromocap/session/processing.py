@@ -29,9 +29,9 @@ from chromocap.core.triangulation import Triangulation, triangulate
 from chromocap.session.detection import (  # noqa: F401 (Cancelled and open_session: processing's own API)
     CameraWorkers,
     Cancelled,
+    Detections,
     OpenedSession,
     ProgressCallback,
-    _Detections,
     open_session,
 )
 from chromocap.session.outputs import JointTrack
@@ -393,15 +393,15 @@ def process_session(
     count_c = len(session.cameras)
     tracker = LabelTracker(opened.cameras, colour_joints, frame_count) if labelling != "paper" else None
 
-    def track_ready(detections: _Detections) -> None:
+    def track_ready(detections: Detections) -> None:
         # Label the frames every camera has delivered while the videos go on decoding.
         if tracker is not None and detections.ready > tracker.frames_added:
             tracker.add([[detections.blobs[c][f] for c in range(count_c)]
                          for f in range(tracker.frames_added, detections.ready)])
 
-    with workers or CameraWorkers(opened, use_processes, start_method) as started:
-        analysed = started.gather(progress, stop, track_ready)
-    total = started.total
+    with workers or CameraWorkers(session, use_processes, start_method) as started:
+        analysed = started.gather(opened, progress, stop, track_ready)
+    total = analysed.total
     detected = analysed.blobs
     warnings = list(opened.warnings) + [line for problems in analysed.problems for line in problems or ()]
     if progress is not None:
