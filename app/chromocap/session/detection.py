@@ -77,7 +77,7 @@ def open_session(session: Session) -> OpenedSession:
     return opened
 
 
-DETECTION_BATCH = 16
+DETECTION_BATCH = 32
 """Frames of a camera detected together (numpy's cost per call shared) and handed on as one message."""
 
 Deliver = Callable[[int, list[int] | None, list[Any]], None]
@@ -342,4 +342,6 @@ class CameraWorkers:
                  trace: TracebackType | None) -> None:
         if kind is not None:
             self.halt()
-        self._executor.shutdown(wait=True)
+        # Stopped workers are waited for; finished ones leave on their own (a worker process takes
+        # ten milliseconds to exit, which the rest of processing need not wait for).
+        self._executor.shutdown(wait=kind is not None)
