@@ -13,6 +13,13 @@ import numpy as np
 _LAPACK_BELOW = 100
 """Systems in a batch below which LAPACK's one call beats Cramer's thirty whole-array operations."""
 
+try:  # the stacked LAPACK solver itself: np.linalg.solve's checks around it cost twice its own time
+    from numpy.linalg import _umath_linalg
+
+    _stacked_solve = _umath_linalg.solve1
+except (ImportError, AttributeError):  # pragma: no cover (a numpy without it)
+    _stacked_solve = None
+
 
 def solve_symmetric_3x3(m: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Solve m @ x = b for a batch of symmetric 3x3 systems.
@@ -21,6 +28,9 @@ def solve_symmetric_3x3(m: np.ndarray, b: np.ndarray) -> np.ndarray:
     a system is singular.
     """
     if len(m) < _LAPACK_BELOW:
+        if _stacked_solve is not None:
+            with np.errstate(all="ignore"):  # a singular system comes out NaN, the others solved
+                return _stacked_solve(m, b, signature="dd->d")
         try:
             return np.linalg.solve(m, b[..., None])[..., 0]
         except np.linalg.LinAlgError:  # one exactly singular system fails the whole call

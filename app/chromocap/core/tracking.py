@@ -418,14 +418,18 @@ def _worst_errors(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, point
     return np.where(np.isfinite(errors), errors, -1.0).max(axis=0)
 
 
+_NO_POINTS = np.empty((0, 2))
+_NO_POINT = np.full((1, 2), np.nan)
+
+
 def _view_pixels(assignment: np.ndarray, normalized: Sequence[np.ndarray | None]) -> np.ndarray:
-    """(C, 12, 2) the named blobs' normalised coordinates of one frame, NaN where a camera names none."""
-    pixels = np.full((len(assignment), len(JOINTS), 2), np.nan)
-    for c in range(len(assignment)):
-        named = assignment[c] >= 0
-        if named.any():
-            pixels[c, named] = normalized[c][assignment[c, named]]
-    return pixels
+    """(C, 12, 2) the named blobs' normalised coordinates of one frame (or whatever (B, 2) points of
+    each camera's blobs are given), NaN where a camera names none."""
+    parts = [_NO_POINTS if points is None else points for points in normalized]
+    starts = np.cumsum([0] + [len(points) for points in parts])
+    # Every camera's points in one table, a NaN row last for the joints a camera does not name.
+    index = np.where(assignment >= 0, assignment + starts[:-1, None], starts[-1])
+    return np.concatenate([*parts, _NO_POINT])[index]
 
 
 def _drop_contradicted_views(
@@ -456,6 +460,8 @@ def _drop_contradicted_views(
             taken = np.zeros(len(found), bool)
             taken[assignment[c][assignment[c] >= 0]] = True
             unnamed.update(found.colours[~taken].tolist())
+    if not unnamed:
+        return
     several &= np.isin(joint_colours, list(unnamed))
     if not several.any():
         return
@@ -585,12 +591,13 @@ class LabelTracker:
         predicted3d = np.where((age <= MAX_PREDICTION_AGE)[:, None], last + velocity * reach, np.nan)
         has_prediction = np.all(np.isfinite(predicted3d), axis=1)
         projected = cameras.project(predicted3d) if has_prediction.any() else None  # (C, 12, 2)
+        in_views = np.isfinite(projected).all(axis=2).tolist() if projected is not None else None
         for c in range(count_c):
             b = frame_blobs[c]
             if b is None or not len(b) or projected is None:
                 continue
             predicted = projected[c]
-            in_view = np.isfinite(predicted).all(axis=1).tolist()
+            in_view = in_views[c]
             dist = _distances(predicted, b.centres)  # (12, B)
             radii = b.radii.tolist()
             by_colour = _largest_first_by_colour(b)
@@ -648,7 +655,7 @@ class LabelTracker:
         points = _frame_points(cameras, assignment[f], normalized)
         seen = np.all(np.isfinite(points), axis=1)
         step = np.where(seen[:, None] & (age < 10**6)[:, None], (points - last) / (age + 1)[:, None], velocity)
-        self._velocity = np.where(seen[:, None], np.nan_to_num(step), velocity)
+        self._velocity = np.where(seen[:, None] & ~np.isnan(step), step, np.where(seen[:, None], 0.0, velocity))
         self._last = np.where(seen[:, None], points, last)
         self._age = np.where(seen, 0, age + 1)
 
@@ -697,10 +704,7 @@ def _follow_in_views(
                 if j in wanted:
                     assignment[c, j] = blob
     named = assignment >= 0
-    seen = np.full(last_view.shape, np.nan)
-    for c, b in enumerate(frame_blobs):
-        if b is not None:
-            seen[c, named[c]] = b.centres[assignment[c, named[c]]]
+    seen = _view_pixels(assignment, [None if b is None else b.centres for b in frame_blobs])
     recent = (view_age <= MAX_VIEW_AGE)[..., None]
     moved = np.where(recent, (seen - last_view) / (view_age + 1)[..., None], 0.0)
     view_velocity[...] = np.where(named[..., None], moved, view_velocity)

@@ -39,14 +39,16 @@ def _zero_nan(values: np.ndarray) -> np.ndarray:
     return np.where(np.isnan(values), 0.0, values)
 
 
-def _dlt(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, weights: np.ndarray) -> np.ndarray:
+def _dlt(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, weights: np.ndarray, weighted: bool = True,
+         ) -> np.ndarray:
     """Linear triangulation. normalized (C, N, 2), weights (C, N), 0 for no view -> (N, 3),
-    NaN where fewer than two views (or exactly parallel rays)."""
+    NaN where fewer than two views (or exactly parallel rays). With `weighted` False the
+    weights are only views or none (bool, or 0 and 1)."""
     poses = Rig.of(cameras).poses  # (C, 3, 4)
     # Each view gives two rows, x * P3 - P1 and y * P3 - P2: (C, N, 2, 4), whose
     # product with (X, 1) should vanish; their least squares in X is a 3x3 system.
     rows = _zero_nan(normalized)[..., None] * poses[:, None, 2:3, :] - poses[:, None, :2, :]
-    rows *= np.sqrt(weights)[..., None, None]
+    rows *= (np.sqrt(weights) if weighted else weights)[..., None, None]
     count_c, count = rows.shape[:2]
     rows = rows.transpose(1, 0, 2, 3).reshape(count, 2 * count_c, 4)
     gram = rows.transpose(0, 2, 1) @ rows  # (N, 4, 4)
@@ -191,7 +193,7 @@ def triangulate_normalized(cameras: Sequence[Camera] | Rig, normalized: np.ndarr
     Returns (N, 3) millimetres, NaN where fewer than two cameras have the point.
     """
     normalized = np.asarray(normalized, float)
-    return _dlt(cameras, normalized, np.isfinite(normalized).all(axis=-1).astype(float))
+    return _dlt(cameras, normalized, np.isfinite(normalized).all(axis=-1), weighted=False)
 
 
 def normalized_errors(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, points: np.ndarray) -> np.ndarray:
