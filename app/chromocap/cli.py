@@ -52,8 +52,8 @@ def _cmd_process(args: argparse.Namespace) -> int:
 
         bar = ProgressBar(f"processing {session.name}")
         result = process_session(opened, progress=bar, labelling=args.labelling, cleanup=cleanup, workers=workers)
-    bar.finish()
-    written = write_outputs(result, session, out_dir, args.csm_derivation)
+        bar.finish()
+        written = write_outputs(result, session, out_dir, args.csm_derivation, workers.spare)
     _warn(w for w in result.warnings if w not in opened.warnings)
     print(f"{result.summary()}; wrote {', '.join(str(p) for p in written)}")
     return 0

@@ -179,3 +179,78 @@ def _opencv_threads() -> int:
     import cv2
 
     return cv2.getNumThreads()
+
+
+def test_a_triangulation_shared_with_a_spare_worker_matches_one_made_alone(demo_session, rng):
+    """Half of a long take's points solved in a spare camera worker: the same points, errors and views."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from chromocap.core.camera import Rig
+    from chromocap.core.triangulation import triangulate
+    from chromocap.session.detection import SpareWorkers
+    from chromocap.session.processing import SHARED_TRIANGULATION_POINTS, _triangulate
+
+    cameras = open_session(demo_session).cameras
+    count = SHARED_TRIANGULATION_POINTS + 501
+    points = rng.uniform([-800, -800, 0], [800, 800, 1800], (count, 3))
+    pixels = Rig.of(cameras).project(points) + rng.normal(0, 0.5, (len(cameras), count, 2))
+    pixels[rng.integers(0, len(cameras), count // 3), rng.integers(0, count, count // 3)] = np.nan
+    pixels[0, :40] += 25  # views an outlier test drops
+    weights = rng.uniform(0.1, 1.0, (len(cameras), count))
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork")) as pool:
+        shared = _triangulate(SpareWorkers(pool), cameras, pixels, weights)
+    alone = triangulate(cameras, pixels, weights=weights)
+    assert np.allclose(shared.points, alone.points, atol=1e-9, equal_nan=True)
+    assert np.allclose(shared.errors, alone.errors, atol=1e-9, equal_nan=True)
+    assert np.array_equal(shared.views, alone.views)
+    assert (~shared.views[:40, 0]).sum() > 30
+
+
+def test_a_call_beside_runs_here_when_no_worker_can_take_it(demo_session):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from chromocap.session.detection import SpareWorkers
+
+    assert SpareWorkers(None).beside(max, 2, 5)() == 5
+    pool = ThreadPoolExecutor(1)
+    pool.shutdown()
+    assert SpareWorkers(pool).beside(max, 2, 7)() == 7
+
+
+LEAVE_AT_ONCE = r"""
+import os, sys, threading
+from pathlib import Path
+from chromocap.session.detection import CameraWorkers, open_session
+from chromocap.session.session import load_session
+session = load_session(Path(sys.argv[1]))
+with CameraWorkers(session) as workers:
+    workers.gather(open_session(session), None, threading.Event(), lambda detections: None)
+    print(" ".join(str(pid) for pid in workers._executor._processes), flush=True)
+os._exit(0)  # as the command line leaves once its files are written
+"""
+
+
+def test_camera_workers_end_with_the_process_that_started_them(demo_session):
+    """Finished workers are not waited for; when the command leaves at once they must not linger."""
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    printed = subprocess.run([sys.executable, "-c", LEAVE_AT_ONCE, str(demo_session.folder)], capture_output=True,
+                             text=True, timeout=120, check=True).stdout
+    pids = [int(pid) for pid in printed.split()]
+    assert len(pids) == 3
+
+    def alive(pid: int) -> bool:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            return False
+        return state != "Z"
+
+    deadline = time.monotonic() + 10
+    while any(alive(pid) for pid in pids) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(alive(pid) for pid in pids), [pid for pid in pids if alive(pid)]

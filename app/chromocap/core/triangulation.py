@@ -185,6 +185,12 @@ def triangulate(
     return Triangulation(points, errors, views.T.copy())
 
 
+def join_triangulations(parts: Sequence[Triangulation]) -> Triangulation:
+    """The triangulations of consecutive runs of points, as one of all the points in order."""
+    return Triangulation(*(np.concatenate([getattr(part, name) for part in parts])
+                           for name in ("points", "errors", "views")))
+
+
 def triangulate_normalized(cameras: Sequence[Camera] | Rig, normalized: np.ndarray) -> np.ndarray:
     """Fast linear (DLT) triangulation of already undistorted points, no refinement.
 

@@ -9,16 +9,18 @@ of the pipeline.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import multiprocessing
 import queue
+import signal
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import BrokenExecutor, Executor, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Any
+from typing import Any, TypeVar
 
 import cv2
 import numpy as np
@@ -217,12 +219,26 @@ def _keep_freed_memory() -> None:
         pass
 
 
+_PR_SET_PDEATHSIG = 1  # Linux's prctl option
+
+
+def _leave_with_parent() -> None:
+    """Have the system end this process when the one that started it ends (Linux; elsewhere nothing).
+
+    The command line leaves at once once its files are written, and the camera workers, idle by
+    then, would otherwise wait on their task queue for ever.
+    """
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6").prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
 def _init_worker(queue: Any, halt: Any, positions: Any, fresh: bool) -> None:
     """Runs once in each worker process: keep the queue to the main process, the stop flag
     and the cameras' shared positions; `fresh` when the process was started afresh, not forked."""
     global _worker_queue, _worker_halt, _worker_pacer
     _worker_queue, _worker_halt, _worker_pacer = queue, halt, _Pacer(positions)
     _keep_freed_memory()
+    _leave_with_parent()
     if fresh:  # a forked worker has its parent's setting (see `CameraWorkers`)
         cv2.setNumThreads(1)
     # Everything put is read unless processing stops early; then exiting must not wait on it.
@@ -251,6 +267,35 @@ def _receive_from_worker(index: int, frames: list[int] | None, payload: Any) -> 
 
 def _camera_in_worker(session: Session, index: int) -> None:
     _detect_camera(session, index, _deliver_from_worker, _worker_halt, _worker_pacer)
+
+
+Result = TypeVar("Result")
+
+
+class SpareWorkers:
+    """The camera workers' processes once their videos are decoded, idle while the main process
+    finishes the take alone: `beside` runs a call in one of them meanwhile."""
+
+    def __init__(self, executor: Executor | None) -> None:
+        self._executor = executor
+
+    def beside(self, call: Callable[..., Result], *args: Any, **kwargs: Any) -> Callable[[], Result]:
+        """Start call(*args, **kwargs) in a spare worker process; the function returned waits for its
+        result and gives it (or raises its error). Where no worker can take it, the call is made here
+        when its result is asked for."""
+        if self._executor is not None:
+            try:
+                future = self._executor.submit(call, *args, **kwargs)
+            except (RuntimeError, BrokenExecutor):  # shut down, or a worker died
+                pass
+            else:
+                def result() -> Result:
+                    try:
+                        return future.result()
+                    except BrokenExecutor:
+                        return call(*args, **kwargs)
+                return result
+        return lambda: call(*args, **kwargs)
 
 
 class CameraWorkers:
@@ -328,6 +373,12 @@ class CameraWorkers:
             self.halt()
             raise
         return detections
+
+    @property
+    def spare(self) -> SpareWorkers:
+        """The workers, for calls beside the main process once `gather` is done (worker threads
+        would only share its interpreter: then calls are made in the main process)."""
+        return SpareWorkers(self._executor if isinstance(self._executor, ProcessPoolExecutor) else None)
 
     def halt(self) -> None:
         """Ask the workers to stop where they are."""

@@ -8,10 +8,13 @@ labelled points triangulated in one vectorised pass.
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.ma  # noqa: F401 (numpy's median loads it on first use: here, while the videos decode, not after)
 
 from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, blob_outline, join_blob_arrays
 from chromocap.core.camera import Camera, Rig
@@ -25,13 +28,14 @@ from chromocap.core.silhouette import refit_centres, silhouette_shapes
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.split import SPLIT, split_blob
 from chromocap.core.tracking import LABELLINGS, MERGE_MARGIN_PX, MERGED, LabelTracker, swapped_runs
-from chromocap.core.triangulation import Triangulation, triangulate
+from chromocap.core.triangulation import Triangulation, join_triangulations, triangulate
 from chromocap.session.detection import (  # noqa: F401 (Cancelled and open_session: processing's own API)
     CameraWorkers,
     Cancelled,
     Detections,
     OpenedSession,
     ProgressCallback,
+    SpareWorkers,
     open_session,
 )
 from chromocap.session.outputs import JointTrack
@@ -161,9 +165,13 @@ _UNNAMED = (np.nan, 0, 0.0, np.nan, np.nan)
 """What an unnamed view holds in each of `_mend_names`' arrays (as in `CameraTrack`)."""
 
 
+Solve = Callable[[np.ndarray], Triangulation]
+"""Triangulates (C, N, 2) raw pixels with the take's cameras (see `_triangulate`)."""
+
+
 def _mend_names(
     cameras: list[Camera], per_view: tuple[np.ndarray, ...], first: Triangulation, fresh: np.ndarray,
-    colour_joints: dict[int, tuple[int, ...]], corrected: np.ndarray,
+    colour_joints: dict[int, tuple[int, ...]], corrected: np.ndarray, solve: Solve,
 ) -> Triangulation:
     """Mend, over the whole take, the names the tracker got wrong frame by frame, and triangulate again
     where they changed: runs followed under swapped names (in every camera, then in one), views of other
@@ -171,7 +179,8 @@ def _mend_names(
 
     per_view : the labelled views' pixels (C, F, 12, 2) first, then their areas, radii, centroids and
     outline moments, each (C, F, 12, ...), changed in place. first : the pixels' triangulation.
-    corrected : (C, F, 12) bool, views the user named by hand: never changed here.
+    corrected : (C, F, 12) bool, views the user named by hand: never changed here. solve : triangulates
+    them again.
     """
     pixels = per_view[0]
     count_c, frame_count = pixels.shape[:2]
@@ -186,14 +195,14 @@ def _mend_names(
             if not corrected[:, start:stop][..., [j, k]].any()]
     if runs:
         _swap_names(per_view, runs)
-        first = triangulate(cameras, flat_pixels)
+        first = solve(flat_pixels)
     # A run one camera named swapped shows in segments far from the actor's own lengths: swap it there.
     one_camera = [(j, k, start, stop, c) for j, k, start, stop, c in
                   camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints)
                   if not corrected[c, start:stop][:, [j, k]].any()]
     if one_camera:
         _swap_names(per_view, one_camera)
-        first = triangulate(cameras, flat_pixels)
+        first = solve(flat_pixels)
     # The triangulation left out these views: named wrongly, they must not show under that name either.
     wrong = _views_of_other_balls(cameras, first, flat_pixels, per_view[2].reshape(count_c, -1))
     # Two views of two balls that met by chance: the actor's own segment lengths deny the point.
@@ -203,7 +212,7 @@ def _mend_names(
     wrong &= ~corrected.reshape(count_c, -1)
     for array, blank in zip(per_view, _UNNAMED, strict=True):
         array.reshape(count_c, frame_count * len(JOINTS), -1)[wrong] = blank
-    return triangulate(cameras, flat_pixels) if met_by_chance.any() else first
+    return solve(flat_pixels) if met_by_chance.any() else first
 
 
 def _swap_names(per_view: tuple[np.ndarray, ...], runs: list[tuple[int, int, int, int, int | slice]]) -> None:
@@ -367,6 +376,24 @@ def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, 
         return np.where((areas > 0) & (depth > 0), areas / expected, np.nan)
 
 
+SHARED_TRIANGULATION_POINTS = 2000
+"""Points from which a triangulation is shared with a spare worker (fewer cost more to send than to solve)."""
+
+
+def _triangulate(spare: SpareWorkers | None, cameras: list[Camera], pixels: np.ndarray,
+                 weights: np.ndarray | None = None) -> Triangulation:
+    """`triangulate`, the first half of the points in a spare camera worker while this process solves
+    the rest: once the videos are decoded, the take's triangulations are the largest part of what is
+    left, and the worker's core would stand idle."""
+    count = pixels.shape[1]
+    if spare is None or count < SHARED_TRIANGULATION_POINTS:
+        return triangulate(cameras, pixels, weights=weights)
+    half = count // 2
+    first = spare.beside(triangulate, cameras, pixels[:, :half], weights=None if weights is None else weights[:, :half])
+    rest = triangulate(cameras, pixels[:, half:], weights=None if weights is None else weights[:, half:])
+    return join_triangulations([first(), rest])
+
+
 def process_session(
     opened: OpenedSession, progress: ProgressCallback | None = None, stop: threading.Event | None = None,
     use_processes: bool = True, start_method: str | None = None, labelling: str = "tracking",
@@ -399,8 +426,28 @@ def process_session(
             tracker.add([[detections.blobs[c][f] for c in range(count_c)]
                          for f in range(tracker.frames_added, detections.ready)])
 
-    with workers or CameraWorkers(session, use_processes, start_method) as started:
+    # Workers handed in are their giver's to stop; they still serve the finishing as spares.
+    own = workers is None
+    with CameraWorkers(session, use_processes, start_method) if own else nullcontext(workers) as started:
         analysed = started.gather(opened, progress, stop, track_ready)
+        track_ready(analysed)
+        return _finish(opened, analysed, tracker, labelling, cleanup, progress, started.spare)
+
+
+def _finish(
+    opened: OpenedSession, analysed: Detections, tracker: LabelTracker | None, labelling: str,
+    cleanup: CleanupSettings, progress: ProgressCallback | None, spare: SpareWorkers,
+) -> ProcessResult:
+    """`process_session` once every camera's blobs are in: labels mended, balls' centres refitted,
+    joints triangulated and cleaned (with `spare` workers sharing the triangulations)."""
+    session = opened.session
+    frame_count = opened.session_frames
+    colour_joints = session.colour_joints()
+    count_c = len(session.cameras)
+
+    def solve(pixels: np.ndarray, weights: np.ndarray | None = None) -> Triangulation:
+        return _triangulate(spare, opened.cameras, pixels, weights)
+
     total = analysed.total
     detected = analysed.blobs
     warnings = list(opened.warnings) + [line for problems in analysed.problems for line in problems or ()]
@@ -410,7 +457,6 @@ def process_session(
         assignment = np.stack([label_paper(blobs, colour_joints) for blobs in detected], axis=1)
         flags = np.zeros(assignment.shape, np.uint8)
     else:
-        track_ready(analysed)
         tracked = tracker.result()
         assignment, flags = tracked.assignment, tracked.flags
     apply_corrections(assignment, flags, session.corrections, [c.name for c in session.cameras])
@@ -426,12 +472,12 @@ def process_session(
         # A blob named from the other views kept no outline moments here: it keeps its free fit.
         moments[~(pixels == own).all(axis=-1)] = np.nan
     flat_pixels = pixels.reshape(count_c, -1, 2)
-    first = triangulate(opened.cameras, flat_pixels)
+    first = solve(flat_pixels)
     if labelling != "paper":
         # What the user corrected by hand stays as they left it.
         corrected = (np.stack([t.flags for t in tracks]) & CORRECTED) > 0  # (C, F, 12)
         first = _mend_names(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments), first,
-                            tracked.fresh, colour_joints, corrected)
+                            tracked.fresh, colour_joints, corrected, solve)
         # Balls only one camera sees, named by elimination: they add no 3D, but they are those joints.
         lone = pixels.copy()
         label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
@@ -450,7 +496,7 @@ def process_session(
         flat_pixels[...] = refit_centres(opened.cameras, first.points, free_centres, centroids.reshape(count_c, -1, 2),
                                          moments.reshape(count_c, -1, len(OUTLINE_MOMENTS)), radius_mm)
         if done < KNOWN_OUTLINE_PASSES:  # the last round's depths serve the weights below as they are
-            first = triangulate(opened.cameras, flat_pixels)
+            first = solve(flat_pixels)
     tracks = tuple(
         CameraTrack(pixels[c], blob_areas[c], blob_radii[c], t.has_image, t.spare, view_flags[c], centroids[c],
                     moments[c])
@@ -458,7 +504,7 @@ def process_session(
     )
     share = visible_share(opened.cameras, first.points, blob_areas.reshape(len(tracks), -1),
                           blob_radii.reshape(len(tracks), -1))
-    result = triangulate(opened.cameras, flat_pixels, weights=np.clip(share, 0.05, 1.0) ** 2)
+    result = solve(flat_pixels, np.clip(share, 0.05, 1.0) ** 2)
     cleaned = clean(result.points.reshape(frame_count, len(JOINTS), 3), session.fps, cleanup)
     track = JointTrack(np.arange(frame_count), cleaned.joints, session.fps)
     errors = result.errors.reshape(frame_count, len(JOINTS))

@@ -21,6 +21,7 @@ from chromocap.core.cleanup import FILLED, MEASURED, SMOOTHED
 from chromocap.core.labelling import SpareBlobs
 from chromocap.core.skeleton import JOINT_INDEX, JOINTS
 from chromocap.errors import FormatError
+from chromocap.session.detection import SpareWorkers
 from chromocap.session.files import dumps_toml, read_toml, write_file_set
 from chromocap.session.outputs import (
     CAPTURE_CSM,
@@ -52,15 +53,18 @@ def _processed_with(session: Session) -> dict[str, Any]:
     }
 
 
-def write_outputs(result: ProcessResult, session: Session, out_dir: Path, derivation: str = "body") -> list[Path]:
+def write_outputs(result: ProcessResult, session: Session, out_dir: Path, derivation: str = "body",
+                  spare: SpareWorkers | None = None) -> list[Path]:
     """Write joints.csv, detections.csv, capture.csm, quality.csv and process.toml into `out_dir`.
 
     The files are written as one set (`files.write_file_set`): a failure
     leaves the previous outputs as they were. Returns the paths written.
+    With `spare` camera workers, one of them writes out detections.csv's text meanwhile.
     """
     names = [c.name for c in session.cameras]
     points = np.stack([t.points for t in result.cameras])
     areas = np.stack([t.areas for t in result.cameras])
+    detections = (spare or SpareWorkers(None)).beside(detections_csv_text, names, points, areas)
     manifest = {
         "process": {
             "chromocap": __version__,
@@ -71,12 +75,15 @@ def write_outputs(result: ProcessResult, session: Session, out_dir: Path, deriva
             "warnings": list(result.warnings),
         },
     }
+    joints_text = joints_csv_text(result.track)
+    csm = csm_text(result.track, derivation)
+    quality = quality_csv_text(names, result.views, result.errors, result.status, result.suspect,
+                               np.stack([t.flags for t in result.cameras]))
     files = {
-        JOINTS_CSV: joints_csv_text(result.track),
-        DETECTIONS_CSV: detections_csv_text(names, points, areas),
-        CAPTURE_CSM: csm_text(result.track, derivation),
-        QUALITY_CSV: quality_csv_text(names, result.views, result.errors, result.status, result.suspect,
-                                      np.stack([t.flags for t in result.cameras])),
+        JOINTS_CSV: joints_text,
+        DETECTIONS_CSV: detections(),
+        CAPTURE_CSM: csm,
+        QUALITY_CSV: quality,
         MANIFEST: dumps_toml(manifest),
     }
     return write_file_set(out_dir, files)
