@@ -189,10 +189,10 @@ def test_a_triangulation_shared_with_a_spare_worker_matches_one_made_alone(demo_
     from chromocap.core.camera import Rig
     from chromocap.core.triangulation import triangulate
     from chromocap.session.detection import SpareWorkers
-    from chromocap.session.processing import SHARED_TRIANGULATION_POINTS, _triangulate
+    from chromocap.session.processing import SHARED_POINTS, _triangulate
 
     cameras = open_session(demo_session).cameras
-    count = SHARED_TRIANGULATION_POINTS + 501
+    count = SHARED_POINTS + 501
     points = rng.uniform([-800, -800, 0], [800, 800, 1800], (count, 3))
     pixels = Rig.of(cameras).project(points) + rng.normal(0, 0.5, (len(cameras), count, 2))
     pixels[rng.integers(0, len(cameras), count // 3), rng.integers(0, count, count // 3)] = np.nan

@@ -11,7 +11,7 @@ import threading
 from collections.abc import Callable
 from contextlib import nullcontext
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import numpy.ma  # noqa: F401 (numpy's median loads it on first use: here, while the videos decode, not after)
@@ -28,7 +28,7 @@ from chromocap.core.silhouette import refit_centres, silhouette_shapes
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.split import SPLIT, split_blob
 from chromocap.core.tracking import LABELLINGS, MERGE_MARGIN_PX, MERGED, LabelTracker, swapped_runs
-from chromocap.core.triangulation import Triangulation, join_triangulations, triangulate
+from chromocap.core.triangulation import OUTLIER_PX, Triangulation, join_triangulations, triangulate
 from chromocap.session.detection import (  # noqa: F401 (Cancelled and open_session: processing's own API)
     CameraWorkers,
     Cancelled,
@@ -376,22 +376,40 @@ def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, 
         return np.where((areas > 0) & (depth > 0), areas / expected, np.nan)
 
 
-SHARED_TRIANGULATION_POINTS = 2000
-"""Points from which a triangulation is shared with a spare worker (fewer cost more to send than to solve)."""
+SHARED_POINTS = 2000
+"""Points from which work on each is shared with a spare worker (fewer cost more to send than to solve)."""
+
+Part = TypeVar("Part")
+
+
+def _in_halves(spare: SpareWorkers | None, call: Callable[..., Part], count: int,
+               args_of: Callable[[slice], tuple[Any, ...]], join: Callable[[Part, Part], Part]) -> Part:
+    """call(*args_of(points)) for `count` points, each point's answer its own: the first half of the
+    points in a spare camera worker while this process does the rest, the halves' answers then joined.
+    Once the videos are decoded, the workers' cores would stand idle while this process finishes alone."""
+    if spare is None or count < SHARED_POINTS:
+        return call(*args_of(slice(None)))
+    first = spare.beside(call, *args_of(slice(None, count // 2)))
+    rest = call(*args_of(slice(count // 2, None)))
+    return join(first(), rest)
 
 
 def _triangulate(spare: SpareWorkers | None, cameras: list[Camera], pixels: np.ndarray,
                  weights: np.ndarray | None = None) -> Triangulation:
-    """`triangulate`, the first half of the points in a spare camera worker while this process solves
-    the rest: once the videos are decoded, the take's triangulations are the largest part of what is
-    left, and the worker's core would stand idle."""
-    count = pixels.shape[1]
-    if spare is None or count < SHARED_TRIANGULATION_POINTS:
-        return triangulate(cameras, pixels, weights=weights)
-    half = count // 2
-    first = spare.beside(triangulate, cameras, pixels[:, :half], weights=None if weights is None else weights[:, :half])
-    rest = triangulate(cameras, pixels[:, half:], weights=None if weights is None else weights[:, half:])
-    return join_triangulations([first(), rest])
+    """`triangulate`, shared with a spare worker (`_in_halves`)."""
+    def args_of(part: slice) -> tuple[Any, ...]:
+        return cameras, pixels[:, part], OUTLIER_PX, None if weights is None else weights[:, part]
+
+    return _in_halves(spare, triangulate, pixels.shape[1], args_of, lambda a, b: join_triangulations([a, b]))
+
+
+def _refit_centres(spare: SpareWorkers | None, cameras: list[Camera], points: np.ndarray, free_centres: np.ndarray,
+                   centroids: np.ndarray, moments: np.ndarray, radius_mm: float) -> np.ndarray:
+    """`silhouette.refit_centres`, shared with a spare worker (`_in_halves`)."""
+    return _in_halves(spare, refit_centres, len(points),
+                      lambda part: (cameras, points[part], free_centres[:, part], centroids[:, part], moments[:, part],
+                                    radius_mm),
+                      lambda a, b: np.concatenate([a, b], axis=1))
 
 
 def process_session(
@@ -493,8 +511,9 @@ def _finish(
                             first.points.reshape(frame_count, len(JOINTS), 3), radius_mm, colour_joints, corrected)
     free_centres = flat_pixels.copy()
     for done in range(1, KNOWN_OUTLINE_PASSES + 1):
-        flat_pixels[...] = refit_centres(opened.cameras, first.points, free_centres, centroids.reshape(count_c, -1, 2),
-                                         moments.reshape(count_c, -1, len(OUTLINE_MOMENTS)), radius_mm)
+        flat_pixels[...] = _refit_centres(spare, opened.cameras, first.points, free_centres,
+                                          centroids.reshape(count_c, -1, 2),
+                                          moments.reshape(count_c, -1, len(OUTLINE_MOMENTS)), radius_mm)
         if done < KNOWN_OUTLINE_PASSES:  # the last round's depths serve the weights below as they are
             first = solve(flat_pixels)
     tracks = tuple(

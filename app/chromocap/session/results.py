@@ -59,12 +59,15 @@ def write_outputs(result: ProcessResult, session: Session, out_dir: Path, deriva
 
     The files are written as one set (`files.write_file_set`): a failure
     leaves the previous outputs as they were. Returns the paths written.
-    With `spare` camera workers, one of them writes out detections.csv's text meanwhile.
+    With `spare` camera workers, two of them write out detections.csv's and quality.csv's text meanwhile.
     """
     names = [c.name for c in session.cameras]
     points = np.stack([t.points for t in result.cameras])
     areas = np.stack([t.areas for t in result.cameras])
-    detections = (spare or SpareWorkers(None)).beside(detections_csv_text, names, points, areas)
+    spare = spare or SpareWorkers(None)
+    detections = spare.beside(detections_csv_text, names, points, areas)
+    quality = spare.beside(quality_csv_text, names, result.views, result.errors, result.status, result.suspect,
+                           np.stack([t.flags for t in result.cameras]))
     manifest = {
         "process": {
             "chromocap": __version__,
@@ -77,13 +80,11 @@ def write_outputs(result: ProcessResult, session: Session, out_dir: Path, deriva
     }
     joints_text = joints_csv_text(result.track)
     csm = csm_text(result.track, derivation)
-    quality = quality_csv_text(names, result.views, result.errors, result.status, result.suspect,
-                               np.stack([t.flags for t in result.cameras]))
     files = {
         JOINTS_CSV: joints_text,
         DETECTIONS_CSV: detections(),
         CAPTURE_CSM: csm,
-        QUALITY_CSV: quality,
+        QUALITY_CSV: quality(),
         MANIFEST: dumps_toml(manifest),
     }
     return write_file_set(out_dir, files)
