@@ -102,20 +102,18 @@ def _gate_image(shape: tuple[int, int]) -> np.ndarray:
     return image
 
 
-def _bright_points(frame: np.ndarray, min_value: int) -> tuple[np.ndarray, np.ndarray]:
-    """x and y (K,) int32 of the pixels where any channel reaches `min_value`, in raster order."""
+_NO_BYTES = np.empty((0, 2), np.int32)
+
+
+def _bright_bytes(frame: np.ndarray, min_value: int) -> np.ndarray:
+    """(K, 2) int32 column and row, in the frame seen as an (H, 3W) image of channel bytes, of
+    every byte that reaches `min_value`, in raster order."""
     height, width = frame.shape[:2]
     # Gate the channel bytes as one (H, 3W) image: a pixel passes when any of its three bytes does.
     _, bright = cv2.threshold(np.ascontiguousarray(frame).reshape(height, width * 3), min_value - 1, 255,
                               cv2.THRESH_BINARY, dst=_gate_image((height, width * 3)))
     found = cv2.findNonZero(bright)
-    if found is None:
-        return np.empty(0, np.int32), np.empty(0, np.int32)
-    found = found.reshape(-1)  # x y x y ...: (K, 1, 2) in OpenCV 4, (K, 2) in OpenCV 5
-    xs, ys = found[0::2] // 3, found[1::2]
-    first = np.ones(len(xs), bool)  # the first bright byte of each pixel (they come in raster order)
-    first[1:] = (xs[1:] != xs[:-1]) | (ys[1:] != ys[:-1])
-    return xs[first], ys[first]
+    return _NO_BYTES if found is None else found.reshape(-1, 2)  # (K, 1, 2) in OpenCV 4, (K, 2) in OpenCV 5
 
 
 @dataclass(frozen=True)
@@ -148,18 +146,27 @@ def classify_frames(frames: Sequence[np.ndarray], settings: DetectionSettings) -
     costs little more than one frame. Keeps only the pixels whose class is not 0.
     """
     height, width = frames[0].shape[:2] if frames else (0, 0)
-    bright = [_bright_points(frame, settings.min_value) for frame in frames]
     if not frames:
         empty = np.empty(0, np.int32)
         return PixelsOfFrames(empty, empty, np.empty(0, np.uint8), np.empty(0, np.int64), 0, (height, width))
+    # The gate frame by frame, and what follows once over all the frames' bright bytes: a handful of
+    # operations on a few thousand numbers cost as much per call as on a few hundred.
+    found = [_bright_bytes(frame, settings.min_value) for frame in frames]
+    counts = [len(f) for f in found]
+    joined = np.concatenate(found)
+    frame_ids = np.repeat(np.arange(len(frames)), counts)
+    xs, ys = joined[:, 0] // 3, joined[:, 1]
+    # A pixel's bright bytes come one after another: keep the first of each.
+    pixel = ys.astype(np.int64) * width + xs
+    first = np.ones(len(pixel), bool)
+    first[1:] = (pixel[1:] != pixel[:-1]) | (frame_ids[1:] != frame_ids[:-1])
+    xs, ys, frame_ids, pixel = xs[first], ys[first], frame_ids[first], pixel[first]
+    cuts = np.searchsorted(frame_ids, np.arange(len(frames) + 1)).tolist()
     # np.take on the flat pixels: far cheaper than frame[y, x].
-    values = np.concatenate([np.take(frame.reshape(-1, 3), ys * frame.shape[1] + xs, axis=0)
-                             for frame, (xs, ys) in zip(frames, bright, strict=True)])
+    values = np.concatenate([np.take(frame.reshape(-1, 3), pixel[a:b], axis=0)
+                             for frame, a, b in zip(frames, cuts[:-1], cuts[1:], strict=True)])
     classes = classify_values(values, settings.min_chroma, settings.min_value)
     keep = classes != NO_COLOUR
-    xs = np.concatenate([xs for xs, _ in bright])
-    ys = np.concatenate([ys for _, ys in bright])
-    frame_ids = np.repeat(np.arange(len(frames)), [len(xs) for xs, _ in bright])
     return PixelsOfFrames(xs[keep], ys[keep], classes[keep], frame_ids[keep], len(frames), (height, width))
 
 

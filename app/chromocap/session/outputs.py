@@ -140,6 +140,12 @@ VIEW_NOTES = {"merged": MERGED, "ambiguous": AMBIGUOUS, "split": SPLIT, "correct
 """quality.csv's notes on a view ("merged in cam2") and the flag bit each stands for."""
 
 
+def _values_in(values: np.ndarray) -> list[int]:
+    """The distinct values, ascending, of an array of small non-negative integers: np.unique
+    without its sort, or its loading numpy.ma on first use (a spare camera worker's 30 ms)."""
+    return np.flatnonzero(np.bincount(values.ravel())).tolist()
+
+
 def quality_csv_text(
     camera_names: list[str] | tuple[str, ...], views: np.ndarray, errors: np.ndarray, status: np.ndarray,
     suspect: np.ndarray, flags: np.ndarray,
@@ -154,9 +160,9 @@ def quality_csv_text(
     frames, joints, count_c = views.shape
     # The cameras used, as a bit mask per joint-frame: each distinct set is named once.
     masks = (views.astype(np.int64) << np.arange(count_c)).sum(axis=-1)
-    used = {int(m): [camera_names[c] for c in range(count_c) if m >> c & 1] for m in np.unique(masks)}
+    used = {int(m): [camera_names[c] for c in range(count_c) if m >> c & 1] for m in _values_in(masks)}
     used_text = {m: _csv_cell("+".join(names)) for m, names in used.items()}
-    statuses = {int(v): status_name(int(v)) for v in np.unique(status)}
+    statuses = {int(v): status_name(int(v)) for v in _values_in(status)}
     error_text = format_rows(np.where(masks > 0, errors, np.nan).reshape(-1, 1), 3, ",")
     notes = [""] * (frames * joints)
     for c, f, j in zip(*np.nonzero(flags & sum(VIEW_NOTES.values())), strict=True):
