@@ -3,17 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from chromocap import __version__
-from chromocap.core.cleanup import CleanupSettings
-from chromocap.core.csm import DERIVATIONS
-from chromocap.core.tracking import LABELLINGS
+from chromocap.core.choices import DERIVATIONS, LABELLINGS
 from chromocap.errors import ChromocapError, UsageError
+
+if TYPE_CHECKING:
+    from chromocap.core.cleanup import CleanupSettings
 
 log = logging.getLogger(__name__)
 
@@ -33,6 +36,7 @@ def check_cleanup(cleanup: CleanupSettings, fps: float) -> None:
 
 
 def _cmd_process(args: argparse.Namespace) -> int:
+    from chromocap.core.cleanup import CleanupSettings
     from chromocap.session.detection import CameraWorkers, open_session
     from chromocap.session.files import check_writable
     from chromocap.session.session import load_session
@@ -44,6 +48,7 @@ def _cmd_process(args: argparse.Namespace) -> int:
     check_writable(out_dir)
     # The videos start decoding here, while the session is checked and the rest of the pipeline loads.
     with CameraWorkers(session) as workers:
+        gc.enable()  # see `run`
         opened = open_session(session)
         _warn(opened.warnings)
         from chromocap.progress import ProgressBar
@@ -192,6 +197,8 @@ def _cmd_gui(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from chromocap.core.cleanup import CleanupSettings
+
     parser = argparse.ArgumentParser(
         prog="chromocap", description="Low-cost optical motion capture from coloured balls and ordinary cameras.",
     )
@@ -282,6 +289,8 @@ def main(argv: Sequence[str] | None = None, quick_exit: bool = False) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     if args.command is None:
         args = parser.parse_args(["gui"])
+    if args.command != "process":
+        gc.enable()  # see `run`
     try:
         code = args.run(args)
     except ChromocapError as exc:
@@ -300,4 +309,8 @@ def main(argv: Sequence[str] | None = None, quick_exit: bool = False) -> int:
 
 def run() -> None:
     """Entry point of the `chromocap` command."""
+    # Starting loads a few hundred modules, whose objects live as long as the process: the garbage
+    # collector would sift them again and again meanwhile, a twentieth of the time before the videos
+    # start decoding. It resumes once they do (or at once, for any command but process).
+    gc.disable()
     raise SystemExit(main(quick_exit=True))

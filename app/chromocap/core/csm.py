@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from chromocap.core.choices import DERIVATIONS
 from chromocap.core.numbers import format_rows
 from chromocap.core.skeleton import JOINT_INDEX
 from chromocap.errors import FormatError
@@ -47,8 +48,6 @@ _OFFSETS: dict[str, tuple[str, float, float, float]] = {
 }
 # Fingers extend the forearm by a fifth: C + (C - B)/5, independent of axes.
 _FINGERS: dict[str, tuple[str, str]] = {"LFIN": ("LWRI", "LELB"), "RFIN": ("RWRI", "RELB")}
-
-DERIVATIONS = ("body", "paper")
 
 MM_PER_UNIT: dict[str, float] = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
 """Millimetres in each length unit marker files are written in (C3D POINT:UNITS, TRC Units, BVH)."""

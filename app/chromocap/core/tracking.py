@@ -34,9 +34,6 @@ from chromocap.core.skeleton import (
 )
 from chromocap.core.triangulation import normalized_errors, triangulate_normalized
 
-LABELLINGS = ("tracking", "paper")
-"""How joints are named: followed in 3D across views and time, or the thesis rule per camera."""
-
 MERGED = 1
 """Flag: two joints' balls merged into one blob in this camera; neither is named."""
 AMBIGUOUS = 2

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import gc
 import multiprocessing
 import queue
 import signal
@@ -237,6 +238,7 @@ def _init_worker(queue: Any, halt: Any, positions: Any, fresh: bool) -> None:
     and the cameras' shared positions; `fresh` when the process was started afresh, not forked."""
     global _worker_queue, _worker_halt, _worker_pacer
     _worker_queue, _worker_halt, _worker_pacer = queue, halt, _Pacer(positions)
+    gc.enable()  # the command line forks its workers before it turns the collector back on
     _keep_freed_memory()
     _leave_with_parent()
     if fresh:  # a forked worker has its parent's setting (see `CameraWorkers`)

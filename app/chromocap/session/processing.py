@@ -18,6 +18,7 @@ import numpy.ma  # noqa: F401 (numpy's median loads it on first use: here, while
 
 from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, blob_outline, join_blob_arrays
 from chromocap.core.camera import Camera, Rig
+from chromocap.core.choices import LABELLINGS
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
 from chromocap.core.colour import DetectionSettings
 from chromocap.core.corrections import CORRECTED, apply_corrections
@@ -27,7 +28,7 @@ from chromocap.core.relabel import camera_swaps, doubtful_joints, expected_posit
 from chromocap.core.silhouette import refit_centres, silhouette_shapes
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.split import SPLIT, split_blob
-from chromocap.core.tracking import LABELLINGS, MERGE_MARGIN_PX, MERGED, LabelTracker, swapped_runs
+from chromocap.core.tracking import MERGE_MARGIN_PX, MERGED, LabelTracker, swapped_runs
 from chromocap.core.triangulation import OUTLIER_PX, Triangulation, join_triangulations, triangulate
 from chromocap.session.detection import (  # noqa: F401 (Cancelled and open_session: processing's own API)
     CameraWorkers,
