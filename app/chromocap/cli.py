@@ -46,6 +46,9 @@ def _cmd_process(args: argparse.Namespace) -> int:
     check_cleanup(cleanup, session.fps)
     out_dir = Path(args.out) if args.out else session.folder / "out"
     check_writable(out_dir)
+    # What has loaded so far lives as long as the process: kept out of the collector's sight, it is
+    # never sifted again, here or in the camera workers (sifting it there would copy it into each).
+    gc.freeze()
     # The videos start decoding here, while the session is checked and the rest of the pipeline loads.
     with CameraWorkers(session) as workers:
         gc.enable()  # see `run`
