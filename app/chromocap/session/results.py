@@ -59,7 +59,8 @@ def write_outputs(result: ProcessResult, session: Session, out_dir: Path, deriva
 
     The files are written as one set (`files.write_file_set`): a failure
     leaves the previous outputs as they were. Returns the paths written.
-    With `spare` camera workers, two of them write out detections.csv's and quality.csv's text meanwhile.
+    With `spare` camera workers, three of them write out detections.csv's, quality.csv's and
+    capture.csm's text meanwhile.
     """
     names = [c.name for c in session.cameras]
     points = np.stack([t.points for t in result.cameras])
@@ -68,6 +69,7 @@ def write_outputs(result: ProcessResult, session: Session, out_dir: Path, deriva
     detections = spare.beside(detections_csv_text, names, points, areas)
     quality = spare.beside(quality_csv_text, names, result.views, result.errors, result.status, result.suspect,
                            np.stack([t.flags for t in result.cameras]))
+    csm = spare.beside(csm_text, result.track, derivation)
     manifest = {
         "process": {
             "chromocap": __version__,
@@ -79,11 +81,10 @@ def write_outputs(result: ProcessResult, session: Session, out_dir: Path, deriva
         },
     }
     joints_text = joints_csv_text(result.track)
-    csm = csm_text(result.track, derivation)
     files = {
         JOINTS_CSV: joints_text,
         DETECTIONS_CSV: detections(),
-        CAPTURE_CSM: csm,
+        CAPTURE_CSM: csm(),
         QUALITY_CSV: quality(),
         MANIFEST: dumps_toml(manifest),
     }
