@@ -20,7 +20,6 @@ from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, blob_outline, join_blob
 from chromocap.core.camera import Camera, Rig
 from chromocap.core.choices import LABELLINGS
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
-from chromocap.core.colour import DetectionSettings
 from chromocap.core.corrections import CORRECTED, apply_corrections
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views, label_lone_balls
 from chromocap.core.plausibility import check_plausibility
@@ -262,54 +261,66 @@ def _split_merged_views(
             touching = apart < ball_px[:, :, j] + ball_px[:, :, k] + SPLIT_MARGIN_PX
         touching &= ~(corrected[:, :, j] & corrected[:, :, k])
         candidates += [(int(c), int(f), colour, j, k) for c, f in zip(*np.nonzero(touching), strict=True)]
+    splitter = _ViewSplitter(opened, per_view, flags, joints, images, ball_px, radius_mm, corrected)
     named = 0
     for c in sorted({c for c, *_ in candidates}):
-        entry = opened.session.cameras[c]
         with open_recording(opened.session.video_path(c), opened.session.fps) as video:
             for _, f, colour, j, k in (m for m in candidates if m[0] == c):
-                named += _split_view(video, entry.offset, cameras[c], detected[c][f], c, f, colour, (j, k),
-                                     joints[f], images[c, f], ball_px[c, f], radius_mm, per_view, flags, corrected,
-                                     opened.session.detection)
+                named += splitter.split(video, c, f, detected[c][f], colour, (j, k))
     return named
 
 
-def _split_view(video: Any, offset: int, camera: Camera, found: Blobs | None, c: int, f: int, colour: int,
-                pair: tuple[int, int], joints: np.ndarray, images: np.ndarray, ball_px: np.ndarray, radius_mm: float,
-                per_view: tuple[np.ndarray, ...], flags: np.ndarray, corrected: np.ndarray,
-                settings: DetectionSettings) -> int:
-    """`_split_merged_views` for one camera frame and one pair of joints; the number of views named."""
-    if found is None or not len(found):
-        return 0
-    j, k = pair
-    with np.errstate(invalid="ignore"):
-        reach = found.radii[:, None] + MERGE_MARGIN_PX
-        near = np.linalg.norm(found.centres[:, None] - images[[j, k]][None], axis=-1) <= reach
-        big = found.areas >= _MERGED_AREA_SHARE * np.pi * np.nanmax(ball_px[[j, k]]) ** 2
-    merged = np.nonzero((found.colours == colour) & near.all(axis=1) & big)[0]
-    frame = video.read(f + offset) if len(merged) else None
-    if frame is None:
-        return 0
-    blob = int(merged[0])
-    outline = blob_outline(frame, found.bboxes[blob], colour, settings)
-    if outline is None:
-        return 0
-    shapes, centres, shifts = silhouette_shapes([camera], joints[[j, k]], radius_mm)
-    split = split_blob(outline.points, outline.weights, shapes[0], centres[0])
-    if split is None:
-        return 0
-    pixels, areas, radii, centroids, moments = per_view
-    named = 0
-    for slot, joint in enumerate(pair):
-        if corrected[c, f, joint]:
-            continue
-        centre = split.centres[slot] + shifts[0, slot]
-        pixels[c, f, joint] = centroids[c, f, joint] = centre
-        areas[c, f, joint] = max(1, round(outline.area * split.shares[slot]))
-        radii[c, f, joint] = ball_px[joint]
-        moments[c, f, joint] = np.nan  # placed already from its known outline
-        flags[c, f, joint] = (flags[c, f, joint] & (0xFF ^ MERGED)) | SPLIT
-        named += 1
-    return named
+class _ViewSplitter:
+    """`_split_merged_views`' inputs over the whole take, to split one camera frame's blob at a time.
+
+    per_view, flags, corrected : as `_split_merged_views` has them (the first two changed in place);
+    joints : (F, 12, 3) mm, with the frames around a merged ball's standing in for it; images :
+    (C, F, 12, 2) their pixels; ball_px : (C, F, 12) the balls' radii there, pixels.
+    """
+
+    def __init__(self, opened: OpenedSession, per_view: tuple[np.ndarray, ...], flags: np.ndarray,
+                 joints: np.ndarray, images: np.ndarray, ball_px: np.ndarray, radius_mm: float,
+                 corrected: np.ndarray) -> None:
+        self.opened, self.per_view, self.flags, self.corrected = opened, per_view, flags, corrected
+        self.joints, self.images, self.ball_px, self.radius_mm = joints, images, ball_px, radius_mm
+
+    def split(self, video: Any, c: int, f: int, found: Blobs | None, colour: int, pair: tuple[int, int]) -> int:
+        """Split camera `c`'s blob of `colour` at session frame `f` (`video` its recording, `found` its
+        blobs there) where both joints of `pair` lie on it; the number of views named."""
+        if found is None or not len(found):
+            return 0
+        j, k = pair
+        ball_px = self.ball_px[c, f]
+        with np.errstate(invalid="ignore"):
+            reach = found.radii[:, None] + MERGE_MARGIN_PX
+            near = np.linalg.norm(found.centres[:, None] - self.images[c, f][[j, k]][None], axis=-1) <= reach
+            big = found.areas >= _MERGED_AREA_SHARE * np.pi * np.nanmax(ball_px[[j, k]]) ** 2
+        merged = np.nonzero((found.colours == colour) & near.all(axis=1) & big)[0]
+        frame = video.read(f + self.opened.session.cameras[c].offset) if len(merged) else None
+        if frame is None:
+            return 0
+        blob = int(merged[0])
+        outline = blob_outline(frame, found.bboxes[blob], colour, self.opened.session.detection)
+        if outline is None:
+            return 0
+        shapes, centres, shifts = silhouette_shapes([self.opened.cameras[c]], self.joints[f][[j, k]], self.radius_mm)
+        split = split_blob(outline.points, outline.weights, shapes[0], centres[0])
+        if split is None:
+            return 0
+        pixels, areas, radii, centroids, moments = self.per_view
+        flags = self.flags
+        named = 0
+        for slot, joint in enumerate(pair):
+            if self.corrected[c, f, joint]:
+                continue
+            centre = split.centres[slot] + shifts[0, slot]
+            pixels[c, f, joint] = centroids[c, f, joint] = centre
+            areas[c, f, joint] = max(1, round(outline.area * split.shares[slot]))
+            radii[c, f, joint] = ball_px[joint]
+            moments[c, f, joint] = np.nan  # placed already from its known outline
+            flags[c, f, joint] = (flags[c, f, joint] & (0xFF ^ MERGED)) | SPLIT
+            named += 1
+        return named
 
 
 KNOWN_OUTLINE_PASSES = 1
