@@ -177,6 +177,17 @@ def _cheapest_choice(dist: list[list[float]], gate: float) -> tuple[float, tuple
     return best_cost, best
 
 
+def _unnamed_by_colour(blobs: Blobs, named: np.ndarray) -> dict[int, list[int]]:
+    """Colour class -> indices, in order, of the blobs of one camera frame that no joint has;
+    named : (12,) the blob each joint has there (-1 for none)."""
+    taken = np.zeros(len(blobs), bool)
+    taken[named[named >= 0]] = True
+    free: dict[int, list[int]] = {}
+    for index, colour in zip(np.flatnonzero(~taken).tolist(), blobs.colours[~taken].tolist(), strict=True):
+        free.setdefault(colour, []).append(index)
+    return free
+
+
 def _largest_first_by_colour(blobs: Blobs) -> dict[int, list[int]]:
     """Colour class -> indices of that colour's blobs, largest first (equal areas in index order)."""
     order = np.lexsort((-blobs.areas, blobs.colours))
@@ -454,9 +465,7 @@ def _drop_contradicted_views(
     unnamed = set()
     for c, found in enumerate(frame_blobs):
         if found is not None and len(found) > (assignment[c] >= 0).sum():
-            taken = np.zeros(len(found), bool)
-            taken[assignment[c][assignment[c] >= 0]] = True
-            unnamed.update(found.colours[~taken].tolist())
+            unnamed.update(_unnamed_by_colour(found, assignment[c]))
     if not unnamed:
         return
     several &= np.isin(joint_colours, list(unnamed))
@@ -626,10 +635,8 @@ class LabelTracker:
             for c in range(count_c):
                 b = frame_blobs[c]
                 if b is not None:
-                    taken = set(assignment[f, c][assignment[f, c] >= 0].tolist())
-                    idx = [int(i) for i in np.nonzero(b.colours == colour)[0] if int(i) not in taken]
-                    idx.sort(key=lambda i: -b.areas[i])
-                    free[c] = idx[: len(lost)]
+                    unnamed = _unnamed_by_colour(b, assignment[f, c]).get(colour, [])
+                    free[c] = sorted(unnamed, key=lambda i: -b.areas[i])[: len(lost)]
             options = _initialise(cameras, frame_blobs, normalized, free, lost)
             if options:
                 found.append(options)
@@ -678,12 +685,8 @@ def _follow_in_views(
             continue
         predicted = predicted_all[c]
         open_ = open_all[c].tolist()
-        # The blobs no joint has here, by colour (naming one colour's joints leaves the others' blobs free).
-        taken = set(assignment[c][assignment[c] >= 0].tolist())
-        free: dict[int, list[int]] = {}
-        for i, colour in enumerate(b.colours.tolist()):
-            if i not in taken:
-                free.setdefault(colour, []).append(i)
+        # The blobs no joint has here (naming one colour's joints leaves the others' blobs free).
+        free = _unnamed_by_colour(b, assignment[c])
         for colour, joints in colours.items():
             if colour not in free:
                 continue
