@@ -218,6 +218,23 @@ def test_a_call_beside_runs_here_when_no_worker_can_take_it(demo_session):
     assert SpareWorkers(pool).beside(max, 2, 7)() == 7
 
 
+def test_a_long_take_lets_its_camera_workers_go_before_the_finishing(demo_session, monkeypatch):
+    """Up to SPARE_WORKERS_UP_TO frames the idle workers take calls beside this process; past it they
+    have ended once the videos are decoded, and the calls run here."""
+    import os
+    import threading
+
+    from chromocap.session import detection
+
+    opened = open_session(demo_session)
+    for limit, elsewhere in ((opened.session_frames, True), (opened.session_frames - 1, False)):
+        monkeypatch.setattr(detection, "SPARE_WORKERS_UP_TO", limit)
+        with detection.CameraWorkers(demo_session, start_method="fork") as workers:
+            workers.gather(opened, None, threading.Event(), lambda detections: None)
+            assert (workers.spare.beside(os.getpid)() != os.getpid()) == elsewhere
+            assert bool(workers._executor._processes) == elsewhere
+
+
 LEAVE_AT_ONCE = r"""
 import os, sys, threading
 from pathlib import Path

@@ -10,7 +10,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from contextlib import nullcontext
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, TypeVar
 
 import numpy as np
@@ -496,6 +496,10 @@ def _finish(
     blob_radii = np.stack([t.radii for t in tracks])
     centroids = np.stack([t.centroids for t in tracks])
     moments = np.stack([t.moments for t in tracks])
+    # From here on the tracks hold views of the stacked arrays, not arrays of their own: a long take's
+    # copies of them would be tens of megabytes more at the finishing's peak.
+    tracks = [replace(t, points=pixels[c], areas=blob_areas[c], radii=blob_radii[c], centroids=centroids[c],
+                      moments=moments[c]) for c, t in enumerate(tracks)]
     if labelling != "paper":
         own = pixels.copy()
         label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints)
