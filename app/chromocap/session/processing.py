@@ -496,10 +496,11 @@ def _finish(
     blob_radii = np.stack([t.radii for t in tracks])
     centroids = np.stack([t.centroids for t in tracks])
     moments = np.stack([t.moments for t in tracks])
-    # From here on the tracks hold views of the stacked arrays, not arrays of their own: a long take's
-    # copies of them would be tens of megabytes more at the finishing's peak.
-    tracks = [replace(t, points=pixels[c], areas=blob_areas[c], radii=blob_radii[c], centroids=centroids[c],
-                      moments=moments[c]) for c, t in enumerate(tracks)]
+    view_flags = np.stack([t.flags for t in tracks])  # (C, F, 12)
+    # From here on the tracks hold views of the stacked arrays, which the steps below change in place, not
+    # arrays of their own: a long take's copies of them would be tens of megabytes more at the peak.
+    tracks = tuple(replace(t, points=pixels[c], areas=blob_areas[c], radii=blob_radii[c], flags=view_flags[c],
+                           centroids=centroids[c], moments=moments[c]) for c, t in enumerate(tracks))
     if labelling != "paper":
         own = pixels.copy()
         label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints)
@@ -509,7 +510,7 @@ def _finish(
     first = solve(flat_pixels)
     if labelling != "paper":
         # What the user corrected by hand stays as they left it.
-        corrected = (np.stack([t.flags for t in tracks]) & CORRECTED) > 0  # (C, F, 12)
+        corrected = (view_flags & CORRECTED) > 0  # (C, F, 12)
         first = _mend_names(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments), first,
                             tracked.fresh, colour_joints, corrected, solve)
         # Balls only one camera sees, named by elimination: they add no 3D, but they are those joints.
@@ -521,7 +522,6 @@ def _finish(
                                    blob_radii.reshape(count_c, -1))
     if note:
         warnings.append(note)
-    view_flags = np.stack([t.flags for t in tracks])  # (C, F, 12)
     if labelling != "paper":
         _split_merged_views(opened, detected, (pixels, blob_areas, blob_radii, centroids, moments), view_flags,
                             first.points.reshape(frame_count, len(JOINTS), 3), radius_mm, colour_joints, corrected)
@@ -532,11 +532,6 @@ def _finish(
                                           moments.reshape(count_c, -1, len(OUTLINE_MOMENTS)), radius_mm)
         if done < KNOWN_OUTLINE_PASSES:  # the last round's depths serve the weights below as they are
             first = solve(flat_pixels)
-    tracks = tuple(
-        CameraTrack(pixels[c], blob_areas[c], blob_radii[c], t.has_image, t.spare, view_flags[c], centroids[c],
-                    moments[c])
-        for c, t in enumerate(tracks)
-    )
     share = visible_share(opened.cameras, first.points, blob_areas.reshape(len(tracks), -1),
                           blob_radii.reshape(len(tracks), -1))
     result = solve(flat_pixels, np.clip(share, 0.05, 1.0) ** 2)
