@@ -204,6 +204,15 @@ _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
 _WORKER_HEAP_BYTES = 256 * 2**20
 
 
+def _glibc(*calls: tuple[Any, ...]) -> None:
+    """Make these calls into the C library, each (function name, its arguments...); where there is
+    no glibc (or not that function), nothing."""
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL("libc.so.6")
+        for name, *args in calls:
+            getattr(libc, name)(*args)
+
+
 def _keep_freed_memory() -> None:
     """Let this process reuse the memory it frees rather than hand it back to the system (glibc).
 
@@ -212,12 +221,7 @@ def _keep_freed_memory() -> None:
     kernel's page faults then cost a fifth as much as the detection. A worker
     lives for one take, so keeping its heap is harmless. Elsewhere this does nothing.
     """
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-        libc.mallopt(_M_MMAP_THRESHOLD, _WORKER_HEAP_BYTES // 4)
-        libc.mallopt(_M_TRIM_THRESHOLD, _WORKER_HEAP_BYTES)
-    except (OSError, AttributeError):
-        pass
+    _glibc(("mallopt", _M_MMAP_THRESHOLD, _WORKER_HEAP_BYTES // 4), ("mallopt", _M_TRIM_THRESHOLD, _WORKER_HEAP_BYTES))
 
 
 _GLIBC_DEFAULT_THRESHOLD = 128 * 1024
@@ -227,13 +231,8 @@ def _return_freed_memory() -> None:
     """Undo `_keep_freed_memory` once this worker's camera is done, and hand back what its heap holds
     free: the spare calls that may follow (`SpareWorkers`) make and free arrays of many megabytes
     once each, whose memory should go back to the system rather than stay with an idle worker."""
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-        libc.mallopt(_M_MMAP_THRESHOLD, _GLIBC_DEFAULT_THRESHOLD)
-        libc.mallopt(_M_TRIM_THRESHOLD, _GLIBC_DEFAULT_THRESHOLD)
-        libc.malloc_trim(0)
-    except (OSError, AttributeError):
-        pass
+    _glibc(("mallopt", _M_MMAP_THRESHOLD, _GLIBC_DEFAULT_THRESHOLD),
+           ("mallopt", _M_TRIM_THRESHOLD, _GLIBC_DEFAULT_THRESHOLD), ("malloc_trim", 0))
 
 
 _PR_SET_PDEATHSIG = 1  # Linux's prctl option
@@ -245,8 +244,7 @@ def _leave_with_parent() -> None:
     The command line leaves at once once its files are written, and the camera workers, idle by
     then, would otherwise wait on their task queue for ever.
     """
-    with contextlib.suppress(OSError, AttributeError):
-        ctypes.CDLL("libc.so.6").prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    _glibc(("prctl", _PR_SET_PDEATHSIG, signal.SIGKILL))
 
 
 def _init_worker(queue: Any, halt: Any, positions: Any, fresh: bool) -> None:
@@ -283,23 +281,20 @@ def _receive_from_worker(index: int, frames: list[int] | None, payload: Any) -> 
     return index, frames, payload if frames is None else _unpack(payload)
 
 
-def _camera_in_worker(session: Session, index: int) -> None:
-    try:
-        _detect_camera(session, index, _deliver_from_worker, _worker_halt, _worker_pacer)
-    finally:
-        _return_freed_memory()
-
-
 Result = TypeVar("Result")
 
 
 def _then_return_memory(call: Callable[..., Result], *args: Any, **kwargs: Any) -> Result:
-    """call(*args, **kwargs) in a spare worker, whose heap then hands back what it holds free (the
-    worker idles until the next call, and its arrays of a long take's points are many megabytes)."""
+    """call(*args, **kwargs) in a worker, whose heap then hands back what it holds free (the worker
+    idles until its next call, and a camera's batches or a long take's points are many megabytes)."""
     try:
         return call(*args, **kwargs)
     finally:
         _return_freed_memory()
+
+
+def _camera_in_worker(session: Session, index: int) -> None:
+    _then_return_memory(_detect_camera, session, index, _deliver_from_worker, _worker_halt, _worker_pacer)
 
 
 class SpareWorkers:
