@@ -10,9 +10,12 @@ sensor noise and small coloured specks.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
-from functools import cached_property
+from collections import deque
+from collections.abc import Iterable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, replace
+from functools import cached_property, lru_cache
+from itertools import islice
 
 import cv2
 import numpy as np
@@ -270,6 +273,23 @@ class _Noise:
         return noise
 
 
+@lru_cache(maxsize=16)
+def _ideal_grid_of(size: tuple[int, int], matrix: bytes, distortion: bytes) -> np.ndarray:
+    camera = Camera("grid", size, np.frombuffer(matrix).reshape(3, 3), np.frombuffer(distortion))
+    w, h = size
+    grid_x, grid_y = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
+    ideal = camera.undistort_points(np.stack([grid_x, grid_y], -1).reshape(-1, 2))
+    ideal.flags.writeable = False
+    return ideal
+
+
+def _ideal_grid(camera: Camera) -> np.ndarray:
+    """(H*W, 2) ideal normalised coordinates of every raw pixel of `camera`, row by row (read-only).
+    Kept for the last few lenses: a renderer for each camera of each take would work them out anew,
+    a third of a second each."""
+    return _ideal_grid_of(camera.size, camera.matrix.tobytes(), camera.distortion.tobytes())
+
+
 class Renderer:
     """Renders an actor through one camera.
 
@@ -281,8 +301,7 @@ class Renderer:
         self.camera = camera
         self.style = style or RenderStyle()
         w, h = camera.size
-        grid_x, grid_y = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
-        ideal = camera.undistort_points(np.stack([grid_x, grid_y], -1).reshape(-1, 2))
+        ideal = _ideal_grid(camera)
         m = camera.matrix
         canvas_x = ideal[:, 0] * m[0, 0] + m[0, 2]
         canvas_y = ideal[:, 1] * m[1, 1] + m[1, 2]
@@ -307,10 +326,15 @@ class Renderer:
         d /= np.linalg.norm(d, axis=-1, keepdims=True)
         return d
 
-    def _rays(self, x0: int, y0: int, x1: int, y1: int) -> tuple[np.ndarray, np.ndarray]:
-        """Unit ray directions (h, w, 3) for a canvas box, and their z component."""
+    @cached_property
+    def _facing_light(self) -> np.ndarray:
+        """(H, W) each canvas ray's cosine to the light (the shading below needs only that of each normal)."""
+        return self._directions @ self._light_cam
+
+    def _rays(self, x0: int, y0: int, x1: int, y1: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Unit ray directions (h, w, 3) for a canvas box, their z component and their cosine to the light."""
         d = self._directions[y0:y1, x0:x1]
-        return d, d[..., 2]
+        return d, d[..., 2], self._facing_light[y0:y1, x0:x1]
 
     def _box(self, centres_cam: np.ndarray, radius: float) -> tuple[int, int, int, int] | None:
         """Canvas box covering spheres of `radius` at camera-frame centres (N, 3)."""
@@ -329,17 +353,20 @@ class Renderer:
         return x0, y0, x1, y1
 
     @staticmethod
-    def _hit_sphere(d: np.ndarray, centre: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-        """Ray parameter of the first hit (inf where missed) and the surface normals."""
+    def _hit_sphere(d: np.ndarray, d_light: np.ndarray, centre: np.ndarray, radius: float, light: np.ndarray,
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """Ray parameter of the first hit (inf where missed) and the cosine of the surface normal there to
+        `light`; d_light : the rays' own cosines to it (a normal is a mix of the ray and the centre)."""
         b = d @ centre
         disc = b * b - (centre @ centre - radius * radius)
         t = np.where(disc >= 0, b - np.sqrt(np.maximum(disc, 0)), np.inf)
-        normal = (np.where(np.isfinite(t), t, 0.0)[..., None] * d - centre) / radius
-        return t, normal
+        facing = (np.where(np.isfinite(t), t, 0.0) * d_light - centre @ light) / radius
+        return t, facing
 
     @staticmethod
-    def _hit_capsule(d: np.ndarray, a: np.ndarray, b: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-        """Ray/capsule intersection for rays from the origin (after I. Quilez)."""
+    def _hit_capsule(d: np.ndarray, d_light: np.ndarray, a: np.ndarray, b: np.ndarray, radius: float,
+                     light: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Ray/capsule intersection for rays from the origin (after I. Quilez): as `_hit_sphere`."""
         ba = b - a
         oa = -a
         baba = ba @ ba
@@ -355,22 +382,28 @@ class Renderer:
             t_side = (-qb - np.sqrt(np.maximum(h, 0))) / qa
         y = baoa + t_side * bard
         side_ok = (h >= 0) & (y > 0) & (y < baba) & (qa > 1e-12)
-        # End caps: the sphere at whichever end the side hit fell beyond.
-        cap_centre_is_a = (y <= 0)[..., None]
-        oc = np.where(cap_centre_is_a, oa, -b)
-        cb = np.sum(d * oc, -1)
-        cc = np.sum(oc * oc, -1) - radius * radius
+        # End caps: the sphere at whichever end the side hit fell beyond (about a, or about b = a + ba,
+        # whose dot product with each ray is bard - rdoa).
+        cap_is_a = y <= 0
+        cb = np.where(cap_is_a, rdoa, rdoa - bard)
+        cc = np.where(cap_is_a, oaoa, b @ b) - radius * radius
         ch = cb * cb - cc
         t_cap = np.where(ch >= 0, -cb - np.sqrt(np.maximum(ch, 0)), np.inf)
         t = np.where(side_ok, t_side, np.where(h >= 0, t_cap, np.inf))
         t = np.where(t > 0, t, np.inf)
-        p = np.where(np.isfinite(t), t, 0.0)[..., None] * d
-        s = np.clip(((p - a) @ ba) / baba, 0, 1)
-        normal = (p - (a + s[..., None] * ba)) / radius
-        return t, normal
+        reach = np.where(np.isfinite(t), t, 0.0)
+        # The normal runs from the axis point nearest the hit (a + s ba) out through the hit (reach d).
+        s = np.clip((reach * bard + baoa) / baba, 0, 1)
+        facing = (reach * d_light - a @ light - s * (ba @ light)) / radius
+        return t, facing
 
     def render(self, actor: Actor, frame: int, rng: np.random.Generator) -> RenderedFrame:
         """Render frame `frame` of `actor`; `rng` draws the noise and specks."""
+        return self.with_noise(self.render_clean(actor, frame), rng)
+
+    def render_clean(self, actor: Actor, frame: int) -> RenderedFrame:
+        """`render` before the sensor adds its noise and specks: the image (H, W, 3) float32, not yet
+        rounded (it draws nothing at random, so frames can be made ahead, see `render_frames`)."""
         cam = self.camera
         style = self.style
         cw, ch = self._canvas_size
@@ -381,12 +414,14 @@ class Renderer:
         light = self._light_cam
         body_colour = np.asarray(style.body_bgr)
 
-        def composite(box: tuple[int, int, int, int], t: np.ndarray, shade_bgr: np.ndarray, tag: int) -> None:
+        def composite(box: tuple[int, int, int, int], t: np.ndarray, facing: np.ndarray, bgr: np.ndarray,
+                      tag: int) -> None:
             x0, y0, x1, y1 = box
             z_here = depth[y0:y1, x0:x1]
             nearer = t < z_here
             z_here[nearer] = t[nearer]
-            colour[y0:y1, x0:x1][nearer] = shade_bgr[nearer]
+            lit = style.ambient + (1 - style.ambient) * np.clip(facing[nearer], 0, 1)
+            colour[y0:y1, x0:x1][nearer] = lit[:, None] * bgr
             owner[y0:y1, x0:x1][nearer] = tag
 
         # Body capsules and the head: dark, softly lit.
@@ -395,19 +430,17 @@ class Renderer:
             box = self._box(np.stack([a, b]), radius)
             if box is None:
                 continue
-            d, dz = self._rays(*box)
-            t, normal = self._hit_capsule(d, a, b, radius)
-            lit = style.ambient + (1 - style.ambient) * np.clip(normal @ light, 0, 1)
-            composite(box, t * dz, lit[..., None] * body_colour, -1)
+            d, dz, d_light = self._rays(*box)
+            t, facing = self._hit_capsule(d, d_light, a, b, radius, light)
+            composite(box, t * dz, facing, body_colour, -1)
         spheres_cam = cam.to_camera(actor.spheres[frame])
         for centre, radius in zip(spheres_cam, actor.sphere_radii, strict=True):
             box = self._box(centre[None], radius)
             if box is None:
                 continue
-            d, dz = self._rays(*box)
-            t, normal = self._hit_sphere(d, centre, radius)
-            lit = style.ambient + (1 - style.ambient) * np.clip(normal @ light, 0, 1)
-            composite(box, t * dz, lit[..., None] * body_colour, -1)
+            d, dz, d_light = self._rays(*box)
+            t, facing = self._hit_sphere(d, d_light, centre, radius, light)
+            composite(box, t * dz, facing, body_colour, -1)
         # Balls: matte fabric, Lambertian.
         balls_cam = cam.to_camera(actor.balls[frame])
         full_area = np.zeros(len(balls_cam))
@@ -415,12 +448,10 @@ class Renderer:
             box = self._box(centre[None], BALL_RADIUS_MM)
             if box is None:
                 continue
-            d, dz = self._rays(*box)
-            t, normal = self._hit_sphere(d, centre, BALL_RADIUS_MM)
+            d, dz, d_light = self._rays(*box)
+            t, facing = self._hit_sphere(d, d_light, centre, BALL_RADIUS_MM, light)
             full_area[j] = np.isfinite(t).sum()
-            lit = style.ambient + (1 - style.ambient) * np.clip(normal @ light, 0, 1)
-            fabric = np.asarray(style.ball_colours[j % len(style.ball_colours)])
-            composite(box, t * dz, lit[..., None] * fabric, j)
+            composite(box, t * dz, facing, np.asarray(style.ball_colours[j % len(style.ball_colours)]), j)
         # Lens: canvas -> raw image; visibility counted in the raw image.
         image = cv2.remap(colour, self._map_x, self._map_y, cv2.INTER_LINEAR)
         ys, xs = np.nonzero(owner >= 0)
@@ -431,13 +462,17 @@ class Renderer:
         visible = np.where(full_area > 0, seen / np.maximum(full_area, 1), 0.0)
         if style.blur_sigma > 0:
             image = cv2.GaussianBlur(image, (0, 0), style.blur_sigma)
-        image += self._noise.draw(rng, image.shape, style.noise_sigma)
+        return RenderedFrame(image, cam.project(actor.balls[frame]), visible)
+
+    def with_noise(self, clean: RenderedFrame, rng: np.random.Generator) -> RenderedFrame:
+        """A frame from `render_clean` as the sensor records it: noise and specks drawn by `rng`, uint8.
+        Its float image is changed in place."""
+        image = clean.image
+        image += self._noise.draw(rng, image.shape, self.style.noise_sigma)
         self._add_specks(image, rng)
-        return RenderedFrame(
-            np.clip(image + 0.5, 0, 255).astype(np.uint8),
-            cam.project(actor.balls[frame]),
-            visible,
-        )
+        image += 0.5
+        np.clip(image, 0, 255, out=image)
+        return replace(clean, image=image.astype(np.uint8))
 
     def _add_specks(self, image: np.ndarray, rng: np.random.Generator) -> None:
         """Small saturated dots well under the noise threshold (1 to 4 pixels)."""
@@ -447,6 +482,28 @@ class Renderer:
             x, y = int(rng.integers(0, w - size)), int(rng.integers(0, h - size))
             hue = np.asarray(self.style.ball_colours[int(rng.integers(0, len(self.style.ball_colours)))])
             image[y:y + size, x:x + size] = hue * rng.uniform(0.6, 1.0)
+
+
+FRAMES_AHEAD = 3
+"""Frames `render_frames` has ready ahead of the one it hands out."""
+
+
+def render_frames(renderer: Renderer, actor: Actor, frames: Iterable[int], rng: np.random.Generator,
+                  ) -> Iterator[RenderedFrame]:
+    """renderer.render(actor, f, rng) for each frame f in turn: the same frames, sooner on two cores.
+
+    The noiseless part of the frames ahead (`Renderer.render_clean`) is made on a second thread while
+    this one adds each frame's noise: numpy and OpenCV let go of Python's lock for most of both, and
+    only the noise, drawn here in order, takes from `rng`.
+    """
+    with ThreadPoolExecutor(1, thread_name_prefix="render") as pool:
+        todo = iter(frames)
+        ahead = deque(pool.submit(renderer.render_clean, actor, f) for f in islice(todo, FRAMES_AHEAD))
+        while ahead:
+            clean = ahead.popleft().result()
+            for f in islice(todo, 1):
+                ahead.append(pool.submit(renderer.render_clean, actor, f))
+            yield renderer.with_noise(clean, rng)
 
 
 class BoardRenderer:
@@ -467,9 +524,7 @@ class BoardRenderer:
         self._texture = cv2.copyMakeBorder(board_image, border, border, border, border, cv2.BORDER_CONSTANT,
                                            value=255).astype(np.float32)
         self._border = border
-        w, h = camera.size
-        grid_x, grid_y = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
-        ideal = camera.undistort_points(np.stack([grid_x, grid_y], -1).reshape(-1, 2))
+        ideal = _ideal_grid(camera)
         rays = np.concatenate([ideal, np.ones((len(ideal), 1))], axis=1)
         self._rays_world = rays @ camera.rotation_matrix  # R^T d for every pixel, (H*W, 3)
         self._noise = _Noise()

@@ -26,6 +26,7 @@ from chromocap.core.synth import (
     drop_reference_pose,
     ping_pong,
     place_in_volume,
+    render_frames,
     wand_path,
 )
 from chromocap.errors import FormatError, OutputError, UsageError
@@ -163,9 +164,9 @@ def write_demo_session(
         video_frames = count + offset
 
         def frames(c: int = c, offset: int = offset, renderer: Renderer = renderer, n: int = video_frames):
-            for v in range(max(n, 0)):
+            shown = [int(np.clip(v - offset, 0, count - 1)) for v in range(max(n, 0))]
+            for v, shot in enumerate(render_frames(renderer, actor, shown, rng)):
                 f = v - offset
-                shot = renderer.render(actor, int(np.clip(f, 0, count - 1)), rng)
                 if 0 <= f < count:
                     pixels[c, f] = shot.ball_centres
                     visible[c, f] = shot.visible_fraction
@@ -246,9 +247,10 @@ def write_calibration_footage(session: Session, cameras: Sequence[Camera], spec:
             renderer = Renderer(cam, style)
 
             def prop_frames(renderer: Renderer = renderer, prop: Actor = prop, offset: int = entry.offset):
-                for v in range(prop.frame_count + offset):
+                shown = [int(np.clip(v - offset, 0, prop.frame_count - 1)) for v in range(prop.frame_count + offset)]
+                for shot in render_frames(renderer, prop, shown, rng):
                     tick()
-                    yield renderer.render(prop, int(np.clip(v - offset, 0, prop.frame_count - 1)), rng).image
+                    yield shot.image
 
             write_video(folder / f"{cam.name}.{kind}.avi", prop_frames(), 30.0)
     tables = {
