@@ -186,7 +186,7 @@ def sim_footage(camera: int, progress: Callable[[int, int], None] | None = None)
     Rendered on first use (about 7 s per camera) and kept in `cache_folder()`.
     """
     from chromocap.core.csm import read_csm
-    from chromocap.core.synth import Renderer, actor_from_markers, drop_reference_pose
+    from chromocap.core.synth import Renderer, actor_from_markers, drop_reference_pose, render_frames
     from chromocap.paths import demo_motion_path
     from chromocap.session.demo import DemoSpec, demo_cameras, prepare_motion, style_for_markers
 
@@ -202,10 +202,10 @@ def sim_footage(camera: int, progress: Callable[[int, int], None] | None = None)
     rng = np.random.default_rng(camera)
 
     def frames():
-        for f in range(loop):
+        for f, shot in enumerate(render_frames(renderer, actor, range(loop), rng)):
             if progress is not None:
                 progress(f, loop)
-            yield renderer.render(actor, f, rng).image
+            yield shot.image
 
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
