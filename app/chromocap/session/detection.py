@@ -4,7 +4,8 @@ Each camera has its own worker (a process by default, so that the cameras
 decode on every core); the main process gathers the blobs they hand on as
 they come. Kept apart from the rest of processing, and light to import, so
 that the command line can set the videos decoding before it loads the rest
-of the pipeline.
+of the pipeline (concurrent.futures and multiprocessing too load only where
+a pool needs them: with the modules they bring, a twentieth of a second).
 """
 
 from __future__ import annotations
@@ -12,16 +13,15 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import gc
-import multiprocessing
+import os
 import queue
 import signal
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import BrokenExecutor, Executor, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import cv2
 import numpy as np
@@ -29,8 +29,12 @@ import numpy as np
 from chromocap.core.blobs import Blobs, detect_blobs_in_frames, join_blob_arrays
 from chromocap.core.camera import Camera
 from chromocap.errors import ChromocapError, SessionError, VideoError
+from chromocap.session.forked import ForkedWorkers, SharedFlag, shared_integers
 from chromocap.session.session import Session
 from chromocap.session.video import open_recording
+
+if TYPE_CHECKING:
+    from concurrent.futures import Executor
 
 ProgressCallback = Callable[[int, int], None]
 """Called with (frames done, frames in all) as camera frames are analysed."""
@@ -248,8 +252,9 @@ def _leave_with_parent() -> None:
 
 
 def _init_worker(queue: Any, halt: Any, positions: Any, fresh: bool) -> None:
-    """Runs once in each worker process: keep the queue to the main process, the stop flag
-    and the cameras' shared positions; `fresh` when the process was started afresh, not forked."""
+    """Runs once in each worker process: keep the queue to the main process (a multiprocessing queue,
+    or a forked worker's `WorkerLine`), the stop flag and the cameras' shared positions; `fresh` when
+    the process was started afresh, not forked."""
     global _worker_queue, _worker_halt, _worker_pacer
     _worker_queue, _worker_halt, _worker_pacer = queue, halt, _Pacer(positions)
     gc.enable()  # the command line forks its workers before it turns the collector back on
@@ -301,7 +306,7 @@ class SpareWorkers:
     """The camera workers' processes once their videos are decoded, idle while the main process
     finishes the take alone: `beside` runs a call in one of them meanwhile."""
 
-    def __init__(self, executor: Executor | None) -> None:
+    def __init__(self, executor: Executor | ForkedWorkers | None) -> None:
         self._executor = executor
 
     def beside(self, call: Callable[..., Result], *args: Any, **kwargs: Any) -> Callable[[], Result]:
@@ -309,6 +314,8 @@ class SpareWorkers:
         result and gives it (or raises its error). Where no worker can take it, the call is made here
         when its result is asked for."""
         if self._executor is not None:
+            from concurrent.futures import BrokenExecutor
+
             try:
                 future = self._executor.submit(_then_return_memory, call, *args, **kwargs)
             except (RuntimeError, BrokenExecutor):  # shut down, or a worker died
@@ -338,48 +345,64 @@ class CameraWorkers:
 
     Each camera has its own worker: a process by default, a thread with
     `use_processes=False`. `start_method` picks how processes start: by
-    default "fork" where it is safe (no other thread running) and "spawn"
-    elsewhere, as in a GUI. Use as a context manager: leaving it stops the
-    workers still going and waits for them.
+    default "fork" where it is safe (no other thread running: the workers
+    are then forked straight from this process, see `forked`) and "spawn"
+    elsewhere, as in a GUI (a multiprocessing pool). Use as a context
+    manager: leaving it stops the workers still going and waits for them.
     """
 
     def __init__(self, session: Session, use_processes: bool = True, start_method: str | None = None) -> None:
         count = len(session.cameras)
         self._spared = True
-        self._executor: Executor
-        if use_processes:
-            if start_method is None:
-                # Forking is fastest, but unsafe once the parent runs other threads.
-                can_fork = "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
-                start_method = "fork" if can_fork else "spawn"
-            context = multiprocessing.get_context(start_method)
-            self._messages: Any = context.Queue()
-            self._halt: Any = context.Event()
-            positions = context.RawArray("q", count)  # read and written without a lock: a stale value only waits longer
-            fresh = start_method != "fork"
-            self._executor = ProcessPoolExecutor(count, mp_context=context, initializer=_init_worker,
-                                                 initargs=(self._messages, self._halt, positions, fresh))
-            # One OpenCV thread in each worker: the cameras already share the cores between them, and
-            # OpenCV's own threads would split each frame's gate over them and spin waiting for each
-            # other (a quarter more processor time for detection, and no sooner done). A forked worker
-            # must not change it itself (OpenCV's threads did not come with it, and it would wait for
-            # them forever): it is set here while the workers fork (all at the first submit).
-            threads = cv2.getNumThreads()
-            cv2.setNumThreads(1)
-            try:
-                self._futures = [self._executor.submit(_camera_in_worker, session, i) for i in range(count)]
-            finally:
-                cv2.setNumThreads(threads)
-            self._receive: Callable[..., tuple[int, list[int] | None, list[Any]]] = _receive_from_worker
-        else:
-            self._messages = queue.Queue()
-            self._halt = threading.Event()
+        self._in_processes = use_processes
+        self._executor: Executor | ForkedWorkers
+        if not use_processes:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._messages: Any = queue.Queue()
+            self._halt: Any = threading.Event()
             self._executor = ThreadPoolExecutor(count, thread_name_prefix="camera")
             pacer = _Pacer([0] * count)
             self._futures = [self._executor.submit(_detect_camera, session, i, lambda *m: self._messages.put(m),
                                                    self._halt, pacer)
                              for i in range(count)]
-            self._receive = lambda *m: m
+            self._receive: Callable[..., tuple[int, list[int] | None, list[Any]]] = lambda *m: m
+            return
+        if start_method is None:
+            # Forking is fastest, but unsafe once the parent runs other threads.
+            can_fork = hasattr(os, "fork") and threading.active_count() == 1
+            start_method = "fork" if can_fork else "spawn"
+        # One OpenCV thread in each worker: the cameras already share the cores between them, and
+        # OpenCV's own threads would split each frame's gate over them and spin waiting for each
+        # other (a quarter more processor time for detection, and no sooner done). A forked worker
+        # must not change it itself (OpenCV's threads did not come with it, and it would wait for
+        # them forever): it is set here while the workers fork.
+        threads = cv2.getNumThreads()
+        cv2.setNumThreads(1)
+        try:
+            if start_method == "fork":
+                self._halt = SharedFlag()
+                positions = shared_integers(count)  # read and written without a lock: a stale value only waits longer
+                self._executor = ForkedWorkers(count, _init_worker, (self._halt, positions, False))
+                self._messages = self._executor.messages
+            else:
+                self._executor = self._started_afresh(count, start_method)
+            self._futures = [self._executor.submit(_camera_in_worker, session, i) for i in range(count)]
+        finally:
+            cv2.setNumThreads(threads)
+        self._receive = _receive_from_worker
+
+    def _started_afresh(self, count: int, start_method: str) -> Executor:
+        """A pool of `count` processes started by `start_method` (other than forking), as in a GUI."""
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        context = multiprocessing.get_context(start_method)
+        self._messages = context.Queue()
+        self._halt = context.Event()
+        positions = context.RawArray("q", count)
+        return ProcessPoolExecutor(count, mp_context=context, initializer=_init_worker,
+                                   initargs=(self._messages, self._halt, positions, True))
 
     def gather(self, opened: OpenedSession, progress: ProgressCallback | None, stop: threading.Event,
                on_ready: Callable[[Detections], None]) -> Detections:
@@ -416,7 +439,7 @@ class CameraWorkers:
         """The workers, for calls beside the main process once `gather` is done (worker threads
         would only share its interpreter, and a take longer than `SPARE_WORKERS_UP_TO` has let its
         workers go: then calls are made in the main process)."""
-        shared = isinstance(self._executor, ProcessPoolExecutor) and self._spared
+        shared = self._in_processes and self._spared
         return SpareWorkers(self._executor if shared else None)
 
     def halt(self) -> None:
