@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import gc
-import logging
 import os
 import sys
 from collections.abc import Sequence
@@ -17,8 +16,6 @@ from chromocap.errors import ChromocapError, UsageError
 
 if TYPE_CHECKING:
     from chromocap.core.cleanup import CleanupSettings
-
-log = logging.getLogger(__name__)
 
 
 def _warn(lines: Sequence[str]) -> None:
@@ -52,6 +49,7 @@ def _cmd_process(args: argparse.Namespace) -> int:
     # The videos start decoding here, while the session is checked and the rest of the pipeline loads.
     with CameraWorkers(session) as workers:
         gc.enable()  # see `run`
+        _configure_logging(args.verbose)  # not before: the workers need no logging, nor to wait for it to load
         opened = open_session(session)
         _warn(opened.warnings)
         from chromocap.progress import ProgressBar
@@ -278,6 +276,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _configure_logging(verbose: bool) -> None:
+    """Log to the terminal: details with `verbose`, else warnings only."""
+    import logging
+
+    logging.basicConfig(level=logging.INFO if verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+
+
 def main(argv: Sequence[str] | None = None, quick_exit: bool = False) -> int:
     """Run the command line; returns the exit code.
 
@@ -288,8 +294,8 @@ def main(argv: Sequence[str] | None = None, quick_exit: bool = False) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
+    if args.command != "process":
+        _configure_logging(args.verbose)
     if args.command is None:
         args = parser.parse_args(["gui"])
     if args.command != "process":
@@ -303,7 +309,8 @@ def main(argv: Sequence[str] | None = None, quick_exit: bool = False) -> int:
         print("chromocap: interrupted; existing files were left as they were", file=sys.stderr)
         code = 130
     if quick_exit and args.command != "gui":
-        logging.shutdown()
+        if "logging" in sys.modules:
+            sys.modules["logging"].shutdown()
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)

@@ -3,14 +3,17 @@
 Outputs are written to a temporary name in the destination folder and renamed
 over the old file only when complete, so an interrupted or failed write never
 destroys existing data.
+
+`tempfile` and `shutil` load only when a file is written: the command line
+reads its session and checks its output folder before its camera workers
+start, and every module loaded by then delays them.
 """
 
 from __future__ import annotations
 
 import math
 import os
-import shutil
-import tempfile
+import time
 import tomllib
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
@@ -36,6 +39,8 @@ def atomic_write(path: str | Path, mode: str = "w", newline: str | None = "") ->
     Raises OutputError naming the file when its folder is missing (it is never
     made here: a typo must not create folders) or not writable.
     """
+    import tempfile
+
     path = Path(path)
     if not path.parent.is_dir():
         raise OutputError("the folder does not exist", path.parent)
@@ -71,6 +76,8 @@ def backup_and_write(path: str | Path, write: Callable[[Path], None]) -> Path | 
     `write` is called with `path` and must write it atomically. Returns the
     backup path, or None when there was no file to keep.
     """
+    import shutil
+
     path = Path(path)
     backup = None
     if path.exists():
@@ -154,8 +161,9 @@ def check_writable(folder: str | Path) -> None:
         raise OutputError("the folder above it does not exist", folder)
     try:
         folder.mkdir(exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=folder, prefix=".chromocap-write-test-"):
-            pass
+        probe = folder / f".chromocap-write-test-{os.getpid()}-{time.monotonic_ns()}"
+        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+        probe.unlink()
     except OSError as exc:
         raise OutputError(f"cannot write into this folder ({exc.strerror})", folder) from None
 
@@ -169,6 +177,9 @@ def write_file_set(folder: str | Path, files: Mapping[str, str]) -> list[Path]:
     never leaves new and old outputs side by side. Files in `folder` that are
     not in `files` are left alone. Returns the paths written.
     """
+    import shutil
+    import tempfile
+
     folder = Path(folder)
     check_writable(folder)
     try:

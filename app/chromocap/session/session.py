@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import difflib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -171,6 +170,8 @@ def _require(table: dict[str, Any], key: str, kind: type | tuple[type, ...], whe
 
 
 def _nearest(key: str, valid: tuple[str, ...] | list[str]) -> str:
+    import difflib  # only for a mistyped key (loading it would delay every start)
+
     close = difflib.get_close_matches(key, valid, n=1, cutoff=0.0) or difflib.get_close_matches(
         key.lower(), [v.lower() for v in valid], n=1, cutoff=0.0)
     return close[0] if close else valid[0]
