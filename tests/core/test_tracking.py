@@ -208,6 +208,21 @@ def test_a_run_is_not_swapped_just_because_the_other_joint_is_hidden():
     assert swapped_runs(seen, fresh, {1: (shoulder, hip)}) == []
 
 
+def test_a_lone_ball_named_as_the_hidden_joint_of_its_colour_is_named_again_by_its_segments():
+    """Found in the pairing sweep on a sit-to-stand: the hip hidden while seated, the elbow of its colour beside
+    it was named the hip; with one joint unseen the segments' steadiness tells nothing, their lengths do."""
+    elbow, hip = JOINT_INDEX["RELB"], JOINT_INDEX["RHIP"]
+    walk = swinging_walk(40)
+    hidden = walk.copy()
+    hidden[:, hip] = np.nan
+    misnamed = hidden.copy()
+    misnamed[:, hip], misnamed[:, elbow] = walk[:, elbow], np.nan
+    fresh = np.zeros((40, 12), bool)
+    fresh[0, hip] = True
+    assert swapped_runs(misnamed, fresh, {4: (elbow, hip)}) == [(elbow, hip, 0, 40)]
+    assert swapped_runs(hidden, fresh, {4: (elbow, hip)}) == []
+
+
 def test_a_ball_only_one_camera_sees_keeps_its_name_there():
     """A wrist that the other cameras lose (the actor near one camera) is followed in that camera's image."""
     from chromocap.core.tracking import track_labels

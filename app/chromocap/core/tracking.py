@@ -781,8 +781,44 @@ def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> flo
     their segments, where it is enough to swap (`SWAP_GAIN`, `SWAP_MIN_GAIN`, `SWAP_BOTH_SEEN`); else None."""
     run = points[start:stop]
     if not (np.isfinite(run[:, [j, k]]).all(axis=(1, 2)).mean() >= SWAP_BOTH_SEEN):
-        return None  # with one joint unseen, its segments say nothing of which is which
+        return _lone_swap_gain(run, j, k)
     swapped = run.copy()
     swapped[:, [j, k]] = swapped[:, [k, j]]
     keep, swap = _rigidity(_segment_lengths(run, (j, k))), _rigidity(_segment_lengths(swapped, (j, k)))
     return keep - swap if swap < SWAP_GAIN * keep and keep - swap > SWAP_MIN_GAIN else None
+
+
+LONE_SEEN = 0.8
+"""A run's joint is followed alone when it is triangulated in this share of the run's frames and its colour's
+other joint in at most the rest: then its segments' lengths, not their steadiness, tell which joint it is."""
+LONE_SWAP_GAIN = 0.08
+"""... and it is named as the other joint where that brings its segments' median lengths this much nearer a
+human's (mean squared log ratio per segment measured) ..."""
+LONE_SWAP_FIT = 0.05
+"""... and to within this of a human's (a real segment misses by about 0.01-0.04)."""
+
+
+def _lone_swap_gain(run: np.ndarray, j: int, k: int) -> float | None:
+    """For frames (n, 12, 3) where one of joints j and k is seen and the other hardly ever (`LONE_SEEN`), how
+    much nearer a human's the seen ball's segments come named as the other joint; None where not enough."""
+    seen = np.isfinite(run[:, [j, k]]).all(axis=2).mean(axis=0)
+    if not (seen.max() >= LONE_SEEN and seen.min() <= 1 - LONE_SEEN):
+        return None
+    swapped = run.copy()
+    swapped[:, [j, k]] = swapped[:, [k, j]]
+    keep, swap = _length_misfit(run, (j, k)), _length_misfit(swapped, (j, k))
+    if keep is None or swap is None:
+        return None
+    return keep - swap if keep - swap >= LONE_SWAP_GAIN and swap <= LONE_SWAP_FIT else None
+
+
+def _length_misfit(run: np.ndarray, joints: tuple[int, int]) -> float | None:
+    """Mean over the segments touching `joints` measured in at least half of frames `run` (n, 12, 3) of the
+    squared log ratio of each one's median length to a human's; None where none is measured."""
+    touching = np.nonzero(np.isin(BONE_INDEX, joints).any(axis=1))[0]
+    lengths = segment_lengths(run, touching)  # (n, S)
+    measured = np.isfinite(lengths).mean(axis=0) >= 0.5
+    if not measured.any():
+        return None
+    median = np.nanmedian(lengths[:, measured], axis=0)
+    return float(np.mean(np.log(median / BONE_LENGTHS_MM[touching[measured]]) ** 2))
