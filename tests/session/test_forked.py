@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import pickle
 import signal
 import time
 from concurrent.futures import BrokenExecutor
@@ -37,6 +38,17 @@ def _mark(index):
     return os.getpid()
 
 
+class _OddError(Exception):
+    """An error that pickles but cannot be rebuilt from its pickle (its class wants two arguments)."""
+
+    def __init__(self, what, where):
+        super().__init__(f"{what} at {where}")
+
+
+def _fail_oddly():
+    raise _OddError("trouble", "frame 3")
+
+
 def _sleep(seconds):
     time.sleep(seconds)
     return seconds
@@ -52,6 +64,10 @@ def test_calls_answers_errors_and_messages_cross_in_order():
         pid = workers.submit(_mark, 2).result(timeout=30)
         assert pid != os.getpid() and pid in workers._processes
         assert flag.is_set() and list(numbers) == [0, 0, 42]  # seen here, set there
+        with pytest.raises(RuntimeError, match="_OddError: trouble at frame 3"):
+            workers.submit(_fail_oddly).result(timeout=30)  # said, not a hang
+        with pytest.raises((AttributeError, pickle.PicklingError)):  # a call that cannot be sent fails at once
+            workers.submit(lambda: 1)
         big = bytes(5 * 2**20)  # more than a pipe holds, both ways
         assert workers.submit(_say_then_add, [], big, b"!").result(timeout=30) == big + b"!"
 

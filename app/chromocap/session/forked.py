@@ -20,6 +20,7 @@ import os
 import pickle
 import queue
 import select
+import signal
 import struct
 import threading
 from collections.abc import Callable
@@ -28,12 +29,28 @@ from typing import Any, NoReturn
 _LENGTH = struct.Struct("<Q")
 
 
-def _write_frame(fd: int, item: Any) -> None:
-    """Send `item` down pipe `fd` as its pickle, preceded by the pickle's length."""
-    data = pickle.dumps(item, pickle.HIGHEST_PROTOCOL)
+def _pickled(item: Any) -> bytes:
+    return pickle.dumps(item, pickle.HIGHEST_PROTOCOL)
+
+
+def _write_frame(fd: int, data: bytes) -> None:
+    """Send the pickle `data` down pipe `fd`, preceded by its length."""
     view = memoryview(_LENGTH.pack(len(data)) + data)
     while view:
         view = view[os.write(fd, view):]
+
+
+def _answer(number: int, succeeded: bool, value: Any) -> bytes:
+    """The pickled answer to call `number`: its result, or its error. An answer that cannot be sent, or an
+    error that would not come back whole in the other process, goes as a RuntimeError that names it."""
+    try:
+        data = _pickled(("answer", (number, succeeded, value)))
+        if not succeeded:
+            pickle.loads(data)  # an error class may not rebuild from what it pickles
+        return data
+    except Exception as error:  # noqa: BLE001 (whatever the answer holds, the caller must hear of it)
+        what = f"{type(value).__name__}: {value}" if not succeeded else "the result"
+        return _pickled(("answer", (number, False, RuntimeError(f"{what} (cannot be sent back: {error})"))))
 
 
 def _read_exactly(fd: int, count: int) -> bytes | None:
@@ -80,7 +97,7 @@ class WorkerLine:
         self._fd = fd
 
     def put(self, item: Any) -> None:
-        _write_frame(self._fd, ("message", item))
+        _write_frame(self._fd, _pickled(("message", item)))
 
     def cancel_join_thread(self) -> None:
         """Nothing to do (a multiprocessing queue's, whose feeder thread could hold up an exit)."""
@@ -107,13 +124,10 @@ def _serve(calls: int, answers: int, initializer: Callable[..., None], initargs:
                 break
             number, function, args, kwargs = call
             try:
-                answer = (number, True, function(*args, **kwargs))
+                answer = _answer(number, True, function(*args, **kwargs))
             except BaseException as error:  # noqa: BLE001 (the caller's to handle, as in any pool)
-                answer = (number, False, error)
-            try:
-                _write_frame(answers, ("answer", answer))
-            except (pickle.PicklingError, TypeError, AttributeError) as error:
-                _write_frame(answers, ("answer", (number, False, RuntimeError(f"the answer cannot be sent: {error}"))))
+                answer = _answer(number, False, error)
+            _write_frame(answers, answer)
     except BaseException:  # noqa: BLE001 (whatever ends the worker, it must not return into the parent's code)
         code = 1
     finally:
@@ -163,6 +177,8 @@ class ForkedWorkers:
 
     def submit(self, function: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Any:
         """Run function(*args, **kwargs) in a worker; a Future of its result (or its error)."""
+        number = next(self._numbers)
+        call = _pickled((number, function, args, kwargs))  # what cannot be sent fails here, before any worker waits
         future = self._future()
         future.set_running_or_notify_cancel()  # sent calls cannot be taken back
         with self._lock:
@@ -172,11 +188,10 @@ class ForkedWorkers:
             if not alive:
                 raise self._broken("every worker has ended")
             worker = min(alive, key=lambda w: len(w.waiting))
-            number = next(self._numbers)
             worker.waiting[number] = future
         # Where the worker has gone (OSError), the reader breaks its waiting calls.
         with worker.sending, contextlib.suppress(OSError):
-            _write_frame(worker.calls, (number, function, args, kwargs))
+            _write_frame(worker.calls, call)
         return future
 
     def _read_answers(self) -> None:
@@ -186,8 +201,12 @@ class ForkedWorkers:
         while open_:
             ready, _, _ = select.select(list(open_), [], [])
             for fd in ready:
-                received, frame = _read_frame(fd)
                 worker = open_[fd]
+                try:
+                    received, frame = _read_frame(fd)
+                except Exception:  # noqa: BLE001 (a garbled answer: nothing more from that worker can be trusted)
+                    received, frame = False, None
+                    os.kill(worker.pid, signal.SIGKILL)
                 if not received:
                     del open_[fd]
                     os.close(fd)
