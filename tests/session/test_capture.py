@@ -37,6 +37,16 @@ def median_reprojection(folder):
     return float(np.median(errors)), len(errors)
 
 
+def test_a_first_frame_delivered_late_does_not_put_its_camera_a_frame_off():
+    """Seen in the full test run: the third camera's first frame reached its reader 0.8 periods late, and an
+    offset read from first frames alone put every frame of that camera one session frame late."""
+    on_time = np.arange(60) / 30 + 0.002
+    late_first = on_time.copy()
+    late_first[0] += 0.8 / 30
+    shifted = on_time[10:]  # a camera that started ten frames late
+    assert offsets_from_timestamps([on_time, late_first, shifted], 30.0) == (0, 0, -10)
+
+
 def test_sources_are_parsed_and_bad_ones_named():
     sim = parse_source("sim:2?drop=0.05&jitter=4&start=1.5&die=3")
     assert sim.kind == "sim" and sim.sim.camera == 2 and sim.sim.drop == 0.05
@@ -81,9 +91,9 @@ def test_capture_with_a_dropping_and_a_dying_camera_then_process(tmp_path, capsy
     session = tomllib.loads((folder / "session.toml").read_text())
     # The cameras start together; on a busy machine a reader can miss its camera's first frame (as a
     # driver drops it), and the offset then says so from the timestamps.
-    firsts = [recorded(folder, name)[1][0] for name in ("cam1", "cam2", "cam3")]
+    times = [recorded(folder, name)[1] for name in ("cam1", "cam2", "cam3")]
     offsets = [c["offset"] for c in session["cameras"]]
-    assert offsets == list(offsets_from_timestamps(firsts, 30.0)) and all(abs(o) <= 1 for o in offsets)
+    assert offsets == list(offsets_from_timestamps(times, 30.0)) and all(abs(o) <= 1 for o in offsets)
     assert (folder / "calibration.toml").exists() and (folder / "capture.txt").exists()
     assert main(["process", str(folder)]) == 0
     capsys.readouterr()
@@ -103,8 +113,8 @@ def test_offsets_come_from_the_timestamps_of_late_starters(tmp_path, capsys):
     # On a busy machine a reader can miss its camera's first frame (as a driver drops it): the offsets then
     # follow the timestamps of the first frames kept, a frame off the plan.
     offsets = [c["offset"] for c in session["cameras"]]
-    firsts = [recorded(folder, name)[1][0] for name in ("cam1", "cam2", "cam3")]
-    assert offsets == list(offsets_from_timestamps(firsts, 30.0))
+    times = [recorded(folder, name)[1] for name in ("cam1", "cam2", "cam3")]
+    assert offsets == list(offsets_from_timestamps(times, 30.0))
     assert all(abs(got - planned) <= 1 for got, planned in zip(offsets, [0, 15, -21], strict=True))
     assert main(["process", str(folder)]) == 0
     capsys.readouterr()

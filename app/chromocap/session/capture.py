@@ -27,7 +27,7 @@ from chromocap.session.calibration import load_calibration, save_calibration
 from chromocap.session.files import write_text_atomic
 from chromocap.session.session import SESSION_FILE, CameraEntry, Session, default_markers
 from chromocap.session.sources import SIM_RATE, SourceSpec, TakeClock, open_source, parse_source, sim_footage
-from chromocap.session.video import TIMESTAMPS_SUFFIX, mjpg_writer
+from chromocap.session.video import TIMESTAMPS_SUFFIX, frame_slots, mjpg_writer
 
 MIN_FREE_BYTES = 200 * 1024 * 1024
 """Stop recording when the disk has less than this left, so every file can still be closed properly."""
@@ -205,10 +205,17 @@ def gap_drops(times: Sequence[float], fps: float) -> int:
     return int(np.sum(np.where(gaps > 1.5, np.round(gaps) - 1, 0)))
 
 
-def offsets_from_timestamps(first_times: Sequence[float], fps: float) -> tuple[int, ...]:
-    """The session offset of each camera from the time of its first frame (take seconds): camera
-    frames nearest in time share a session frame (session frame 0 is the first camera's first frame)."""
-    return tuple(int(round((first_times[0] - t) * fps)) for t in first_times)
+def offsets_from_timestamps(times: Sequence[np.ndarray], fps: float) -> tuple[int, ...]:
+    """The session offset of each camera from its frames' times (take seconds, one array per camera):
+    camera frames nearest in time share a session frame (session frame 0 is the first camera's first
+    frame period). Each camera's start is read from all its frames (the median of each frame's time less
+    its period's, see `frame_slots`), so that a first frame delivered late, by a reader still busy as the
+    take starts, does not put the whole camera a frame off."""
+    starts = []
+    for camera_times in times:
+        camera_times = np.asarray(camera_times, float)
+        starts.append(float(np.median(camera_times - frame_slots(camera_times, fps) / fps)))
+    return tuple(int(round((starts[0] - start) * fps)) for start in starts)
 
 
 def _prepare_simulated(specs: Sequence[SourceSpec], progress: Callable[[int, int], None] | None) -> None:
@@ -386,7 +393,7 @@ class Recorder:
         recorded = [c for c in self.cameras if c.written > 0]
         if not recorded:
             raise OutputError("no camera delivered a frame; nothing was recorded", self.folder)
-        offsets = offsets_from_timestamps([c.times[0] for c in recorded], self.fps)
+        offsets = offsets_from_timestamps([np.asarray(c.times) for c in recorded], self.fps)
         entries = tuple(CameraEntry(c.name, c.video_path.name, o) for c, o in zip(recorded, offsets, strict=True))
         session = Session(self.folder, self.name, self.fps, "calibration.toml", entries, default_markers(),
                           self.detection)
