@@ -273,8 +273,18 @@ def frame_slots(times_s: np.ndarray, fps: float) -> np.ndarray:
 
     A camera that dropped frames skips periods; a camera running a little
     slower than `fps` skips one now and then. Two frames never share a period.
+    Periods follow the camera's own frame grid (where in a period its frames
+    mostly fall), and where two frames fall in one period the earlier takes
+    the period before when that one is free: a frame its reader got late
+    keeps its own period instead of pushing every later frame one on.
     """
-    slots = np.round((times_s - times_s[0]) * fps).astype(int)
+    cycles = np.asarray(times_s, float) * fps
+    phase = np.angle(np.exp(2j * np.pi * cycles).mean()) / (2 * np.pi)  # the grid's place within a period
+    slots = np.round(cycles - phase).astype(int)
+    after = np.append(slots[1:], np.iinfo(np.int64).max)
+    before = np.insert(slots[:-1], 0, np.iinfo(np.int64).min)
+    slots = slots - ((slots >= after) & (slots - 1 > before))
+    slots -= slots[0]
     steps = np.arange(len(slots))
     return np.maximum.accumulate(slots - steps) + steps
 
