@@ -273,6 +273,14 @@ class _Noise:
         return noise
 
 
+def _as_recorded(image: np.ndarray) -> np.ndarray:
+    """A float BGR image (H, W, 3) rounded to the nearest uint8 level as a sensor records it
+    (the float image is changed in place)."""
+    image += 0.5
+    np.clip(image, 0, 255, out=image)
+    return image.astype(np.uint8)
+
+
 @lru_cache(maxsize=16)
 def _ideal_grid_of(size: tuple[int, int], matrix: bytes, distortion: bytes) -> np.ndarray:
     camera = Camera("grid", size, np.frombuffer(matrix).reshape(3, 3), np.frombuffer(distortion))
@@ -470,9 +478,7 @@ class Renderer:
         image = clean.image
         image += self._noise.draw(rng, image.shape, self.style.noise_sigma)
         self._add_specks(image, rng)
-        image += 0.5
-        np.clip(image, 0, 255, out=image)
-        return replace(clean, image=image.astype(np.uint8))
+        return replace(clean, image=_as_recorded(image))
 
     def _add_specks(self, image: np.ndarray, rng: np.random.Generator) -> None:
         """Small saturated dots well under the noise threshold (1 to 4 pixels)."""
@@ -561,7 +567,7 @@ class BoardRenderer:
         if self.style.blur_sigma > 0:
             image = cv2.GaussianBlur(image, (0, 0), self.style.blur_sigma)
         image += self._noise.draw(rng, image.shape, self.style.noise_sigma)
-        return np.clip(image + 0.5, 0, 255).astype(np.uint8)
+        return _as_recorded(image)
 
 
 def board_poses(camera: Camera, width_mm: float, height_mm: float, count: int, rng: np.random.Generator,
