@@ -713,9 +713,14 @@ def _follow_in_views(
     view_age[~named] += 1
 
 
+def _segments_touching(joints: tuple[int, int]) -> np.ndarray:
+    """(S,) indices into `BONE_INDEX` of the rigid segments with an end at either of `joints`."""
+    return np.nonzero(np.isin(BONE_INDEX, joints).any(axis=1))[0]
+
+
 def _segment_lengths(points: np.ndarray, joints: tuple[int, int]) -> np.ndarray:
     """(S, F) lengths over frames (F, 12, 3) of the S rigid segments touching `joints`."""
-    return segment_lengths(points, np.nonzero(np.isin(BONE_INDEX, joints).any(axis=1))[0]).T
+    return segment_lengths(points, _segments_touching(joints)).T
 
 
 def _rigidity(lengths: np.ndarray) -> float:
@@ -780,10 +785,10 @@ def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> flo
     """How much steadier (summed relative spread) swapping joints j and k over frames start..stop makes
     their segments, where it is enough to swap (`SWAP_GAIN`, `SWAP_MIN_GAIN`, `SWAP_BOTH_SEEN`); else None."""
     run = points[start:stop]
-    if not (np.isfinite(run[:, [j, k]]).all(axis=(1, 2)).mean() >= SWAP_BOTH_SEEN):
-        return _lone_swap_gain(run, j, k)
     swapped = run.copy()
     swapped[:, [j, k]] = swapped[:, [k, j]]
+    if not (np.isfinite(run[:, [j, k]]).all(axis=(1, 2)).mean() >= SWAP_BOTH_SEEN):
+        return _lone_swap_gain(run, swapped, (j, k))
     keep, swap = _rigidity(_segment_lengths(run, (j, k))), _rigidity(_segment_lengths(swapped, (j, k)))
     return keep - swap if swap < SWAP_GAIN * keep and keep - swap > SWAP_MIN_GAIN else None
 
@@ -798,15 +803,14 @@ LONE_SWAP_FIT = 0.05
 """... and to within this of a human's (a real segment misses by about 0.01-0.04)."""
 
 
-def _lone_swap_gain(run: np.ndarray, j: int, k: int) -> float | None:
-    """For frames (n, 12, 3) where one of joints j and k is seen and the other hardly ever (`LONE_SEEN`), how
-    much nearer a human's the seen ball's segments come named as the other joint; None where not enough."""
-    seen = np.isfinite(run[:, [j, k]]).all(axis=2).mean(axis=0)
+def _lone_swap_gain(run: np.ndarray, swapped: np.ndarray, joints: tuple[int, int]) -> float | None:
+    """For frames (n, 12, 3) where one of `joints` is seen and the other hardly ever (`LONE_SEEN`), how much
+    nearer a human's the seen ball's segments come named as the other joint (`swapped`: the same frames with
+    the two joints' points exchanged); None where not enough."""
+    seen = np.isfinite(run[:, list(joints)]).all(axis=2).mean(axis=0)
     if not (seen.max() >= LONE_SEEN and seen.min() <= 1 - LONE_SEEN):
         return None
-    swapped = run.copy()
-    swapped[:, [j, k]] = swapped[:, [k, j]]
-    keep, swap = _length_misfit(run, (j, k)), _length_misfit(swapped, (j, k))
+    keep, swap = _length_misfit(run, joints), _length_misfit(swapped, joints)
     if keep is None or swap is None:
         return None
     return keep - swap if keep - swap >= LONE_SWAP_GAIN and swap <= LONE_SWAP_FIT else None
@@ -815,7 +819,7 @@ def _lone_swap_gain(run: np.ndarray, j: int, k: int) -> float | None:
 def _length_misfit(run: np.ndarray, joints: tuple[int, int]) -> float | None:
     """Mean over the segments touching `joints` measured in at least half of frames `run` (n, 12, 3) of the
     squared log ratio of each one's median length to a human's; None where none is measured."""
-    touching = np.nonzero(np.isin(BONE_INDEX, joints).any(axis=1))[0]
+    touching = _segments_touching(joints)
     lengths = segment_lengths(run, touching)  # (n, S)
     measured = np.isfinite(lengths).mean(axis=0) >= 0.5
     if not measured.any():
