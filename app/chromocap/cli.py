@@ -294,12 +294,11 @@ def main(argv: Sequence[str] | None = None, quick_exit: bool = False) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command != "process":
+    if args.command != "process":  # process does both once its workers have started
         _configure_logging(args.verbose)
+        gc.enable()  # see `run`
     if args.command is None:
         args = parser.parse_args(["gui"])
-    if args.command != "process":
-        gc.enable()  # see `run`
     try:
         code = args.run(args)
     except ChromocapError as exc:
