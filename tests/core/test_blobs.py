@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from chromocap.core.blobs import detect_blobs, detect_blobs_in_frames, find_blobs
-from chromocap.core.colour import ColourPixels, DetectionSettings, coloured_pixels
+from chromocap.core.colour import ColourPixels, DetectionSettings, bright_bytes, coloured_pixels
 
 
 def pixels_from_labels(labels: np.ndarray) -> ColourPixels:
@@ -115,6 +115,21 @@ def test_partly_hidden_ball_keeps_its_centre(rng):
     assert np.linalg.norm(blobs.centres[0] - [100.3, 100.7]) < 0.6 * np.linalg.norm(blobs.centroids[0] - [100.3, 100.7])
 
 
+@pytest.mark.parametrize("edge", ["left", "right", "top", "bottom"])
+def test_ball_cut_by_the_frame_edge_keeps_its_centre(rng, edge):
+    """A ball a third outside the frame: the profiles across its rim stop at the frame's edge (where
+    the cut gives no fall, so no weight), and the fit uses the rim that is in the picture."""
+    height, width, radius = 120, 160, 10
+    centre = {"left": (3.4, 60.2), "right": (width - 4.6, 60.2), "top": (80.3, 3.4), "bottom": (80.3, height - 4.6)}[edge]
+    # Rendered on a larger canvas and cropped, so that the ball is truly cut.
+    image = shaded_balls([(centre[0] + 20, centre[1] + 20)], radius, np.array([220.0, 60.0, 40.0]),
+                         (0.0, -0.3, 1.0), 0.4, 0.6, rng, size=(height + 40, width + 40))[20:-20, 20:-20]
+    blobs = detect_blobs(np.ascontiguousarray(image), DetectionSettings())
+    assert len(blobs) == 1
+    assert np.isfinite(blobs.moments[0]).all()  # the rim was fitted
+    assert np.linalg.norm(blobs.centres[0] - centre) < 0.5 * np.linalg.norm(blobs.centroids[0] - centre)
+
+
 def test_frames_detected_together_give_each_frame_its_own_blobs(rng):
     """Batched detection equals frame-by-frame detection, whatever each frame holds (nothing,
     shaded balls, a ball cut by the bottom edge beside another class at the top of the next plane)."""
@@ -126,6 +141,9 @@ def test_frames_detected_together_give_each_frame_its_own_blobs(rng):
     settings = DetectionSettings()
     together = detect_blobs_in_frames(frames, settings)
     assert len(together) == len(frames)
+    gated_beforehand = detect_blobs_in_frames(frames, settings, [bright_bytes(f, settings.min_value) for f in frames])
+    for a, b in zip(together, gated_beforehand, strict=True):
+        assert np.array_equal(a.centres, b.centres) and np.array_equal(a.areas, b.areas)
     for frame, batched in zip(frames, together, strict=True):
         alone = detect_blobs(frame, settings)
         for field in ("centres", "centroids", "areas", "colours", "bboxes", "radii"):

@@ -236,6 +236,16 @@ class _Outline:
         return np.stack([np.ones_like(u), u, v, u * u, v * v, u * v, u * z, v * z, z])
 
 
+def _first_max_row(values: np.ndarray) -> np.ndarray:
+    """np.argmax(values, axis=0) of an (R, P) array without NaN, by R - 1 operations along the points:
+    numpy's argmax along the first axis works column by column, several times the cost for a few rows."""
+    best, row = values[0], np.zeros(values.shape[1], np.intp)
+    for r in range(1, len(values)):
+        row[values[r] > best] = r
+        best = np.maximum(best, values[r])
+    return row
+
+
 def _outline_points(
     px: np.ndarray, py: np.ndarray, same: np.ndarray, blob: np.ndarray, centroids: np.ndarray,
     blob_frame: np.ndarray, frames: Sequence[np.ndarray],
@@ -249,9 +259,8 @@ def _outline_points(
     blob_frame : (N,) index into `frames` of each blob, increasing.
     """
     height, width = frames[0].shape[:2]
-    side, point = np.nonzero(~same)
-    resort = np.argsort(point, kind="stable")
-    side, point = side[resort], point[resort]
+    # Edges pixel by pixel, and a pixel's sides in order (+x, -x, +y, -y): the pixels' order is the blobs'.
+    point, side = np.nonzero(~same.T)
     step_x = np.array([1, -1, 0, 0])[side]
     step_y = np.array([0, 0, 1, -1])[side]
     bx, by = px[point], py[point]
@@ -259,9 +268,14 @@ def _outline_points(
 
     steps = np.arange(_PROFILE_INNER, _PROFILE_OUTER + 1)[:, None]
     # Samples first, points second (S, P): each whole-array operation then runs along the points.
-    xs_profile = np.clip(bx + steps * step_x, 0, width - 1)
-    ys_profile = np.clip(by + steps * step_y, 0, height - 1)
-    flat = ys_profile * width + xs_profile
+    flat = (by * width + bx).astype(np.intp) + steps * (step_y * width + step_x)
+    reach = max(-_PROFILE_INNER, _PROFILE_OUTER)
+    border = (bx < reach) | (bx >= width - reach) | (by < reach) | (by >= height - reach)
+    if border.any():  # profiles that would leave the frame stop at its edge
+        at = np.nonzero(border)[0]
+        xs_profile = np.clip(bx[at] + steps * step_x[at], 0, width - 1)
+        ys_profile = np.clip(by[at] + steps * step_y[at], 0, height - 1)
+        flat[:, at] = ys_profile * width + xs_profile
     # Edge points come sorted by blob, and blobs by frame: each frame's points are one run.
     edge_frame = blob_frame[edge_blob]
     bounds = np.searchsorted(edge_frame, np.arange(len(frames) + 1))
@@ -275,12 +289,12 @@ def _outline_points(
     v_dark = profile[inner + 1 :].min(axis=0)
     half = (v_ball + v_dark) / 2
     # First fall through `half` going outwards from the brightest inner sample.
-    start_row = np.argmax(profile[: inner + 1], axis=0)
+    start_row = _first_max_row(profile[: inner + 1])
     rows = np.arange(len(steps) - 1)[:, None]
     after_start = rows >= start_row
     falls = (profile[:-1] >= half) & (profile[1:] < half) & after_start
     has_fall = falls.any(axis=0)
-    k = np.argmax(falls, axis=0)
+    k = _first_max_row(falls)
     points = np.arange(len(k))
     hi, lo = profile[k, points], profile[k + 1, points]
     drop = np.maximum(hi - lo, 1e-9)
@@ -289,7 +303,7 @@ def _outline_points(
     # level would do for a flat ball, but a shaded ball brightens inwards from its rim, which puts
     # the half-way level, and the edge with it, too far in on the darker side.
     fall = np.where(after_start, profile[:-1] - profile[1:], -np.inf)  # at steps + 0.5
-    steepest = np.argmax(fall, axis=0)
+    steepest = _first_max_row(fall)
     top = fall[steepest, points]
     before = fall[np.maximum(steepest - 1, 0), points]
     after = fall[np.minimum(steepest + 1, len(rows) - 1), points]
@@ -434,9 +448,12 @@ def detect_blobs(frame: np.ndarray, settings: DetectionSettings) -> Blobs:
     return detect_blobs_in_frames([frame], settings)[0]
 
 
-def detect_blobs_in_frames(frames: Sequence[np.ndarray], settings: DetectionSettings) -> list[Blobs]:
-    """`detect_blobs` for several BGR frames of one size at once, one Blobs per frame (cheaper per frame)."""
+def detect_blobs_in_frames(frames: Sequence[np.ndarray], settings: DetectionSettings,
+                           bright: Sequence[np.ndarray] | None = None) -> list[Blobs]:
+    """`detect_blobs` for several BGR frames of one size at once, one Blobs per frame (cheaper per frame);
+    `bright` as in `colour.classify_frames`."""
     if not frames:
         return []
     height, width = frames[0].shape[:2]
-    return _find_blobs_in_batch(classify_frames(frames, settings), settings.min_area_for(width, height), frames)
+    return _find_blobs_in_batch(classify_frames(frames, settings, bright), settings.min_area_for(width, height),
+                                frames)

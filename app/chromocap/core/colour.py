@@ -105,9 +105,10 @@ def _gate_image(shape: tuple[int, int]) -> np.ndarray:
 _NO_BYTES = np.empty((0, 2), np.int32)
 
 
-def _bright_bytes(frame: np.ndarray, min_value: int) -> np.ndarray:
-    """(K, 2) int32 column and row, in the frame seen as an (H, 3W) image of channel bytes, of
-    every byte that reaches `min_value`, in raster order."""
+def bright_bytes(frame: np.ndarray, min_value: int) -> np.ndarray:
+    """(K, 2) int32 column and row, in an (H, W, 3) uint8 frame seen as an (H, 3W) image of channel
+    bytes, of every byte that reaches `min_value`, in raster order: the brightness gate of
+    `classify_frames`, which may be given it for each frame found beforehand."""
     height, width = frame.shape[:2]
     # Gate the channel bytes as one (H, 3W) image: a pixel passes when any of its three bytes does.
     _, bright = cv2.threshold(np.ascontiguousarray(frame).reshape(height, width * 3), min_value - 1, 255,
@@ -139,11 +140,14 @@ class PixelsOfFrames:
                 for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
 
 
-def classify_frames(frames: Sequence[np.ndarray], settings: DetectionSettings) -> PixelsOfFrames:
+def classify_frames(frames: Sequence[np.ndarray], settings: DetectionSettings,
+                    bright: Sequence[np.ndarray] | None = None) -> PixelsOfFrames:
     """Find and classify the coloured pixels of several (H, W, 3) uint8 BGR frames of one size at once.
 
     The exact rules run once over the bright pixels of all frames, so a batch
     costs little more than one frame. Keeps only the pixels whose class is not 0.
+    `bright`: each frame's `bright_bytes` at `settings.min_value`, where already
+    found (best as each frame arrives, while it is still in the processor's cache).
     """
     height, width = frames[0].shape[:2] if frames else (0, 0)
     if not frames:
@@ -151,7 +155,7 @@ def classify_frames(frames: Sequence[np.ndarray], settings: DetectionSettings) -
         return PixelsOfFrames(empty, empty, np.empty(0, np.uint8), np.empty(0, np.int64), 0, (height, width))
     # The gate frame by frame, and what follows once over all the frames' bright bytes: a handful of
     # operations on a few thousand numbers cost as much per call as on a few hundred.
-    found = [_bright_bytes(frame, settings.min_value) for frame in frames]
+    found = bright if bright is not None else [bright_bytes(frame, settings.min_value) for frame in frames]
     counts = [len(f) for f in found]
     joined = np.concatenate(found)
     frame_ids = np.repeat(np.arange(len(frames)), counts)

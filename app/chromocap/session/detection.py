@@ -28,6 +28,7 @@ import numpy as np
 
 from chromocap.core.blobs import Blobs, detect_blobs_in_frames, join_blob_arrays
 from chromocap.core.camera import Camera
+from chromocap.core.colour import bright_bytes
 from chromocap.errors import ChromocapError, SessionError, VideoError
 from chromocap.session.forked import ForkedWorkers, SharedFlag, shared_integers
 from chromocap.session.session import Session
@@ -130,13 +131,15 @@ def _detect_camera(session: Session, index: int, deliver: Deliver, stop: Any, pa
     entry = session.cameras[index]
     batch_frames: list[int] = []
     batch_images: list[np.ndarray] = []
+    batch_bright: list[np.ndarray] = []
 
     def hand_on() -> None:
         if batch_frames:
-            deliver(index, list(batch_frames), detect_blobs_in_frames(batch_images, session.detection))
+            deliver(index, list(batch_frames), detect_blobs_in_frames(batch_images, session.detection, batch_bright))
             pacer.reached(index, batch_frames[-1] + 1, stop)
             batch_frames.clear()
             batch_images.clear()
+            batch_bright.clear()
 
     try:
         with open_recording(session.video_path(index), session.fps) as video:
@@ -149,6 +152,8 @@ def _detect_camera(session: Session, index: int, deliver: Deliver, stop: Any, pa
                     hand_on()
                 batch_frames.append(f)
                 batch_images.append(frame)
+                # The brightness gate reads the whole frame: now, while the decoder's writing is still in cache.
+                batch_bright.append(bright_bytes(frame, session.detection.min_value))
                 if len(batch_frames) == DETECTION_BATCH:
                     hand_on()
             hand_on()
