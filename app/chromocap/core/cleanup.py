@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import BONES, JOINT_INDEX
 
 MEASURED = 1
@@ -137,7 +138,7 @@ def bone_jumps(joints: np.ndarray, tolerance: float = BONE_JUMP) -> np.ndarray:
         length = np.linalg.norm(joints[:, ia] - joints[:, ib], axis=-1)
         if np.isfinite(length).sum() < 3:
             continue
-        typical = np.nanmedian(length)
+        typical = nan_median(length)
         with np.errstate(invalid="ignore"):
             off = np.abs(length - typical) > tolerance * typical
         suspect[off, ia] = True

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from chromocap.core.camera import Camera
+from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import segment_lengths
 from chromocap.core.sync import normalize, pair_error
 
@@ -71,9 +72,9 @@ def _segment_spread(joints: np.ndarray) -> tuple[float, float]:
     if not usable.any():
         return np.nan, np.nan
     lengths = lengths[:, usable]
-    median = np.nanmedian(lengths, axis=0)
-    spread = np.nanmedian(np.abs(lengths / median - 1.0), axis=0)
-    return float(np.median(spread)), float(np.median(median))
+    median = nan_median(lengths, axis=0)
+    spread = nan_median(np.abs(lengths / median - 1.0), axis=0)
+    return nan_median(spread), nan_median(median)
 
 
 def best_time_shifts(cameras: Sequence[Camera], pixels: np.ndarray, search: int = SYNC_SEARCH_FRAMES,
@@ -113,7 +114,7 @@ def check_plausibility(
         used = (views.transpose(2, 0, 1) & offered).sum(axis=(1, 2)) / offered.sum(axis=(1, 2))
     seen = int(labelled.sum())
     share = float(measured[labelled].mean()) if seen else 0.0
-    median_error = float(np.nanmedian(errors[measured])) if measured.any() else np.nan
+    median_error = nan_median(errors[measured]) if measured.any() else np.nan
     spread, segment_mm = _segment_spread(np.where(measured[..., None], joints, np.nan))
     problems = []
     if seen == 0:

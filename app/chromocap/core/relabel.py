@@ -17,6 +17,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from chromocap.core.camera import Camera
+from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import BONE_INDEX, segment_lengths
 from chromocap.core.tracking import fresh_runs
 from chromocap.core.triangulation import triangulate
@@ -36,13 +37,7 @@ def take_lengths(points: np.ndarray) -> np.ndarray:
 
     points : (F, 12, 3) millimetres, NaN where unknown.
     """
-    lengths = segment_lengths(points)
-    out = np.full(len(BONE_INDEX), np.nan)
-    for s in range(len(BONE_INDEX)):
-        known = lengths[:, s][np.isfinite(lengths[:, s])]
-        if len(known):
-            out[s] = np.median(known)
-    return out
+    return nan_median(segment_lengths(points), axis=0)
 
 
 def frame_misfits(points: np.ndarray, joints: Sequence[int], lengths: np.ndarray) -> np.ndarray:

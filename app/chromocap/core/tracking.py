@@ -24,6 +24,7 @@ import numpy as np
 
 from chromocap.core.blobs import Blobs
 from chromocap.core.camera import Camera, Rig
+from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import (
     BONE_INDEX,
     BONE_LENGTHS_MM,
@@ -731,9 +732,7 @@ def _rigidity(lengths: np.ndarray) -> float:
     share = 1.0 / np.maximum(count, 1)
     mean = np.where(finite, lengths, 0.0).sum(axis=1) * share
     spread = np.sqrt((np.where(finite, lengths - mean[:, None], 0.0) ** 2).sum(axis=1) * share)
-    ordered = np.sort(lengths, axis=1)  # NaN last: each row's measured lengths come first
-    middle = np.take_along_axis(ordered, np.stack([(count - 1) // 2, count // 2], 1).clip(0, None), axis=1)
-    median = middle.sum(axis=1) / 2
+    median = nan_median(lengths, axis=1)
     return float(np.where(count >= 3, spread / np.maximum(np.nan_to_num(median), 1.0), 0.0).sum())
 
 
@@ -824,5 +823,5 @@ def _length_misfit(run: np.ndarray, joints: tuple[int, int]) -> float | None:
     measured = np.isfinite(lengths).mean(axis=0) >= 0.5
     if not measured.any():
         return None
-    median = np.nanmedian(lengths[:, measured], axis=0)
+    median = nan_median(lengths[:, measured], axis=0)
     return float(np.mean(np.log(median / BONE_LENGTHS_MM[touching[measured]]) ** 2))

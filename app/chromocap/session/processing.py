@@ -14,7 +14,6 @@ from dataclasses import dataclass, replace
 from typing import Any, TypeVar
 
 import numpy as np
-import numpy.ma  # noqa: F401 (numpy's median loads it on first use: here, while the videos decode, not after)
 
 from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, blob_outline, join_blob_arrays
 from chromocap.core.camera import Camera, Rig
@@ -22,6 +21,7 @@ from chromocap.core.choices import LABELLINGS
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
 from chromocap.core.corrections import CORRECTED, apply_corrections
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views, label_lone_balls
+from chromocap.core.medians import nan_median
 from chromocap.core.plausibility import check_plausibility
 from chromocap.core.relabel import camera_swaps, doubtful_joints, expected_position, take_lengths
 from chromocap.core.silhouette import refit_centres, silhouette_shapes
@@ -361,7 +361,7 @@ def _ball_radius(opened: OpenedSession, points: np.ndarray, areas: np.ndarray, r
     sizes, _, _ = _ball_sizes_mm(opened.cameras, points, areas, radii)
     if np.isfinite(sizes).sum() < 50:
         return configured, None
-    measured = float(np.nanmedian(sizes))
+    measured = nan_median(sizes)
     if abs(measured / configured - 1) <= BALL_SIZE_TOLERANCE:
         return configured, None
     return measured, (f"the balls look {2 * measured:.0f} mm across in the footage but [calibration.balls] "
@@ -383,7 +383,7 @@ def visible_share(cameras: list[Camera], points: np.ndarray, areas: np.ndarray, 
     with np.errstate(invalid="ignore", divide="ignore"):
         if not np.isfinite(sizes).any():
             return np.full(areas.shape, np.nan)
-        radius_mm = np.nanmedian(sizes)
+        radius_mm = nan_median(sizes)
         expected = np.pi * (focal * radius_mm / depth) ** 2
         return np.where((areas > 0) & (depth > 0), areas / expected, np.nan)
 
