@@ -120,7 +120,8 @@ def test_ball_cut_by_the_frame_edge_keeps_its_centre(rng, edge):
     """A ball a third outside the frame: the profiles across its rim stop at the frame's edge (where
     the cut gives no fall, so no weight), and the fit uses the rim that is in the picture."""
     height, width, radius = 120, 160, 10
-    centre = {"left": (3.4, 60.2), "right": (width - 4.6, 60.2), "top": (80.3, 3.4), "bottom": (80.3, height - 4.6)}[edge]
+    centre = {"left": (3.4, 60.2), "right": (width - 4.6, 60.2),
+              "top": (80.3, 3.4), "bottom": (80.3, height - 4.6)}[edge]
     # Rendered on a larger canvas and cropped, so that the ball is truly cut.
     image = shaded_balls([(centre[0] + 20, centre[1] + 20)], radius, np.array([220.0, 60.0, 40.0]),
                          (0.0, -0.3, 1.0), 0.4, 0.6, rng, size=(height + 40, width + 40))[20:-20, 20:-20]
