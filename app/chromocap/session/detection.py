@@ -93,8 +93,10 @@ Deliver = Callable[[int, list[int] | None, list[Any]], None]
 and once at the end with (camera, None, the problems met reading its video)."""
 
 
-CAMERA_LEAD = 2 * DETECTION_BATCH
-"""Session frames a camera's worker may run ahead of the camera furthest behind before it waits."""
+CAMERA_LEAD = DETECTION_BATCH
+"""Session frames a camera's worker may run ahead of the camera furthest behind before it waits.
+One batch: with two, the cameras finished up to 100 ms apart on the bench take, a core idle meanwhile
+(0-30 ms apart with one)."""
 
 _PACE_POLL_SECONDS = 0.003
 _FINISHED = 2**62
