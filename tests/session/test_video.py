@@ -108,6 +108,23 @@ def test_a_recording_cut_short_counts_the_frames_that_decode(tmp_path):
         assert "v.avi" in problem and "40 frames" in problem and f"only {video.frame_count} decode" in problem
 
 
+def test_a_whole_avi_whose_last_frame_is_damaged_reports_it(tmp_path):
+    """An AVI as long as its header says holds every frame its index lists: a damaged one among them
+    (here the last) is read as undecodable and reported, not taken for the end of the recording."""
+    path = tmp_path / "v.avi"
+    write_video(path, numbered_frames(12), 30.0)
+    data = bytearray(path.read_bytes())
+    last_image = data.rindex(b"\xff\xd8\xff")
+    data[last_image:last_image + 600] = bytes(600)
+    path.write_bytes(bytes(data))
+    with VideoSource(path) as video:
+        assert video.frame_count == 12 and not video.truncated
+        assert [i for i, _ in video.frames(9)] == [9, 10]
+        assert video.unreadable == [11]
+        (problem,) = video.problems()
+        assert "1 frames could not be decoded" in problem and "video frame 11" in problem
+
+
 def test_a_frame_that_fails_to_decode_is_skipped_and_reported(tmp_path):
     import cv2
 

@@ -46,12 +46,18 @@ def open_capture(path: Path) -> cv2.VideoCapture:
     reader, which seeks to any frame at once; everything else, or an AVI it
     cannot read, goes through FFmpeg.
     """
+    return _open_capture(path)[0]
+
+
+def _open_capture(path: Path) -> tuple[cv2.VideoCapture, bool]:
+    """`open_capture`, and whether the capture reads a whole AVI by its index (OpenCV's MJPEG reader
+    on a file as long as its RIFF header says): then every frame the index lists is in the file."""
     if path.suffix.lower() == ".avi" and not _riff_cut_short(path):
         capture = cv2.VideoCapture(str(path), cv2.CAP_OPENCV_MJPEG)
         if capture.isOpened() and capture.get(cv2.CAP_PROP_FRAME_COUNT) > 0:
-            return capture
+            return capture, True
         capture.release()
-    return cv2.VideoCapture(str(path))
+    return cv2.VideoCapture(str(path)), False
 
 
 class VideoSource:
@@ -66,6 +72,7 @@ class VideoSource:
         self.path = Path(path)
         self._capture: cv2.VideoCapture | None = None
         self._images: list[Path] = []
+        indexed = False
         if self.path.is_dir():
             self._images = sorted((p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES),
                                   key=_natural_key)
@@ -79,7 +86,7 @@ class VideoSource:
         else:
             if not self.path.is_file():
                 raise VideoError("video not found", self.path)
-            self._capture = open_capture(self.path)
+            self._capture, indexed = _open_capture(self.path)
             if not self._capture.isOpened():
                 raise VideoError("cannot open as a video (unknown or corrupt format)", self.path)
             ok, frame = self._capture.read()
@@ -99,7 +106,8 @@ class VideoSource:
         self._next_index = 1
         self.unreadable: list[int] = []
         """Frames inside the recording that failed to decode while reading in order."""
-        if self._capture is not None and self.frame_count > 1:
+        # A whole indexed AVI holds every frame it lists (one that fails to decode is skipped when read).
+        if self._capture is not None and self.frame_count > 1 and not indexed:
             self.frame_count = self._decodable_count()
 
     def _decodable_count(self) -> int:
