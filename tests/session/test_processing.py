@@ -8,7 +8,15 @@ import numpy as np
 import pytest
 
 from chromocap.core.blobs import Blobs, detect_blobs_in_frames
-from chromocap.session.detection import CAMERA_LEAD, _Pacer, _pack, _unpack
+from chromocap.session.detection import (
+    CAMERA_LEAD,
+    DETECTION_BATCH,
+    FINAL_BATCH,
+    _detect_camera,
+    _Pacer,
+    _pack,
+    _unpack,
+)
 from chromocap.session.processing import Cancelled, open_session, process_session
 
 
@@ -62,6 +70,21 @@ def test_balls_of_another_size_than_the_session_says_are_noticed(demo_session):
     right = process_session(open_session(demo_session), use_processes=False)
     assert not [w for w in right.warnings if "[calibration.balls]" in w]
     assert np.nanmedian(np.abs(result.track.joints - right.track.joints)) < 0.5  # fitted for the balls seen
+
+
+def test_a_camera_hands_on_its_last_frames_in_small_batches(demo_session):
+    """Whole batches until the camera's last DETECTION_BATCH frames, then batches of FINAL_BATCH at most, every
+    frame once and in order, then the end."""
+    messages = []
+    _detect_camera(demo_session, 0, lambda *m: messages.append(m), threading.Event(), _Pacer([0]))
+    batches = [frames for _, frames, _ in messages[:-1]]
+    assert messages[-1][1] is None
+    assert [f for frames in batches for f in frames] == list(range(90))  # the demo's 90 frames
+    last_stretch = 90 - DETECTION_BATCH
+    early = [len(frames) for frames in batches if frames[-1] < last_stretch]
+    late = [len(frames) for frames in batches if frames[0] > last_stretch]
+    assert early == [DETECTION_BATCH] * len(early) and early
+    assert late and all(size <= FINAL_BATCH for size in late) and sum(late) >= DETECTION_BATCH - FINAL_BATCH
 
 
 def test_a_batch_of_blobs_crosses_to_the_main_process_whole(demo_session):

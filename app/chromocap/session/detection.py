@@ -93,6 +93,12 @@ Deliver = Callable[[int, list[int] | None, list[Any]], None]
 and once at the end with (camera, None, the problems met reading its video)."""
 
 
+FINAL_BATCH = 8
+"""Frames per batch over a camera's last `DETECTION_BATCH` frames: the labelling can start on a take's
+last frames only once every camera has handed them on, and finishing waits for it; in small batches
+it has most of them done by then (on the bench take, the labelling left once the last camera was done
+went from 14-36 ms to 7-12 ms)."""
+
 CAMERA_LEAD = DETECTION_BATCH
 """Session frames a camera's worker may run ahead of the camera furthest behind before it waits.
 One batch: with two, the cameras finished up to 100 ms apart on the bench take, a core idle meanwhile
@@ -156,7 +162,8 @@ def _detect_camera(session: Session, index: int, deliver: Deliver, stop: Any, pa
                 batch_images.append(frame)
                 # The brightness gate reads the whole frame: now, while the decoder's writing is still in cache.
                 batch_bright.append(bright_bytes(frame, session.detection.min_value))
-                if len(batch_frames) == DETECTION_BATCH:
+                left = video.frame_count - 1 - video_index
+                if len(batch_frames) >= (DETECTION_BATCH if left >= DETECTION_BATCH else FINAL_BATCH):
                     hand_on()
             hand_on()
             problems = video.problems()
