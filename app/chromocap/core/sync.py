@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from chromocap.core.camera import Camera
+from chromocap.core.medians import nan_median
 from chromocap.core.triangulation import normalized_errors, triangulate_normalized
 
 COARSE_STEP = 1
@@ -56,7 +57,7 @@ def pair_error(cameras: Sequence[Camera], normalized: np.ndarray, a: int, b: int
     pair = pair[:, both]
     two = [cameras[a], cameras[b]]
     points = triangulate_normalized(two, pair)
-    return float(np.nanmedian(normalized_errors(two, pair, points)))
+    return nan_median(normalized_errors(two, pair, points))
 
 
 def normalize(cameras: Sequence[Camera], pixels: np.ndarray) -> np.ndarray:
