@@ -293,9 +293,9 @@ def _outline_points(
     rows = np.arange(len(steps) - 1)[:, None]
     after_start = rows >= start_row
     falls = (profile[:-1] >= half) & (profile[1:] < half) & after_start
-    has_fall = falls.any(axis=0)
     k = _first_max_row(falls)
     points = np.arange(len(k))
+    has_fall = falls[k, points]  # the first fall, or row 0 where there is none
     hi, lo = profile[k, points], profile[k + 1, points]
     drop = np.maximum(hi - lo, 1e-9)
     # The edge itself is where the profile falls fastest (a blurred step's inflection), found to a
