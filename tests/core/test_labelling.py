@@ -103,3 +103,23 @@ def test_a_ball_only_one_camera_sees_is_named_by_elimination():
     points[2, 0, elbow] = np.nan
     spares = [spare([]), spare([]), spare([seen[2, hip]])]
     assert label_lone_balls(cams, points, areas, radii, spares, {5: (elbow, hip)}, solved) == 0
+
+
+def test_a_blob_named_from_the_other_views_is_not_named_again_by_elimination():
+    """A hip hidden behind the elbow of its colour in one camera: the elbow's blob, named from the other
+    views, is not the hip's too (it was, 37 views of a seated take, each 2-6 px off the hidden hip)."""
+    from chromocap.core.camera import Rig, ring_layout
+    from chromocap.core.labelling import SpareBlobs, label_lone_balls
+    from chromocap.core.skeleton import JOINT_INDEX
+
+    cams = ring_layout(560, aim_height_mm=950)
+    elbow, hip = JOINT_INDEX["LELB"], JOINT_INDEX["LHIP"]
+    seen = Rig.of(cams).project(np.array([[0.0, 250.0, 1170.0]]))[:, 0]  # the elbow, in each camera
+    points = np.full((3, 1, 12, 2), np.nan)
+    points[:, 0, elbow] = seen  # named in every camera, in the third from the other views
+    spares = [SpareBlobs(np.zeros(0, int), np.zeros(0, np.uint8), np.empty((0, 2)), np.zeros(0), np.zeros(0))] * 2
+    spares.append(SpareBlobs(np.zeros(1, int), np.full(1, 4, np.uint8), seen[2][None], np.full(1, 60), np.full(1, 4.5)))
+    solved = np.full((1, 12, 3), np.nan)
+    assert label_lone_balls(cams, points, np.zeros((3, 1, 12)), np.zeros((3, 1, 12)), spares, {4: (elbow, hip)},
+                            solved) == 0
+    assert np.isnan(points[:, 0, hip]).all()

@@ -204,6 +204,8 @@ def label_lone_balls(
             joints = colour_joints.get(colour, ())
             if fixed is not None and fixed[c, f, list(joints)].any():
                 continue  # the user named this colour here by hand
+            if (points[c, f] == spare.centres[s]).all(axis=-1).any():
+                continue  # named from the other views already (a joint's twin hidden behind it, say)
             open_ = []
             for j in joints:
                 if np.isfinite(points[c, f, j, 0]):
