@@ -11,11 +11,13 @@ from chromocap.core.tracking import (
     AMBIGUOUS,
     MERGED,
     MIRROR_MARGIN,
+    LabelTracker,
     _choose_namings,
     _fits_skeleton,
     _in_volume,
     _initialise,
     _match_predictions,
+    _Naming,
     skeleton_misfit,
     swapped_runs,
     upright_margin,
@@ -277,3 +279,25 @@ def test_a_pair_whose_standing_heights_lie_close_needs_less_to_overrule_height()
     assert upright_margin([shoulder, hip]) == MIRROR_MARGIN  # a shoulder stands 500 mm over the hip
     assert upright_margin([E, K]) == MIRROR_MARGIN
     assert upright_margin([wrist, hip]) < 0.25 * MIRROR_MARGIN  # a hanging wrist is 100 mm below it
+
+
+def test_a_wrist_followed_onto_the_hip_of_its_colour_trades_balls_with_it():
+    """A sprinter's wrist swings past the hip of its colour and is followed onto the hip's ball; the hip, lost,
+    is then found where the wrist is, which the skeleton refuses. Named the other way round, both fit: the
+    two trade balls. Named rightly, nothing changes."""
+    cams = ring_layout(560, aim_height_mm=950)
+    pose = standing_pose()
+    wrist, hip = JOINT_INDEX["LWRI"], JOINT_INDEX["LHIP"]
+    pose[wrist] = [150.0, 300.0, 1000.0]  # swung forward, beside the hip
+    colour_joints = {1 + k: (k, k + 6) for k in range(6)}  # as the test pose's joint order pairs them
+    colour_joints = {c: j for c, j in colour_joints.items() if wrist not in j and hip not in j}
+    colour_joints[6] = (wrist, hip)
+    for followed_at, found_at, traded in ((hip, wrist, True), (wrist, hip, False)):
+        tracker = LabelTracker(cams, colour_joints, 1)
+        tracker._assignment[0, :, wrist] = followed_at  # blob index = the joint whose ball it is
+        seen = pose.copy()
+        seen[wrist], seen[hip] = pose[followed_at], pose[found_at]
+        naming = _Naming({(c, hip): found_at for c in range(len(cams))}, {hip: pose[found_at]})
+        assert tracker._trade_with_twin(0, hip, naming, seen, _fits_skeleton(seen, hip)) is traded
+        assert (tracker._assignment[0, :, wrist] == (wrist if traded else followed_at)).all()
+        assert (tracker._assignment[0, :, hip] == (hip if traded else -1)).all()

@@ -67,6 +67,9 @@ MIRROR_MARGIN = 0.3
 UPRIGHT_SURE_GAP_MM = 500.0
 """Standing heights this far apart (a shoulder over a hip) make the upright reading of a pair sure enough to
 need the whole `MIRROR_MARGIN` to overrule; closer pairs need less."""
+TRADE_MARGIN = MIRROR_MARGIN
+"""A followed joint trades balls with its colour's twin, named afresh, only where the skeleton fits this much
+better so: as much as it takes to overrule an upright reading."""
 MAX_NAMINGS = 6
 """Namings of one colour the views bear out equally that are offered to the skeleton."""
 _WHOLE_SEARCH = 256
@@ -573,8 +576,11 @@ class LabelTracker:
         self._view_age = np.full((count_c, len(JOINTS)), 10**6)
         self._colours = {int(k): list(v) for k, v in colour_joints.items()}
         self._joint_colours = np.zeros(len(JOINTS), int)
+        self._twin = np.full(len(JOINTS), -1)  # the other joint of each joint's colour, where two wear it
         for colour, joints in self._colours.items():
             self._joint_colours[joints] = colour
+            if len(joints) == 2:
+                self._twin[list(joints)] = joints[::-1]
 
     def add(self, blobs: Sequence[Sequence[Blobs | None]]) -> None:
         """Label the next frames: per frame, per camera, the Blobs found."""
@@ -650,8 +656,10 @@ class LabelTracker:
                 for j, xyz in naming.points.items():
                     pose[j] = xyz
             for naming in chosen:
+                fitting = {j for j in naming.points if _fits_skeleton(pose, j)}
+                traded = {j for j in naming.points if self._trade_with_twin(f, j, naming, pose, j in fitting)}
                 for (c, j), blob in naming.labels.items():
-                    if _fits_skeleton(pose, j):
+                    if j in fitting - traded:
                         assignment[f, c, j] = blob
                         fresh[f, j] = True
         _follow_in_views(frame_blobs, assignment[f], flags[f], colours, fresh[f],
@@ -663,6 +671,33 @@ class LabelTracker:
         self._velocity = np.where(seen[:, None] & ~np.isnan(step), step, np.where(seen[:, None], 0.0, velocity))
         self._last = np.where(seen[:, None], points, last)
         self._age = np.where(seen, 0, age + 1)
+
+    def _trade_with_twin(self, f: int, joint: int, naming: _Naming, pose: np.ndarray, fits: bool) -> bool:
+        """Whether `joint`, named afresh by `naming` (`pose` holding its point and the frame's others), was
+        given its colour's other joint's ball instead, and that one this ball: where the other is followed,
+        the two may have traded balls (a sprinter's wrist followed onto the hip it swung past, the hip then
+        found where the wrist is). They are named the other way round where both then fit the skeleton, and
+        fit it by `TRADE_MARGIN` better than as they are (`joint` unknown where it `fits` not)."""
+        twin = int(self._twin[joint])
+        if twin < 0 or twin in naming.points or not np.isfinite(pose[twin]).all():
+            return False
+        kept = pose.copy()
+        if not fits:
+            kept[joint] = np.nan
+        traded = pose.copy()
+        traded[twin], traded[joint] = pose[joint], pose[twin]
+        if not (_fits_skeleton(traded, joint) and _fits_skeleton(traded, twin)
+                and skeleton_misfit(traded) + TRADE_MARGIN < skeleton_misfit(kept)):
+            return False
+        assignment, fresh = self._assignment[f], self._fresh[f]
+        followed = assignment[:, twin].copy()
+        assignment[:, twin] = -1
+        for (c, j), blob in naming.labels.items():
+            if j == joint:
+                assignment[c, twin] = blob
+        assignment[:, joint] = followed
+        fresh[[joint, twin]] = True
+        return True
 
 
 def _follow_in_views(
