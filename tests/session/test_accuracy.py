@@ -32,7 +32,7 @@ def check(result: Score, capsys, label: str) -> None:
         print(f"\n  {label}: {result.summary()}")
     assert result.rms_mm <= 5.0
     assert result.completeness >= 0.98
-    assert result.label_accuracy >= 0.99
+    assert result.label_accuracy >= 0.995
     assert result.recall >= 0.95
 
 
@@ -103,7 +103,7 @@ def test_colour_pairs_whose_heights_cross(mixed_session, capsys):
     paper = score(result, GroundTruth.load(mixed_session.folder), colours)
     with capsys.disabled():
         print(f"\n  crossing pairs, tracking: {tracked.summary()}\n  crossing pairs, thesis rule: {paper.summary()}")
-    assert tracked.label_accuracy >= 0.99 and tracked.completeness >= 0.99
+    assert tracked.label_accuracy >= 0.995 and tracked.completeness >= 0.99
     assert paper.label_accuracy < 0.95  # the height rule cannot tell a raised wrist from a hip
 
 
@@ -122,7 +122,8 @@ def twin_session(tmp_path_factory):
 
 def test_left_and_right_twins_of_one_colour(twin_session, capsys):
     """A followed joint given the blob of its hidden twin in one camera is caught by its other views, and the
-    twin, which that blob shows, is found again (before: 96.6 % right, 87.9 % triangulated)."""
+    twin, which that blob shows, is found again (before: 96.6 % right, 87.9 % triangulated); a twin hidden behind
+    the other is not given its blob by elimination (before: 99.2 % right)."""
     result = evaluate(twin_session)
     check(result, capsys, "left and right twins")
     assert result.completeness >= 0.99 and result.recall >= 0.99
