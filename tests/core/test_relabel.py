@@ -101,3 +101,29 @@ def test_a_one_frame_spike_seen_twice_is_doubted_even_where_its_segments_fit():
     seen[4, HIP, 1] += 300.0
     views = np.full((10, 12), 2)
     assert np.argwhere(doubtful_joints(seen, views, take_lengths(walk))).tolist() == [[4, HIP]]
+
+
+def test_a_spike_is_judged_across_a_gap_and_by_how_far_the_joint_may_stray():
+    """A hip given the ball of the wrist swinging past it, 200 mm off its path, with the frame after it
+    unknown: judged against the frames either side of the gap, it is a spike (it was not: no frame after it);
+    a wrist may stray as far, and a hip half as far (the real takes' hips 58 mm, wrists 126 mm)."""
+    from chromocap.core.relabel import spikes
+
+    wrist = JOINT_INDEX["LWRI"]
+    walk = np.repeat(standing_pose()[None], 10, axis=0) + (np.arange(10) * 40.0)[:, None, None]
+    seen = walk.copy()
+    seen[4, [HIP, wrist], 1] += 200.0
+    seen[5, [HIP, wrist]] = np.nan
+    assert np.argwhere(spikes(seen)).tolist() == [[4, HIP]]
+    seen[4, HIP, 1] -= 100.0  # 100 mm off: a hip may stray that far over three frames
+    assert not spikes(seen).any()
+    assert not spikes(walk).any()
+
+
+def test_where_a_run_of_wrong_points_ends_the_first_right_one_is_no_spike():
+    from chromocap.core.relabel import spikes
+
+    walk = np.repeat(standing_pose()[None], 10, axis=0) + (np.arange(10) * 10.0)[:, None, None]
+    seen = walk.copy()
+    seen[:3, HIP, 1] += 190.0  # the take's first three frames named the hip wrongly
+    assert not spikes(seen)[3:].any()

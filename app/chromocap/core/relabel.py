@@ -18,7 +18,7 @@ import numpy as np
 
 from chromocap.core.camera import Camera
 from chromocap.core.medians import nan_median
-from chromocap.core.skeleton import BONE_INDEX, segment_lengths
+from chromocap.core.skeleton import BONE_INDEX, JOINTS, segment_lengths
 from chromocap.core.tracking import fresh_runs
 from chromocap.core.triangulation import triangulate
 
@@ -163,11 +163,41 @@ def doubtful_joints(points: np.ndarray, views: np.ndarray, lengths: np.ndarray) 
         if not (np.linalg.norm(points[f, j] - expected) > JUMP_MM):  # no neighbours: no doubt
             doubted[f, j] = False
     # However well it fits its segments, a point far off the line between the frames either side is a spike.
-    between = np.full(points.shape, np.nan)
-    between[1:-1] = (points[:-2] + points[2:]) / 2
+    return doubted | (spikes(points) & (views == 2))
+
+
+TRUNK_JOINTS = np.array([j in ("LSHO", "RSHO", "LHIP", "RHIP") for j in JOINTS])
+"""(12,) the shoulders and hips, which move with the trunk: half as far off their path as a limb's joints."""
+
+
+def spikes(points: np.ndarray) -> np.ndarray:
+    """(F, 12) bool: points off the line between the nearest known frames either side (within `_NEIGHBOURS`)
+    by more than a limb's joint strays in that time: `2 * JUMP_MM` a frame's span either side, as far for
+    every frame more between them, half that for the trunk's joints (over three frames, the real takes' wrists
+    stray up to 126 mm from the line and their ankles 174 mm, their hips 58 mm; a hip given the ball of the
+    wrist swinging past it, 206 mm). points : (F, 12, 3) millimetres, NaN where unknown."""
+    count = len(points)
+    known = np.isfinite(points).all(axis=-1)  # (F, 12)
+    frames = np.arange(count)[:, None]
+    before = np.maximum.accumulate(np.where(known, frames, -count), axis=0)  # the last known at or before
+    after = np.minimum.accumulate(np.where(known, frames, 2 * count)[::-1], axis=0)[::-1]
+    before = np.concatenate([np.full((1, known.shape[1]), -count), before[:-1]])  # strictly before
+    after = np.concatenate([after[1:], np.full((1, known.shape[1]), 2 * count)])  # strictly after
+    near = (frames - before <= _NEIGHBOURS) & (after - frames <= _NEIGHBOURS) & known
+    joint = np.arange(known.shape[1])[None, :]
+    a, b = np.clip(before, 0, count - 1), np.clip(after, 0, count - 1)
+    span = np.maximum(b - a, 1)
+    line = points[a, joint] + (points[b, joint] - points[a, joint]) * ((frames - a) / span)[..., None]
+    limit = 2 * JUMP_MM * span / 2 * np.where(TRUNK_JOINTS, 0.5, 1.0)
     with np.errstate(invalid="ignore"):
-        spike = np.linalg.norm(points - between, axis=-1) > 2 * JUMP_MM
-    return doubted | (spike & (views == 2))
+        off = np.linalg.norm(points - line, axis=-1)
+        # Off the line, and away from both ends of it: where a run of wrong points ends, the first right one
+        # is off the line from the last wrong one, but not away from the next right one.
+        apart = np.minimum(np.linalg.norm(points - points[a, joint], axis=-1),
+                           np.linalg.norm(points - points[b, joint], axis=-1)) > 0.8 * off
+        stray = np.where(near & apart, off / limit, 0.0)
+    # A spike also bends the lines its neighbours are judged by: only the one straying most is to blame.
+    return (stray > 1.0) & (stray >= stray[a, joint]) & (stray >= stray[b, joint])
 
 
 JUMP_MM = 80.0
