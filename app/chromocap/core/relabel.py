@@ -172,10 +172,10 @@ TRUNK_JOINTS = np.array([j in ("LSHO", "RSHO", "LHIP", "RHIP") for j in JOINTS])
 
 def spikes(points: np.ndarray) -> np.ndarray:
     """(F, 12) bool: points off the line between the nearest known frames either side (within `_NEIGHBOURS`)
-    by more than a limb's joint strays in that time: `2 * JUMP_MM` a frame's span either side, as far for
-    every frame more between them, half that for the trunk's joints (over three frames, the real takes' wrists
-    stray up to 126 mm from the line and their ankles 174 mm, their hips 58 mm; a hip given the ball of the
-    wrist swinging past it, 206 mm). points : (F, 12, 3) millimetres, NaN where unknown."""
+    by more than a limb's joint strays in that time, `JUMP_MM` for every frame from one to the other (twice it
+    between a point's two neighbouring frames), half that for the trunk's joints. Over three frames the real
+    takes' wrists stray up to 126 mm from the line and their ankles 174 mm, their hips 58 mm; a hip given the
+    ball of the wrist swinging past it, 206 mm. points : (F, 12, 3) millimetres, NaN where unknown."""
     count = len(points)
     known = np.isfinite(points).all(axis=-1)  # (F, 12)
     frames = np.arange(count)[:, None]
@@ -188,7 +188,7 @@ def spikes(points: np.ndarray) -> np.ndarray:
     a, b = np.clip(before, 0, count - 1), np.clip(after, 0, count - 1)
     span = np.maximum(b - a, 1)
     line = points[a, joint] + (points[b, joint] - points[a, joint]) * ((frames - a) / span)[..., None]
-    limit = 2 * JUMP_MM * span / 2 * np.where(TRUNK_JOINTS, 0.5, 1.0)
+    limit = JUMP_MM * span * np.where(TRUNK_JOINTS, 0.5, 1.0)
     with np.errstate(invalid="ignore"):
         off = np.linalg.norm(points - line, axis=-1)
         # Off the line, and away from both ends of it: where a run of wrong points ends, the first right one
