@@ -127,3 +127,10 @@ def test_where_a_run_of_wrong_points_ends_the_first_right_one_is_no_spike():
     seen = walk.copy()
     seen[:3, HIP, 1] += 190.0  # the take's first three frames named the hip wrongly
     assert not spikes(seen)[3:].any()
+
+
+def test_a_take_of_fewer_than_three_frames_has_no_spikes():
+    from chromocap.core.relabel import spikes
+
+    for frames in (0, 1, 2):
+        assert spikes(np.zeros((frames, 12, 3))).shape == (frames, 12)

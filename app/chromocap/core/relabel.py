@@ -178,6 +178,8 @@ def spikes(points: np.ndarray) -> np.ndarray:
     ball of the wrist swinging past it, 206 mm. points : (F, 12, 3) millimetres, NaN where unknown."""
     count = len(points)
     known = np.isfinite(points).all(axis=-1)  # (F, 12)
+    if count < 3:
+        return np.zeros(known.shape, bool)
     frames = np.arange(count)[:, None]
     before = np.maximum.accumulate(np.where(known, frames, -count), axis=0)  # the last known at or before
     after = np.minimum.accumulate(np.where(known, frames, 2 * count)[::-1], axis=0)[::-1]
