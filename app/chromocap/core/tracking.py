@@ -658,8 +658,9 @@ class LabelTracker:
             for naming in chosen:
                 fitting = {j for j in naming.points if _fits_skeleton(pose, j)}
                 traded = {j for j in naming.points if self._trade_with_twin(f, j, naming, pose, j in fitting)}
+                named = fitting - traded
                 for (c, j), blob in naming.labels.items():
-                    if j in fitting - traded:
+                    if j in named:
                         assignment[f, c, j] = blob
                         fresh[f, j] = True
         _follow_in_views(frame_blobs, assignment[f], flags[f], colours, fresh[f],

@@ -165,6 +165,13 @@ _UNNAMED = (np.nan, 0, 0.0, np.nan, np.nan)
 """What an unnamed view holds in each of `_mend_names`' arrays (as in `CameraTrack`)."""
 
 
+def _unname(per_view: tuple[np.ndarray, ...], views: np.ndarray) -> None:
+    """Take the names of `views` (C, F * 12) bool away in `per_view` (as in `_mend_names`), in place."""
+    count_c = views.shape[0]
+    for array, blank in zip(per_view, _UNNAMED, strict=True):
+        array.reshape(count_c, views.shape[1], -1)[views] = blank
+
+
 Solve = Callable[[np.ndarray], Triangulation]
 """Triangulates (C, N, 2) raw pixels with the take's cameras (see `_triangulate`)."""
 
@@ -210,8 +217,7 @@ def _mend_names(
                                     take_lengths(joints_of(first)))
     wrong |= met_by_chance.reshape(1, -1) & np.isfinite(flat_pixels[..., 0])
     wrong &= ~corrected.reshape(count_c, -1)
-    for array, blank in zip(per_view, _UNNAMED, strict=True):
-        array.reshape(count_c, frame_count * len(JOINTS), -1)[wrong] = blank
+    _unname(per_view, wrong)
     return solve(flat_pixels) if met_by_chance.any() else first
 
 
@@ -239,9 +245,7 @@ def _drop_late_spikes(per_view: tuple[np.ndarray, ...], solved: Triangulation, c
     late = spikes(points) & (views.sum(axis=-1) == 2) & ~corrected.any(axis=0)
     if not late.any():
         return solved
-    blank = (views & late[..., None]).transpose(2, 0, 1).reshape(count_c, -1)  # (C, F * 12)
-    for array, value in zip(per_view, _UNNAMED, strict=True):
-        array.reshape(count_c, frame_count * len(JOINTS), -1)[blank] = value
+    _unname(per_view, (views & late[..., None]).transpose(2, 0, 1).reshape(count_c, -1))
     dropped = late.reshape(-1)
     return Triangulation(np.where(dropped[:, None], np.nan, solved.points), np.where(dropped, np.nan, solved.errors),
                          solved.views & ~dropped[:, None])
