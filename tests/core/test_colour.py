@@ -76,6 +76,24 @@ def test_matches_reference_on_a_million_random_pixels(rng):
     assert got.tolist() == literal
 
 
+def test_matches_reference_on_every_pair_of_differences():
+    # Classes are looked up by (R-G, G-B): take every pair that a colour can have, each at its
+    # darkest and its brightest colour.
+    rg, gb = (d.ravel() for d in np.meshgrid(np.arange(-255, 256), np.arange(-255, 256), indexing="ij"))
+    low = np.minimum(0, np.minimum(gb, gb + rg))  # G and R relative to B
+    high = np.maximum(0, np.maximum(gb, gb + rg))
+    possible = high - low <= 255
+    pixels = []
+    for b in (-low[possible], 255 - high[possible]):
+        g = b + gb[possible]
+        pixels.append(np.stack([b, g, g + rg[possible]], -1))
+    pixels = np.concatenate(pixels).astype(np.uint8)
+    assert len(pixels) == 2 * possible.sum() > 190000
+    for min_chroma, min_value in ((40, 50), (0, 0), (15, 120), (255, 0)):
+        assert np.array_equal(classify_values(pixels, min_chroma, min_value),
+                              reference_vectorised(pixels, min_chroma, min_value))
+
+
 def test_matches_reference_on_every_boundary_case():
     pixels = boundary_pixels()
     got = classify_values(pixels, 40, 50)

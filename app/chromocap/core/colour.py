@@ -10,6 +10,7 @@ pixels that pass it.
 
 from __future__ import annotations
 
+import functools
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -57,6 +58,44 @@ class ColourPixels:
         return labels
 
 
+_DIFFERENCES = 511  # R-G and G-B each run from -255 to 255
+
+
+@functools.lru_cache(maxsize=4)
+def _class_table(min_chroma: int) -> np.ndarray:
+    """(511 * 511,) uint8 colour class by the thesis inequalities and the chroma gate of every pair of
+    channel differences, R-G and G-B, at index (R-G + 255) * 511 + (G-B + 255): the rules and the gate
+    depend on nothing else (max - min of three channels is the largest of their pairwise differences)."""
+    differences = np.arange(-255, 256, dtype=np.int16)
+    rg, gb = np.repeat(differences, _DIFFERENCES), np.tile(differences, _DIFFERENCES)
+    br = -(rg + gb)
+    abs_rg, abs_gb, abs_br = np.abs(rg), np.abs(gb), np.abs(br)
+    rules = [
+        (rg >= abs_gb) & (-br >= abs_gb),  # red: R-G >= |G-B|, R-B >= |G-B|
+        (-br >= abs_rg) & (gb >= abs_rg),  # yellow: R-B >= |R-G|, G-B >= |R-G|
+        (-rg >= abs_br) & (gb >= abs_br),  # green: G-R >= |R-B|, G-B >= |R-B|
+        (br >= abs_gb) & (-rg >= abs_gb),  # cyan: B-R >= |B-G|, G-R >= |B-G|
+        (br >= abs_rg) & (-gb >= abs_rg),  # blue: B-R >= |R-G|, B-G >= |R-G|
+        (-gb >= abs_br) & (rg >= abs_br),  # magenta: B-G >= |B-R|, R-G >= |B-R|
+    ]
+    table = np.zeros(len(rg), np.uint8)
+    for number in reversed(range(len(rules))):  # the first rule that holds wins a tie
+        table[rules[number]] = number + 1
+    table[np.maximum(np.maximum(abs_rg, abs_gb), abs_br) < min_chroma] = NO_COLOUR
+    return table
+
+
+def _classes_of_bright(bgr: np.ndarray, min_chroma: int) -> np.ndarray:
+    """`classify_values` of pixel values known to pass the brightness gate."""
+    b, g, r = (bgr[..., k].astype(np.int32) for k in range(3))
+    # (R-G + 255) * 511 + (G-B + 255), the table's index, in place.
+    index = r * _DIFFERENCES
+    index -= g * (_DIFFERENCES - 1)
+    index -= b
+    index += 255 * _DIFFERENCES + 255
+    return _class_table(min_chroma).take(index)
+
+
 def classify_values(bgr: np.ndarray, min_chroma: int, min_value: int) -> np.ndarray:
     """Colour class of each pixel value by the thesis inequalities.
 
@@ -68,26 +107,9 @@ def classify_values(bgr: np.ndarray, min_chroma: int, min_value: int) -> np.ndar
     -------
     (...) uint8 class ids, 0 for pixels that fail a gate or match no rule.
     """
-    v = bgr.astype(np.int16)
-    b, g, r = v[..., 0], v[..., 1], v[..., 2]
-    top = np.maximum(np.maximum(r, g), b)
-    chroma = top - np.minimum(np.minimum(r, g), b)
-    gated = (chroma >= min_chroma) & (top >= min_value)
-    rg, gb, br = r - g, g - b, b - r
-    abs_rg, abs_gb, abs_br = np.abs(rg), np.abs(gb), np.abs(br)
-    rules = np.stack(
-        [
-            (rg >= abs_gb) & (-br >= abs_gb),  # red: R-G >= |G-B|, R-B >= |G-B|
-            (-br >= abs_rg) & (gb >= abs_rg),  # yellow: R-B >= |R-G|, G-B >= |R-G|
-            (-rg >= abs_br) & (gb >= abs_br),  # green: G-R >= |R-B|, G-B >= |R-B|
-            (br >= abs_gb) & (-rg >= abs_gb),  # cyan: B-R >= |B-G|, G-R >= |B-G|
-            (br >= abs_rg) & (-gb >= abs_rg),  # blue: B-R >= |R-G|, B-G >= |R-G|
-            (-gb >= abs_br) & (rg >= abs_br),  # magenta: B-G >= |B-R|, R-G >= |B-R|
-        ]
-    )
-    first = np.argmax(rules, axis=0)
-    matched = np.take_along_axis(rules, first[None], axis=0)[0]
-    return np.where(gated & matched, first + 1, NO_COLOUR).astype(np.uint8)
+    classes = _classes_of_bright(bgr, min_chroma)
+    classes[bgr.max(axis=-1) < min_value] = NO_COLOUR
+    return classes
 
 
 _scratch = threading.local()
@@ -169,7 +191,7 @@ def classify_frames(frames: Sequence[np.ndarray], settings: DetectionSettings,
     # np.take on the flat pixels: far cheaper than frame[y, x].
     values = np.concatenate([np.take(frame.reshape(-1, 3), pixel[a:b], axis=0)
                              for frame, a, b in zip(frames, cuts[:-1], cuts[1:], strict=True)])
-    classes = classify_values(values, settings.min_chroma, settings.min_value)
+    classes = _classes_of_bright(values, settings.min_chroma)  # every pixel here passed the brightness gate
     keep = classes != NO_COLOUR
     return PixelsOfFrames(xs[keep], ys[keep], classes[keep], frame_ids[keep], len(frames), (height, width))
 
