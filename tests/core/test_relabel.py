@@ -134,3 +134,35 @@ def test_a_take_of_fewer_than_three_frames_has_no_spikes():
 
     for frames in (0, 1, 2):
         assert spikes(np.zeros((frames, 12, 3))).shape == (frames, 12)
+
+
+def test_a_short_run_that_breaks_off_its_joints_path_is_found():
+    """The sit-to-stand take's hip, given for four frames the rays of the wrist beside it in one camera:
+    a run that starts after a gap and ends 150 mm from where the hip's own run goes on."""
+    from chromocap.core.relabel import broken_runs
+
+    rise = np.repeat(standing_pose()[None], 40, axis=0) + (np.arange(40) * 5.0)[:, None, None]
+    seen = rise.copy()
+    seen[:7, HIP] = np.nan  # unseen, then named wrongly for four frames
+    seen[7:11, HIP] += [0.0, 120.0, 100.0]
+    views = np.full((40, 12), 2)
+    assert np.argwhere(broken_runs(seen, views)).tolist() == [[f, HIP] for f in range(7, 11)]
+    three = views.copy()
+    three[8, HIP] = 3  # a third camera bore out one of its points: the run stands
+    assert not broken_runs(seen, three).any()
+    assert not broken_runs(rise, views).any()
+    long_wrong = rise.copy()
+    long_wrong[:20, HIP] += [0.0, 120.0, 100.0]  # as long as what follows: no telling which is right
+    assert not broken_runs(long_wrong, views).any()
+
+
+def test_a_foot_that_strikes_the_ground_or_starts_off_breaks_no_run():
+    """An ankle swung at 250 mm a frame stops dead on the ground, then sets off again at once:
+    its speed changes from one step to the next, but no step outruns both of its neighbours."""
+    from chromocap.core.relabel import broken_runs
+
+    ankle = JOINT_INDEX["LANK"]
+    speed = np.array([250.0] * 6 + [0.0] * 10 + [250.0] * 6)
+    track = np.repeat(standing_pose()[None], len(speed) + 1, axis=0)
+    track[1:, ankle, 0] += np.cumsum(speed)
+    assert not broken_runs(track, np.full(track.shape[:2], 2)).any()

@@ -129,7 +129,8 @@ miss theirs by this much on average is doubted."""
 def doubtful_joints(points: np.ndarray, views: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """(F, 12) bool: joints seen by two cameras only that are two rays met by chance: off their own path
     (`JUMP_MM`) with segments that miss their take-long lengths by `SEGMENT_OFF` on average, one of them to a
-    joint that fits its other segments; or twice as far off the line between the frames either side.
+    joint that fits its other segments; or twice as far off the line between the frames either side; or in
+    a short run that breaks off their path (`broken_runs`).
 
     With three views a wrong one is left out by triangulation; with two, a blob of another ball still
     gives a point, and only the skeleton tells. The blame goes to the joint that fits nothing well, not
@@ -163,7 +164,7 @@ def doubtful_joints(points: np.ndarray, views: np.ndarray, lengths: np.ndarray) 
         if not (np.linalg.norm(points[f, j] - expected) > JUMP_MM):  # no neighbours: no doubt
             doubted[f, j] = False
     # However well it fits its segments, a point far off the line between the frames either side is a spike.
-    return doubted | (spikes(points) & (views == 2))
+    return doubted | (spikes(points) & (views == 2)) | broken_runs(points, views)
 
 
 TRUNK_JOINTS = np.array([j in ("LSHO", "RSHO", "LHIP", "RHIP") for j in JOINTS])
@@ -207,6 +208,55 @@ JUMP_MM = 80.0
 than this in a frame's time squared at video rates, but for impacts)."""
 _NEIGHBOURS = 6
 """Frames each side searched for a joint's path."""
+
+
+MAX_BROKEN_RUN = 8
+"""Frames of two-view points a run may last and still be taken for rays met by chance where it breaks off
+another run of its joint at least twice as long."""
+
+
+def broken_runs(points: np.ndarray, views: np.ndarray) -> np.ndarray:
+    """(F, 12) bool: short runs of two-view points that break off a longer run of their joint.
+
+    A joint's path breaks between two known frames (up to `_NEIGHBOURS` apart) where the step between them
+    outruns the steps on either side by more than `JUMP_MM` for every frame spanned and one (half that for
+    the trunk): the joint would have to jump there and stop again. A limb that starts, stops or strikes the
+    ground changes its speed gradually over those steps; a hip given another ball's rays for a few frames
+    jumps 150 mm and back. Of the two runs a break parts, the one of at most `MAX_BROKEN_RUN` frames, all
+    from two views and no more than half the other's length, is the wrong one.
+    points : (F, 12, 3) millimetres, NaN where unknown; views : (F, 12) cameras each point was solved from.
+    """
+    broken = np.zeros(points.shape[:2], bool)
+    for joint in range(points.shape[1]):
+        frames = np.flatnonzero(np.isfinite(points[:, joint]).all(axis=1))
+        if len(frames) < 3:
+            continue
+        track = points[frames, joint]
+        gaps = np.diff(frames)
+        close = gaps <= _NEIGHBOURS
+        steps = np.linalg.norm(np.diff(track, axis=0), axis=1)  # (K - 1,) between neighbouring known frames
+        speeds = np.where(close, steps / gaps, np.nan)
+        # The faster of the steps either side (NaN where a side has none).
+        before = np.concatenate([[np.nan], speeds[:-1]])
+        after = np.concatenate([speeds[1:], [np.nan]])
+        with np.errstate(invalid="ignore"):
+            neighbour = np.fmax(before, after)
+            excess = steps - neighbour * gaps
+        limit = JUMP_MM * (gaps + 1) * (0.5 if TRUNK_JOINTS[joint] else 1.0)
+        breaks = close & (excess > limit)  # NaN excess (no step either side) is no break
+        if not breaks.any():
+            continue
+        # Runs of known frames, parted by breaks and by gaps too long to judge across.
+        cuts = np.flatnonzero(breaks | ~close) + 1
+        starts, stops = np.concatenate([[0], cuts]), np.concatenate([cuts, [len(frames)]])
+        two_views = views[frames, joint] == 2
+        for k in np.flatnonzero(breaks).tolist():
+            left = int(np.searchsorted(stops, k + 1))  # the run ending at known frame k
+            for short, other in ((left, left + 1), (left + 1, left)):
+                a, b = starts[short], stops[short]
+                if b - a <= MAX_BROKEN_RUN and 2 * (b - a) <= stops[other] - starts[other] and two_views[a:b].all():
+                    broken[frames[a:b], joint] = True
+    return broken
 
 
 def expected_position(track: np.ndarray, doubted: np.ndarray, frame: int) -> np.ndarray:
