@@ -225,6 +225,22 @@ def test_a_lone_ball_named_as_the_hidden_joint_of_its_colour_is_named_again_by_i
     assert swapped_runs(hidden, fresh, {4: (elbow, hip)}) == []
 
 
+def test_a_wrist_in_front_of_its_hidden_hip_named_as_the_hip_is_named_again():
+    """A seated actor's wrist rests 200 mm in front of the hip of its colour, which no camera sees: named the
+    hip, its segments miss a human's by 0.056 (mean squared log ratio), named the wrist by 0.0005."""
+    wrist, hip = JOINT_INDEX["LWRI"], JOINT_INDEX["LHIP"]
+    pose = standing_pose()
+    pose[wrist] = pose[hip] + [200.0, 20.0, 80.0]
+    seated = np.repeat(pose[None], 30, axis=0)
+    seated[:, hip] = np.nan
+    misnamed = seated.copy()
+    misnamed[:, hip], misnamed[:, wrist] = seated[:, wrist], np.nan
+    fresh = np.zeros((30, 12), bool)
+    fresh[0, hip] = True
+    assert swapped_runs(misnamed, fresh, {3: (wrist, hip)}) == [(wrist, hip, 0, 30)]
+    assert swapped_runs(seated, fresh, {3: (wrist, hip)}) == []
+
+
 def test_a_ball_only_one_camera_sees_keeps_its_name_there():
     """A wrist that the other cameras lose (the actor near one camera) is followed in that camera's image."""
     from chromocap.core.tracking import track_labels

@@ -831,9 +831,11 @@ def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> flo
 LONE_SEEN = 0.8
 """A run's joint is followed alone when it is triangulated in this share of the run's frames and its colour's
 other joint in at most the rest: then its segments' lengths, not their steadiness, tell which joint it is."""
-LONE_SWAP_GAIN = 0.08
+LONE_SWAP_GAIN = 0.04
 """... and it is named as the other joint where that brings its segments' median lengths this much nearer a
-human's (mean squared log ratio per segment measured) ..."""
+human's (mean squared log ratio per segment measured) ... Over the pairing sweep's takes, runs named right
+gain at most 0.013 named the other way; runs named wrongly gain 0.059-0.087 (a seated actor's wrist in the
+lap followed as the hip beside it)."""
 LONE_SWAP_FIT = 0.05
 """... and to within this of a human's (a real segment misses by about 0.01-0.04)."""
 
