@@ -57,6 +57,9 @@ PAIRS_B = {"LSHO": "green", "RHIP": "green", "LELB": "red", "RANK": "red", "LWRI
 PAIRS_C = {"LSHO": "cyan", "LANK": "cyan", "LELB": "magenta", "RANK": "magenta", "LWRI": "red", "RKNE": "red",
            "RSHO": "green", "LKNE": "green", "RELB": "yellow", "RHIP": "yellow", "RWRI": "blue", "LHIP": "blue"}
 """A third: an elbow and the hip below it, a wrist and the other hip."""
+PAIRS_D = {"LSHO": "yellow", "LKNE": "yellow", "LELB": "red", "LANK": "red", "LWRI": "blue", "LHIP": "blue",
+           "RSHO": "green", "RANK": "green", "RELB": "magenta", "RKNE": "magenta", "RWRI": "cyan", "RHIP": "cyan"}
+"""A fourth: each wrist and the hip beside it."""
 
 
 def take(name: str, frames: int, markers: dict[str, str], seed: int, facing_deg: float) -> DemoSpec:
@@ -81,6 +84,9 @@ MOTIONS = {
     # A wrong wrist/hip naming made the elbow/hip pair look steadier swapped: swaps are now taken one at a time.
     "hop, an elbow paired with the hip below it": lambda: take("hoponeleg.csm", 60, PAIRS_C, 3, 172.0),
     "across the volume": lambda: across_the_volume(200),
+    # Rising, a hip hidden from all but one camera was found again on the rays of the wrist beside it for four
+    # frames, 150 mm from where its own path went on (RMS 9.6 mm): the run that breaks off is dropped.
+    "sit to stand, a hip found on its wrist's rays": lambda: take("sit2stand.csm", 90, PAIRS_D, 4, 313.7886987075563),
 }
 
 
@@ -90,9 +96,11 @@ def hard_session(request, tmp_path_factory):
     return request.param, write_demo_session(tmp_path_factory.mktemp("hard"), spec)
 
 
-LONGEST_SWAP = {"lying from the start": 2}
+LONGEST_SWAP = {"lying from the start": 2, "sit to stand, a hip found on its wrist's rays": 2}
 """Takes allowed a longer swap than one frame. Lying from the start: camera 1 sees a shoulder and the hip
-below it on nearly one line, and names them swapped for two frames twice in 110 (99.8 % right)."""
+below it on nearly one line, and names them swapped for two frames twice in 110 (99.8 % right). The hip on
+its wrist's rays: where a hip and the wrist of its colour touch in one camera's image, the hip's view sits 4 px
+off its ball, nearer the wrist's centre, for two frames (99.9 % right)."""
 
 
 COMPLETENESS = {"sitting, hands in the lap": 0.98}
