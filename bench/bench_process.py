@@ -8,6 +8,10 @@ commands taken in turn so that a machine whose speed drifts slows both alike):
 - decoding the same three videos alone (with the decoder processing uses), one
   thread per video, with nothing done to the frames.
 
+Also reports the processor time of each command's whole process tree (the
+camera workers are reaped here once their process ends: Linux), which wanders
+far less with the machine than the wall time does.
+
 With `--memory`, also makes 1,000- and 10,000-frame sessions by playing
 the same videos over and over, and reports the peak memory (resident, the
 main process and its camera workers together) of processing each.
@@ -20,7 +24,10 @@ Prints the figures; asserts nothing about time.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import ctypes
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -47,22 +54,48 @@ for t in threads: t.join()
 CHILD_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
 
-def wall_time(command: list[str]) -> float:
+_PR_SET_CHILD_SUBREAPER = 36  # Linux's prctl option
+
+
+def adopt_orphans() -> None:
+    """Have the processes a command leaves behind (its camera workers, which outlive it by a moment) become
+    this process's children when it ends, so that their processor time is counted here (Linux only)."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6").prctl(_PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def timed(command: list[str]) -> tuple[float, float]:
+    """(wall seconds, processor seconds of the command and every process it started) of one run."""
+    cpu = _children_cpu()
     start = time.perf_counter()
     subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=CHILD_ENV)
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    with contextlib.suppress(ChildProcessError):
+        while True:  # the adopted workers, ended with the command
+            os.waitpid(-1, 0)
+    return wall, _children_cpu() - cpu
 
 
-def paired_wall_times(first: list[str], second: list[str], runs: int) -> tuple[list[float], list[float]]:
-    """Wall seconds of `runs` runs of each command, taken in turn (first, second, first, ...) so that
-    a machine whose speed drifts slows both alike; each command runs once untimed beforehand."""
-    wall_time(first)
-    wall_time(second)
-    times: tuple[list[float], list[float]] = ([], [])
+def paired_times(first: list[str], second: list[str], runs: int) -> list[list[tuple[float, float]]]:
+    """(wall, processor) seconds of `runs` runs of each command, taken in turn (first, second, first, ...) so
+    that a machine whose speed drifts slows both alike; each command runs once untimed beforehand."""
+    timed(first)
+    timed(second)
+    times: list[list[tuple[float, float]]] = [[], []]
     for _ in range(runs):
-        times[0].append(wall_time(first))
-        times[1].append(wall_time(second))
+        times[0].append(timed(first))
+        times[1].append(timed(second))
     return times
+
+
+def _median(values: list[float]) -> float:
+    ordered = sorted(values)
+    return ordered[len(ordered) // 2]
 
 
 def tree_rss_bytes(pid: int) -> int:
@@ -141,18 +174,23 @@ def main() -> None:
     videos = [str(session.video_path(i)) for i in range(len(session.cameras))]
     frames = args.frames
 
+    adopt_orphans()
     with tempfile.TemporaryDirectory() as out:
-        processes, decodes = paired_wall_times(
+        processed, decoded = paired_times(
             [sys.executable, "-m", "chromocap", "process", str(folder), "--out", out],
             [sys.executable, "-c", DECODE_ONLY, *videos], args.runs)
+    processes, decodes = [wall for wall, _ in processed], [wall for wall, _ in decoded]
     process, decode = min(processes), min(decodes)
     paired = sorted(p / d for p, d in zip(processes, decodes, strict=True))
+    cpu_process, cpu_decode = _median([c for _, c in processed]), _median([c for _, c in decoded])
 
     print(f"session: {folder} ({frames} frames x {len(videos)} cameras, 640x480 MJPG)")
     print(f"chromocap process : {process:6.2f} s wall  {frames / process:7.1f} session frames/s (best of {args.runs})")
     print(f"decoding alone    : {decode:6.2f} s wall  {frames / decode:7.1f} session frames/s (best of {args.runs})")
     print(f"process / decode  : {process / decode:6.2f} x  (best against best; run by run "
           f"{paired[0]:.2f}-{paired[-1]:.2f}, median {paired[len(paired) // 2]:.2f})")
+    print(f"processor time    : {cpu_process:6.2f} s process, {cpu_decode:.2f} s decoding alone (medians), "
+          f"{cpu_process / cpu_decode:.2f} x")
     if args.memory:
         for frames in (1000, 10000):
             long = looped_session(folder, frames)
