@@ -210,19 +210,24 @@ def test_a_run_is_not_swapped_just_because_the_other_joint_is_hidden():
     assert swapped_runs(seen, fresh, {1: (shoulder, hip)}) == []
 
 
+def assert_named_again_when_misnamed(take: np.ndarray, seen: int, hidden: int) -> None:
+    """Over a take (F, 12, 3) in which `hidden` is never seen, the run that names `seen`'s ball `hidden` (and
+    leaves `seen` unknown) is swapped back, and the take named right is left alone."""
+    unseen = take.copy()
+    unseen[:, hidden] = np.nan
+    misnamed = unseen.copy()
+    misnamed[:, hidden], misnamed[:, seen] = unseen[:, seen], np.nan
+    fresh = np.zeros(take.shape[:2], bool)
+    fresh[0, hidden] = True
+    pair = {4: (seen, hidden)}
+    assert swapped_runs(misnamed, fresh, pair) == [(seen, hidden, 0, len(take))]
+    assert swapped_runs(unseen, fresh, pair) == []
+
+
 def test_a_lone_ball_named_as_the_hidden_joint_of_its_colour_is_named_again_by_its_segments():
     """Found in the pairing sweep on a sit-to-stand: the hip hidden while seated, the elbow of its colour beside
     it was named the hip; with one joint unseen the segments' steadiness tells nothing, their lengths do."""
-    elbow, hip = JOINT_INDEX["RELB"], JOINT_INDEX["RHIP"]
-    walk = swinging_walk(40)
-    hidden = walk.copy()
-    hidden[:, hip] = np.nan
-    misnamed = hidden.copy()
-    misnamed[:, hip], misnamed[:, elbow] = walk[:, elbow], np.nan
-    fresh = np.zeros((40, 12), bool)
-    fresh[0, hip] = True
-    assert swapped_runs(misnamed, fresh, {4: (elbow, hip)}) == [(elbow, hip, 0, 40)]
-    assert swapped_runs(hidden, fresh, {4: (elbow, hip)}) == []
+    assert_named_again_when_misnamed(swinging_walk(40), JOINT_INDEX["RELB"], JOINT_INDEX["RHIP"])
 
 
 def test_a_wrist_in_front_of_its_hidden_hip_named_as_the_hip_is_named_again():
@@ -231,14 +236,7 @@ def test_a_wrist_in_front_of_its_hidden_hip_named_as_the_hip_is_named_again():
     wrist, hip = JOINT_INDEX["LWRI"], JOINT_INDEX["LHIP"]
     pose = standing_pose()
     pose[wrist] = pose[hip] + [200.0, 20.0, 80.0]
-    seated = np.repeat(pose[None], 30, axis=0)
-    seated[:, hip] = np.nan
-    misnamed = seated.copy()
-    misnamed[:, hip], misnamed[:, wrist] = seated[:, wrist], np.nan
-    fresh = np.zeros((30, 12), bool)
-    fresh[0, hip] = True
-    assert swapped_runs(misnamed, fresh, {3: (wrist, hip)}) == [(wrist, hip, 0, 30)]
-    assert swapped_runs(seated, fresh, {3: (wrist, hip)}) == []
+    assert_named_again_when_misnamed(np.repeat(pose[None], 30, axis=0), wrist, hip)
 
 
 def test_a_ball_only_one_camera_sees_keeps_its_name_there():
