@@ -166,3 +166,16 @@ def test_a_foot_that_strikes_the_ground_or_starts_off_breaks_no_run():
     track = np.repeat(standing_pose()[None], len(speed) + 1, axis=0)
     track[1:, ankle, 0] += np.cumsum(speed)
     assert not broken_runs(track, np.full(track.shape[:2], 2)).any()
+
+
+def test_a_wrong_run_from_the_first_frame_is_found_where_it_breaks_off_a_longer_one():
+    """A seated knee named on the ball of the shoulder that shares its colour for the take's first 24 frames,
+    then found where it is: the knee would have jumped 930 mm in a frame."""
+    from chromocap.core.relabel import broken_runs
+
+    knee, shoulder = JOINT_INDEX["LKNE"], JOINT_INDEX["RSHO"]
+    rise = np.repeat(standing_pose()[None], 90, axis=0) + (np.arange(90) * 3.0)[:, None, None]
+    seen = rise.copy()
+    seen[:24, knee] = rise[:24, shoulder]
+    views = np.full((90, 12), 2)
+    assert np.argwhere(broken_runs(seen, views)).tolist() == [[f, knee] for f in range(24)]

@@ -210,9 +210,10 @@ _NEIGHBOURS = 6
 """Frames each side searched for a joint's path."""
 
 
-MAX_BROKEN_RUN = 8
+MAX_BROKEN_RUN = 30
 """Frames of two-view points a run may last and still be taken for rays met by chance where it breaks off
-another run of its joint at least twice as long."""
+another run of its joint at least twice as long (a seated knee named on the shoulder's ball of its colour
+from the first frame: 24 frames, then a jump of 930 mm to where the knee goes on for 66)."""
 
 
 def broken_runs(points: np.ndarray, views: np.ndarray) -> np.ndarray:
