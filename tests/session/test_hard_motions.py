@@ -60,6 +60,9 @@ PAIRS_C = {"LSHO": "cyan", "LANK": "cyan", "LELB": "magenta", "RANK": "magenta",
 PAIRS_D = {"LSHO": "yellow", "LKNE": "yellow", "LELB": "red", "LANK": "red", "LWRI": "blue", "LHIP": "blue",
            "RSHO": "green", "RANK": "green", "RELB": "magenta", "RKNE": "magenta", "RWRI": "cyan", "RHIP": "cyan"}
 """A fourth: each wrist and the hip beside it."""
+PAIRS_E = {"LSHO": "cyan", "LHIP": "cyan", "LELB": "magenta", "RHIP": "magenta", "LWRI": "red", "RANK": "red",
+           "RSHO": "yellow", "LKNE": "yellow", "RELB": "green", "LANK": "green", "RWRI": "blue", "RKNE": "blue"}
+"""A fifth: a knee and the other shoulder."""
 
 
 def take(name: str, frames: int, markers: dict[str, str], seed: int, facing_deg: float) -> DemoSpec:
@@ -87,6 +90,9 @@ MOTIONS = {
     # Rising, a hip hidden from all but one camera was found again on the rays of the wrist beside it for four
     # frames, 150 mm from where its own path went on (RMS 9.6 mm): the run that breaks off is dropped.
     "sit to stand, a hip found on its wrist's rays": lambda: take("sit2stand.csm", 90, PAIRS_D, 4, 313.7886987075563),
+    # Seated from the first frame, the knee was named on the ball of the shoulder it shares a colour with for 24
+    # frames (96.96 % right): the run breaks off the knee's own with a 930 mm jump, and is dropped.
+    "sit to stand, a knee on its shoulder's ball": lambda: take("sit2stand.csm", 90, PAIRS_E, 8, 157.63747432420757),
 }
 
 
@@ -103,10 +109,11 @@ its wrist's rays: where a hip and the wrist of its colour touch in one camera's 
 off its ball, nearer the wrist's centre, for two frames (99.9 % right)."""
 
 
-COMPLETENESS = {"sitting, hands in the lap": 0.98}
+COMPLETENESS = {"sitting, hands in the lap": 0.98, "sit to stand, a knee on its shoulder's ball": 0.97}
 """Takes allowed fewer than 99 % of the joint-frames two cameras see triangulated. Hands in the lap: each wrist
 and the hip beside it are seen by two cameras only, and where their blobs could pair either way the views
-are left out rather than named wrongly (98.1 %, every label right)."""
+are left out rather than named wrongly (98.1 %, every label right). The knee on its shoulder's ball: its
+wrong run dropped, the seated knee is unknown for those frames (97.2 %, every label right)."""
 
 
 def evaluate(session, labelling: str) -> Score:
