@@ -179,3 +179,19 @@ def test_a_wrong_run_from_the_first_frame_is_found_where_it_breaks_off_a_longer_
     seen[:24, knee] = rise[:24, shoulder]
     views = np.full((90, 12), 2)
     assert np.argwhere(broken_runs(seen, views)).tolist() == [[f, knee] for f in range(24)]
+
+
+def test_a_broken_run_no_longer_than_its_neighbour_is_found_by_its_segments():
+    """A hip given another ball's rays for 15 frames, beside 18 of its own before it is lost again: no run twice
+    the other's length, but only the wrong one misses the actor's segment lengths."""
+    from chromocap.core.relabel import broken_runs
+
+    walk = np.repeat(standing_pose()[None], 40, axis=0) + (np.arange(40) * 3.0)[:, None, None]
+    seen = walk.copy()
+    seen[:15, HIP] += [0.0, 250.0, 0.0]  # the pelvis twice as wide
+    seen[15:18, HIP] = np.nan
+    seen[36:, HIP] = np.nan
+    views = np.full((40, 12), 2)
+    assert not broken_runs(seen, views).any()
+    assert np.argwhere(broken_runs(seen, views, take_lengths(seen))).tolist() == [[f, HIP] for f in range(15)]
+    assert not broken_runs(walk, views, take_lengths(walk)).any()

@@ -164,7 +164,7 @@ def doubtful_joints(points: np.ndarray, views: np.ndarray, lengths: np.ndarray) 
         if not (np.linalg.norm(points[f, j] - expected) > JUMP_MM):  # no neighbours: no doubt
             doubted[f, j] = False
     # However well it fits its segments, a point far off the line between the frames either side is a spike.
-    return doubted | (spikes(points) & (views == 2)) | broken_runs(points, views)
+    return doubted | (spikes(points) & (views == 2)) | broken_runs(points, views, lengths)
 
 
 TRUNK_JOINTS = np.array([j in ("LSHO", "RSHO", "LHIP", "RHIP") for j in JOINTS])
@@ -216,7 +216,7 @@ another run of its joint at least twice as long (a seated knee named on the shou
 from the first frame: 24 frames, then a jump of 930 mm to where the knee goes on for 66)."""
 
 
-def broken_runs(points: np.ndarray, views: np.ndarray) -> np.ndarray:
+def broken_runs(points: np.ndarray, views: np.ndarray, lengths: np.ndarray | None = None) -> np.ndarray:
     """(F, 12) bool: short runs of two-view points that break off a longer run of their joint.
 
     A joint's path breaks between two known frames (up to `_NEIGHBOURS` apart) where the step between them
@@ -224,7 +224,9 @@ def broken_runs(points: np.ndarray, views: np.ndarray) -> np.ndarray:
     the trunk): the joint would have to jump there and stop again. A limb that starts, stops or strikes the
     ground changes its speed gradually over those steps; a hip given another ball's rays for a few frames
     jumps 150 mm and back. Of the two runs a break parts, the one of at most `MAX_BROKEN_RUN` frames, all
-    from two views and no more than half the other's length, is the wrong one.
+    from two views and no more than half the other's length, is the wrong one; with the take-long segment
+    `lengths` (S,), so is one no longer than the other whose segments miss them clearly worse (`SUSPECT`,
+    `FIX_GAIN`: a hip given a wrist's rays for 15 frames, beside 18 of its own before it is lost again).
     points : (F, 12, 3) millimetres, NaN where unknown; views : (F, 12) cameras each point was solved from.
     """
     broken = np.zeros(points.shape[:2], bool)
@@ -255,9 +257,20 @@ def broken_runs(points: np.ndarray, views: np.ndarray) -> np.ndarray:
             left = int(np.searchsorted(stops, k + 1))  # the run ending at known frame k
             for short, other in ((left, left + 1), (left + 1, left)):
                 a, b = starts[short], stops[short]
-                if b - a <= MAX_BROKEN_RUN and 2 * (b - a) <= stops[other] - starts[other] and two_views[a:b].all():
+                if not (b - a <= MAX_BROKEN_RUN and b - a <= stops[other] - starts[other] and two_views[a:b].all()):
+                    continue
+                if 2 * (b - a) <= stops[other] - starts[other] or (
+                        lengths is not None and _misfits_clearly_worse(
+                            points[frames[a:b]], points[frames[starts[other]:stops[other]]], joint, lengths)):
                     broken[frames[a:b], joint] = True
     return broken
+
+
+def _misfits_clearly_worse(run: np.ndarray, other: np.ndarray, joint: int, lengths: np.ndarray) -> bool:
+    """Whether `joint`'s segments miss their take-long `lengths` over frames `run` (n, 12, 3) by `SUSPECT` and
+    by `FIX_GAIN` more than over frames `other`."""
+    misfit = run_misfit(run, [joint], lengths)
+    return misfit >= SUSPECT and misfit - run_misfit(other, [joint], lengths) >= FIX_GAIN
 
 
 def expected_position(track: np.ndarray, doubted: np.ndarray, frame: int) -> np.ndarray:

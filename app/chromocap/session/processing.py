@@ -244,7 +244,8 @@ def _drop_late_spikes(per_view: tuple[np.ndarray, ...], solved: Triangulation, c
     views = solved.views.reshape(frame_count, len(JOINTS), count_c)
     points = solved.points.reshape(frame_count, len(JOINTS), 3)
     counts = views.sum(axis=-1)
-    late = ((spikes(points) & (counts == 2)) | broken_runs(points, counts)) & ~corrected.any(axis=0)
+    broken = broken_runs(points, counts, take_lengths(points))
+    late = ((spikes(points) & (counts == 2)) | broken) & ~corrected.any(axis=0)
     if not late.any():
         return solved
     _unname(per_view, (views & late[..., None]).transpose(2, 0, 1).reshape(count_c, -1))
