@@ -211,7 +211,7 @@ _NEIGHBOURS = 6
 
 
 MAX_BROKEN_RUN = 30
-"""Frames of two-view points a run may last and still be taken for rays met by chance where it breaks off
+"""Known frames of two-view points a run may hold and still be taken for rays met by chance where it breaks off
 another run of its joint at least twice as long (a seated knee named on the shoulder's ball of its colour
 from the first frame: 24 frames, then a jump of 930 mm to where the knee goes on for 66)."""
 
@@ -223,8 +223,9 @@ def broken_runs(points: np.ndarray, views: np.ndarray, lengths: np.ndarray | Non
     outruns the steps on either side by more than `JUMP_MM` for every frame spanned and one (half that for
     the trunk): the joint would have to jump there and stop again. A limb that starts, stops or strikes the
     ground changes its speed gradually over those steps; a hip given another ball's rays for a few frames
-    jumps 150 mm and back. Of the two runs a break parts, the one of at most `MAX_BROKEN_RUN` frames, all
-    from two views and no more than half the other's length, is the wrong one; with the take-long segment
+    jumps 150 mm and back. Of the two runs a break parts, the one of at most `MAX_BROKEN_RUN` known frames,
+    all from two views and no more than half the other's length (in known frames), is the wrong one; with
+    the take-long segment
     `lengths` (S,), so is one no longer than the other whose segments miss them clearly worse (`SUSPECT`,
     `FIX_GAIN`: a hip given a wrist's rays for 15 frames, beside 18 of its own before it is lost again).
     points : (F, 12, 3) millimetres, NaN where unknown; views : (F, 12) cameras each point was solved from.
