@@ -163,8 +163,14 @@ def doubtful_joints(points: np.ndarray, views: np.ndarray, lengths: np.ndarray) 
         expected = expected_position(points[:, j], doubted[:, j], f)
         if not (np.linalg.norm(points[f, j] - expected) > JUMP_MM):  # no neighbours: no doubt
             doubted[f, j] = False
-    # However well it fits its segments, a point far off the line between the frames either side is a spike.
-    return doubted | (spikes(points) & (views == 2)) | broken_runs(points, views, lengths)
+    return doubted | strays(points, views, lengths)
+
+
+def strays(points: np.ndarray, views: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """(F, 12) bool: two-view points that leave their joint's path, however well they fit their segments:
+    `spikes`, and `broken_runs` judged with the take-long segment `lengths` (S,). points : (F, 12, 3)
+    millimetres, NaN where unknown; views : (F, 12) cameras each point was solved from."""
+    return (spikes(points) & (views == 2)) | broken_runs(points, views, lengths)
 
 
 TRUNK_JOINTS = np.array([j in ("LSHO", "RSHO", "LHIP", "RHIP") for j in JOINTS])

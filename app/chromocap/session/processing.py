@@ -23,7 +23,7 @@ from chromocap.core.corrections import CORRECTED, apply_corrections
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views, label_lone_balls
 from chromocap.core.medians import nan_median
 from chromocap.core.plausibility import check_plausibility
-from chromocap.core.relabel import broken_runs, camera_swaps, doubtful_joints, expected_position, spikes, take_lengths
+from chromocap.core.relabel import camera_swaps, doubtful_joints, expected_position, strays, take_lengths
 from chromocap.core.silhouette import refit_centres, silhouette_shapes
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.split import SPLIT, split_blob
@@ -234,18 +234,15 @@ _MERGED_AREA_SHARE = 1.2
 """A blob that two balls made is at least this much larger than the larger ball alone."""
 
 
-def _drop_late_spikes(per_view: tuple[np.ndarray, ...], solved: Triangulation, corrected: np.ndarray) -> Triangulation:
-    """`solved` without its two-view points far off their path (`relabel.spikes`) or in short runs that break
-    off it (`relabel.broken_runs`), whose views lose their names: a view named after the names were mended (a
-    split blob, a lone ball) can make a point of two balls' rays with a view named wrongly, which the mending
-    never saw. per_view : as in `_mend_names`, changed in
+def _drop_late_strays(per_view: tuple[np.ndarray, ...], solved: Triangulation, corrected: np.ndarray) -> Triangulation:
+    """`solved` without its two-view points that leave their path (`relabel.strays`), whose views lose their
+    names: a view named after the names were mended (a split blob, a lone ball) can make a point of two balls'
+    rays with a view named wrongly, which the mending never saw. per_view : as in `_mend_names`, changed in
     place; corrected : (C, F, 12) views named by hand, which stay (and keep their point)."""
     count_c, frame_count = per_view[0].shape[:2]
     views = solved.views.reshape(frame_count, len(JOINTS), count_c)
     points = solved.points.reshape(frame_count, len(JOINTS), 3)
-    counts = views.sum(axis=-1)
-    broken = broken_runs(points, counts, take_lengths(points))
-    late = ((spikes(points) & (counts == 2)) | broken) & ~corrected.any(axis=0)
+    late = strays(points, views.sum(axis=-1), take_lengths(points)) & ~corrected.any(axis=0)
     if not late.any():
         return solved
     _unname(per_view, (views & late[..., None]).transpose(2, 0, 1).reshape(count_c, -1))
@@ -562,7 +559,7 @@ def _finish(
                           blob_radii.reshape(len(tracks), -1))
     result = solve(flat_pixels, np.clip(share, 0.05, 1.0) ** 2)
     if labelling != "paper":
-        result = _drop_late_spikes((pixels, blob_areas, blob_radii, centroids, moments), result, corrected)
+        result = _drop_late_strays((pixels, blob_areas, blob_radii, centroids, moments), result, corrected)
     cleaned = clean(result.points.reshape(frame_count, len(JOINTS), 3), session.fps, cleanup)
     track = JointTrack(np.arange(frame_count), cleaned.joints, session.fps)
     errors = result.errors.reshape(frame_count, len(JOINTS))
