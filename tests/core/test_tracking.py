@@ -239,6 +239,31 @@ def test_a_wrist_in_front_of_its_hidden_hip_named_as_the_hip_is_named_again():
     assert_named_again_when_misnamed(np.repeat(pose[None], 30, axis=0), wrist, hip)
 
 
+def test_a_lone_ball_with_no_segment_under_its_name_is_named_by_the_actors_own_lengths():
+    """Found in the pairing sweep on a sit-to-stand: a seated actor's shoulder ball was named the hip of its
+    colour for the first 17 frames, no neighbour of the hip seen. Named the hip it has no segment to judge it
+    by; named the shoulder, its upper arm has the actor's own length (here 1.4 times a typical adult's), as
+    measured over the rest of the take."""
+    shoulder, hip = JOINT_INDEX["LSHO"], JOINT_INDEX["RHIP"]
+    elbow = JOINT_INDEX["LELB"]
+    take = swinging_walk(40)
+    take[:, [elbow, JOINT_INDEX["LWRI"]]] += 0.4 * (take[:, [elbow]] - take[:, [shoulder]])  # a long upper arm
+    take[:15, [JOINT_INDEX["LHIP"], JOINT_INDEX["RKNE"], JOINT_INDEX["RSHO"]]] = np.nan  # the hip's neighbours
+    right = take.copy()
+    right[:15, hip] = np.nan  # hidden while seated
+    misnamed = right.copy()
+    misnamed[:15, hip], misnamed[:15, shoulder] = right[:15, shoulder], np.nan
+    fresh = np.zeros((40, 12), bool)
+    fresh[0, hip] = fresh[15, shoulder] = True
+    pair = {4: (shoulder, hip)}
+    assert swapped_runs(misnamed, fresh, pair) == [(shoulder, hip, 0, 15)]
+    assert swapped_runs(right, fresh, pair) == []
+    # Where the ball is no shoulder either (its upper arm half again as long), nothing says which it is.
+    stretched = misnamed.copy()
+    stretched[:15, hip] = take[:15, elbow] + 1.5 * (take[:15, shoulder] - take[:15, elbow])
+    assert swapped_runs(stretched, fresh, pair) == []
+
+
 def test_a_ball_only_one_camera_sees_keeps_its_name_there():
     """A wrist that the other cameras lose (the actor near one camera) is followed in that camera's image."""
     from chromocap.core.tracking import track_labels

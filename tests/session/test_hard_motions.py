@@ -63,6 +63,9 @@ PAIRS_D = {"LSHO": "yellow", "LKNE": "yellow", "LELB": "red", "LANK": "red", "LW
 PAIRS_E = {"LSHO": "cyan", "LHIP": "cyan", "LELB": "magenta", "RHIP": "magenta", "LWRI": "red", "RANK": "red",
            "RSHO": "yellow", "LKNE": "yellow", "RELB": "green", "LANK": "green", "RWRI": "blue", "RKNE": "blue"}
 """A fifth: a knee and the other shoulder."""
+PAIRS_F = {"LSHO": "cyan", "RHIP": "cyan", "LELB": "green", "RANK": "green", "LWRI": "magenta", "LANK": "magenta",
+           "RSHO": "blue", "RKNE": "blue", "RELB": "yellow", "LHIP": "yellow", "RWRI": "red", "LKNE": "red"}
+"""A sixth: a shoulder and the other hip."""
 
 
 def take(name: str, frames: int, markers: dict[str, str], seed: int, facing_deg: float) -> DemoSpec:
@@ -93,6 +96,9 @@ MOTIONS = {
     # Seated from the first frame, the knee was named on the ball of the shoulder it shares a colour with for 24
     # frames (96.96 % right): the run breaks off the knee's own with a 930 mm jump, and is dropped.
     "sit to stand, a knee on its shoulder's ball": lambda: take("sit2stand.csm", 90, PAIRS_E, 8, 157.63747432420757),
+    # Seated from the first frame, a shoulder was followed as the hip of its colour for 17 frames (97.6 % right),
+    # no neighbour of the hip seen to judge it by: named the shoulder, its upper arm is the actor's own length.
+    "sit to stand, a shoulder followed as its hip": lambda: take("sit2stand.csm", 90, PAIRS_F, 9, 309.7417137058385),
 }
 
 
@@ -109,11 +115,14 @@ its wrist's rays: where a hip and the wrist of its colour touch in one camera's 
 off its ball, nearer the wrist's centre, for two frames (99.9 % right)."""
 
 
-COMPLETENESS = {"sitting, hands in the lap": 0.98, "sit to stand, a knee on its shoulder's ball": 0.97}
+COMPLETENESS = {"sitting, hands in the lap": 0.98, "sit to stand, a knee on its shoulder's ball": 0.97,
+                "sit to stand, a shoulder followed as its hip": 0.96}
 """Takes allowed fewer than 99 % of the joint-frames two cameras see triangulated. Hands in the lap: each wrist
 and the hip beside it are seen by two cameras only, and where their blobs could pair either way the views
 are left out rather than named wrongly (98.1 %, every label right). The knee on its shoulder's ball: its
-wrong run dropped, the seated knee is unknown for those frames (97.2 %, every label right)."""
+wrong run dropped, the seated knee is unknown for those frames (97.2 %, every label right). The shoulder
+followed as its hip: named again as the shoulder, the seated hip it was taken for stays unknown where one
+camera alone sees it (96.7 %, every label right)."""
 
 
 def evaluate(session, labelling: str) -> Score:

@@ -823,7 +823,8 @@ def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> flo
     swapped = run.copy()
     swapped[:, [j, k]] = swapped[:, [k, j]]
     if not (np.isfinite(run[:, [j, k]]).all(axis=(1, 2)).mean() >= SWAP_BOTH_SEEN):
-        return _lone_swap_gain(run, swapped, (j, k))
+        outside = np.concatenate([points[:start], points[stop:]])
+        return _lone_swap_gain(run, swapped, (j, k), nan_median(segment_lengths(outside), axis=0))
     keep, swap = _rigidity(_segment_lengths(run, (j, k))), _rigidity(_segment_lengths(swapped, (j, k)))
     return keep - swap if swap < SWAP_GAIN * keep and keep - swap > SWAP_MIN_GAIN else None
 
@@ -838,28 +839,42 @@ gain at most 0.013 named the other way; runs named wrongly gain 0.059-0.087 (a s
 lap followed as the hip beside it)."""
 LONE_SWAP_FIT = 0.05
 """... and to within this of a human's (a real segment misses by about 0.01-0.04)."""
+LONE_OWN_FIT = 0.01
+"""Where the seen ball has no segment measured under its name, it is named as the other joint where that
+brings its segments to within this of the actor's own lengths, measured over the rest of the take (a seated
+actor's shoulder ball followed as the hip of its colour, no hip neighbour seen: 0.0000 named as the
+shoulder, against at least 0.37 for every such run over the pairing sweeps named right)."""
 
 
-def _lone_swap_gain(run: np.ndarray, swapped: np.ndarray, joints: tuple[int, int]) -> float | None:
+def _lone_swap_gain(
+    run: np.ndarray, swapped: np.ndarray, joints: tuple[int, int], own_lengths: np.ndarray,
+) -> float | None:
     """For frames (n, 12, 3) where one of `joints` is seen and the other hardly ever (`LONE_SEEN`), how much
     nearer a human's the seen ball's segments come named as the other joint (`swapped`: the same frames with
-    the two joints' points exchanged); None where not enough."""
+    the two joints' points exchanged); None where not enough. own_lengths : (12,) the actor's segment
+    lengths over the rest of the take (NaN where never measured), which judge a ball with no segment
+    measured under its name (`LONE_OWN_FIT`)."""
     seen = np.isfinite(run[:, list(joints)]).all(axis=2).mean(axis=0)
     if not (seen.max() >= LONE_SEEN and seen.min() <= 1 - LONE_SEEN):
         return None
     keep, swap = _length_misfit(run, joints), _length_misfit(swapped, joints)
-    if keep is None or swap is None:
+    if keep is None:
+        own = _length_misfit(swapped, joints, own_lengths)
+        return LONE_OWN_FIT - own if own is not None and own <= LONE_OWN_FIT else None
+    if swap is None:
         return None
     return keep - swap if keep - swap >= LONE_SWAP_GAIN and swap <= LONE_SWAP_FIT else None
 
 
-def _length_misfit(run: np.ndarray, joints: tuple[int, int]) -> float | None:
+def _length_misfit(run: np.ndarray, joints: tuple[int, int], lengths: np.ndarray = BONE_LENGTHS_MM) -> float | None:
     """Mean over the segments touching `joints` measured in at least half of frames `run` (n, 12, 3) of the
-    squared log ratio of each one's median length to a human's; None where none is measured."""
+    squared log ratio of each one's median length to its length in `lengths` (12,) (a human's by default;
+    NaN: none to judge by); None where none is measured."""
     touching = _segments_touching(joints)
-    lengths = segment_lengths(run, touching)  # (n, S)
-    measured = np.isfinite(lengths).mean(axis=0) >= 0.5
+    touching = touching[np.isfinite(lengths[touching])]
+    lengths_run = segment_lengths(run, touching)  # (n, S)
+    measured = np.isfinite(lengths_run).mean(axis=0) >= 0.5
     if not measured.any():
         return None
-    median = nan_median(lengths[:, measured], axis=0)
-    return float(np.mean(np.log(median / BONE_LENGTHS_MM[touching[measured]]) ** 2))
+    median = nan_median(lengths_run[:, measured], axis=0)
+    return float(np.mean(np.log(median / lengths[touching[measured]]) ** 2))
