@@ -264,6 +264,36 @@ def test_a_lone_ball_with_no_segment_under_its_name_is_named_by_the_actors_own_l
     assert swapped_runs(stretched, fresh, pair) == []
 
 
+def wrist_followed_as_its_hip(offset_mm: list[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A walk whose first 20 frames hold the wrist `offset_mm` from the hip, the hip and the elbow unseen, the
+    wrist's ball named the hip there: (named right, named wrongly, fresh)."""
+    wrist, hip = JOINT_INDEX["LWRI"], JOINT_INDEX["LHIP"]
+    take = swinging_walk(40)
+    take[:20, wrist] = take[:20, hip] + offset_mm
+    take[:20, JOINT_INDEX["LELB"]] = np.nan
+    right = take.copy()
+    right[:20, hip] = np.nan
+    misnamed = right.copy()
+    misnamed[:20, hip], misnamed[:20, wrist] = right[:20, wrist], np.nan
+    fresh = np.zeros((40, 12), bool)
+    fresh[0, hip] = fresh[20, wrist] = True
+    return right, misnamed, fresh
+
+
+def test_a_lone_ball_whose_segments_all_refuse_its_name_is_named_as_the_other_joint():
+    """Found in the pairing sweep on a sit-to-stand: seated, a wrist was followed as the hip of its colour for
+    51 frames, the hip and the elbow unseen. Named the wrist it has no segment to judge it by; named the hip,
+    each of its three segments misses the actor's own length, as measured over the rest of the take."""
+    wrist, hip = JOINT_INDEX["LWRI"], JOINT_INDEX["LHIP"]
+    pair = {4: (wrist, hip)}
+    right, misnamed, fresh = wrist_followed_as_its_hip([300.0, 300.0, 0.0])  # each segment 25-150 % off
+    assert swapped_runs(misnamed, fresh, pair) == [(wrist, hip, 0, 20)]
+    assert swapped_runs(right, fresh, pair) == []
+    # One segment of the hip's that fits (the thigh, 7 % off) is enough to keep the name.
+    _, misnamed, fresh = wrist_followed_as_its_hip([0.0, 250.0, 0.0])
+    assert swapped_runs(misnamed, fresh, pair) == []
+
+
 def test_a_ball_only_one_camera_sees_keeps_its_name_there():
     """A wrist that the other cameras lose (the actor near one camera) is followed in that camera's image."""
     from chromocap.core.tracking import track_labels

@@ -66,6 +66,9 @@ PAIRS_E = {"LSHO": "cyan", "LHIP": "cyan", "LELB": "magenta", "RHIP": "magenta",
 PAIRS_F = {"LSHO": "cyan", "RHIP": "cyan", "LELB": "green", "RANK": "green", "LWRI": "magenta", "LANK": "magenta",
            "RSHO": "blue", "RKNE": "blue", "RELB": "yellow", "LHIP": "yellow", "RWRI": "red", "LKNE": "red"}
 """A sixth: a shoulder and the other hip."""
+PAIRS_G = {"LSHO": "green", "LKNE": "green", "LELB": "yellow", "RHIP": "yellow", "LWRI": "magenta", "LANK": "magenta",
+           "RSHO": "red", "RANK": "red", "RELB": "cyan", "RKNE": "cyan", "RWRI": "blue", "LHIP": "blue"}
+"""A seventh: a wrist and the other hip."""
 
 
 def take(name: str, frames: int, markers: dict[str, str], seed: int, facing_deg: float) -> DemoSpec:
@@ -99,6 +102,10 @@ MOTIONS = {
     # Seated from the first frame, a shoulder was followed as the hip of its colour for 17 frames (97.6 % right),
     # no neighbour of the hip seen to judge it by: named the shoulder, its upper arm is the actor's own length.
     "sit to stand, a shoulder followed as its hip": lambda: take("sit2stand.csm", 90, PAIRS_F, 9, 309.7417137058385),
+    # Seated, a wrist resting on the thigh was followed as the other hip for the first 51 frames (95.2 % right,
+    # RMS 17 mm), the hip and the elbow hidden: named the hip, each of its segments refuses the name.
+    "sit to stand, a wrist followed as the other hip": lambda: take("sit2stand.csm", 90, PAIRS_G, 12,
+                                                                    82.99484877236614),
 }
 
 

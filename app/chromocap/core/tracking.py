@@ -846,6 +846,13 @@ actor's shoulder ball followed as the hip of its colour, no hip neighbour seen: 
 shoulder, against at least 0.37 for every such run over the pairing sweeps named right)."""
 
 
+LONE_OWN_MISS = 0.14
+"""Where the other joint has no segment measured, the seen ball is named as it where two or more segments are
+measured under the ball's name and even the nearest misses the actor's own length by this (|log ratio|,
+about 15 %): the skeleton refuses the name (a seated actor's wrist followed as the hip beside it for 51
+frames: 0.17, its other segments further off; every run over the pairing sweeps named right: at most 0.10)."""
+
+
 def _lone_swap_gain(
     run: np.ndarray, swapped: np.ndarray, joints: tuple[int, int], own_lengths: np.ndarray,
 ) -> float | None:
@@ -853,7 +860,7 @@ def _lone_swap_gain(
     nearer a human's the seen ball's segments come named as the other joint (`swapped`: the same frames with
     the two joints' points exchanged); None where not enough. own_lengths : (12,) the actor's segment
     lengths over the rest of the take (NaN where never measured), which judge a ball with no segment
-    measured under its name (`LONE_OWN_FIT`)."""
+    measured under one of the two names (`LONE_OWN_FIT`, `LONE_OWN_MISS`)."""
     seen = np.isfinite(run[:, list(joints)]).all(axis=2).mean(axis=0)
     if not (seen.max() >= LONE_SEEN and seen.min() <= 1 - LONE_SEEN):
         return None
@@ -862,19 +869,27 @@ def _lone_swap_gain(
         own = _length_misfit(swapped, joints, own_lengths)
         return LONE_OWN_FIT - own if own is not None and own <= LONE_OWN_FIT else None
     if swap is None:
-        return None
+        misses = _segment_misses(run, joints, own_lengths)
+        nearest = float(misses.min()) if len(misses) >= 2 else 0.0
+        return nearest - LONE_OWN_MISS if nearest >= LONE_OWN_MISS else None
     return keep - swap if keep - swap >= LONE_SWAP_GAIN and swap <= LONE_SWAP_FIT else None
 
 
-def _length_misfit(run: np.ndarray, joints: tuple[int, int], lengths: np.ndarray = BONE_LENGTHS_MM) -> float | None:
-    """Mean over the segments touching `joints` measured in at least half of frames `run` (n, 12, 3) of the
-    squared log ratio of each one's median length to its length in `lengths` (12,) (a human's by default;
-    NaN: none to judge by); None where none is measured."""
+def _segment_misses(run: np.ndarray, joints: tuple[int, int], lengths: np.ndarray = BONE_LENGTHS_MM) -> np.ndarray:
+    """(M,) |log ratio| of the median length to its length in `lengths` (12,) (a human's by default; NaN: none
+    to judge by) of each of the M segments touching `joints` measured in at least half of frames `run`
+    (n, 12, 3)."""
     touching = _segments_touching(joints)
     touching = touching[np.isfinite(lengths[touching])]
     lengths_run = segment_lengths(run, touching)  # (n, S)
     measured = np.isfinite(lengths_run).mean(axis=0) >= 0.5
     if not measured.any():
-        return None
-    median = nan_median(lengths_run[:, measured], axis=0)
-    return float(np.mean(np.log(median / lengths[touching[measured]]) ** 2))
+        return np.empty(0)
+    return np.abs(np.log(nan_median(lengths_run[:, measured], axis=0) / lengths[touching[measured]]))
+
+
+def _length_misfit(run: np.ndarray, joints: tuple[int, int], lengths: np.ndarray = BONE_LENGTHS_MM) -> float | None:
+    """The mean square of `_segment_misses` (the segments touching `joints` in frames `run` against `lengths`);
+    None where none is measured."""
+    misses = _segment_misses(run, joints, lengths)
+    return float(np.mean(misses**2)) if len(misses) else None
