@@ -16,7 +16,7 @@ and the other cameras decide.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from itertools import permutations, product
 
@@ -823,8 +823,7 @@ def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> flo
     swapped = run.copy()
     swapped[:, [j, k]] = swapped[:, [k, j]]
     if not (np.isfinite(run[:, [j, k]]).all(axis=(1, 2)).mean() >= SWAP_BOTH_SEEN):
-        outside = np.concatenate([points[:start], points[stop:]])
-        return _lone_swap_gain(run, swapped, (j, k), nan_median(segment_lengths(outside), axis=0))
+        return _lone_swap_gain(run, swapped, (j, k), lambda: _lengths_outside(points, start, stop))
     keep, swap = _rigidity(_segment_lengths(run, (j, k))), _rigidity(_segment_lengths(swapped, (j, k)))
     return keep - swap if swap < SWAP_GAIN * keep and keep - swap > SWAP_MIN_GAIN else None
 
@@ -853,23 +852,29 @@ about 15 %): the skeleton refuses the name (a seated actor's wrist followed as t
 frames: 0.17, its other segments further off; every run over the pairing sweeps named right: at most 0.10)."""
 
 
+def _lengths_outside(points: np.ndarray, start: int, stop: int) -> np.ndarray:
+    """(12,) each segment's median length over frames (F, 12, 3) before `start` and from `stop` on, NaN where
+    never measured there."""
+    return nan_median(np.concatenate([segment_lengths(points[:start]), segment_lengths(points[stop:])]), axis=0)
+
+
 def _lone_swap_gain(
-    run: np.ndarray, swapped: np.ndarray, joints: tuple[int, int], own_lengths: np.ndarray,
+    run: np.ndarray, swapped: np.ndarray, joints: tuple[int, int], own_lengths: Callable[[], np.ndarray],
 ) -> float | None:
     """For frames (n, 12, 3) where one of `joints` is seen and the other hardly ever (`LONE_SEEN`), how much
     nearer a human's the seen ball's segments come named as the other joint (`swapped`: the same frames with
-    the two joints' points exchanged); None where not enough. own_lengths : (12,) the actor's segment
+    the two joints' points exchanged); None where not enough. own_lengths() : (12,) the actor's segment
     lengths over the rest of the take (NaN where never measured), which judge a ball with no segment
-    measured under one of the two names (`LONE_OWN_FIT`, `LONE_OWN_MISS`)."""
+    measured under one of the two names (`LONE_OWN_FIT`, `LONE_OWN_MISS`); asked for only then."""
     seen = np.isfinite(run[:, list(joints)]).all(axis=2).mean(axis=0)
     if not (seen.max() >= LONE_SEEN and seen.min() <= 1 - LONE_SEEN):
         return None
     keep, swap = _length_misfit(run, joints), _length_misfit(swapped, joints)
     if keep is None:
-        own = _length_misfit(swapped, joints, own_lengths)
+        own = _length_misfit(swapped, joints, own_lengths())
         return LONE_OWN_FIT - own if own is not None and own <= LONE_OWN_FIT else None
     if swap is None:
-        misses = _segment_misses(run, joints, own_lengths)
+        misses = _segment_misses(run, joints, own_lengths())
         nearest = float(misses.min()) if len(misses) >= 2 else 0.0
         return nearest - LONE_OWN_MISS if nearest >= LONE_OWN_MISS else None
     return keep - swap if keep - swap >= LONE_SWAP_GAIN and swap <= LONE_SWAP_FIT else None
