@@ -18,6 +18,7 @@ from chromocap.core.tracking import (
     _initialise,
     _match_predictions,
     _Naming,
+    inverted_runs,
     skeleton_misfit,
     swapped_runs,
     upright_margin,
@@ -292,6 +293,33 @@ def test_a_lone_ball_whose_segments_all_refuse_its_name_is_named_as_the_other_jo
     # One segment of the hip's that fits (the thigh, 7 % off) is enough to keep the name.
     _, misnamed, fresh = wrist_followed_as_its_hip([0.0, 250.0, 0.0])
     assert swapped_runs(misnamed, fresh, pair) == []
+
+
+def test_a_run_named_upside_down_shows_once_the_actor_stands():
+    """Found in a sweep of random pairings on a sit-to-stand: seated, an elbow and the ankle sharing its colour
+    were named the other way round from the first frame and followed so for the whole take; standing, the elbow
+    was then on the floor and the ankle at elbow height."""
+    elbow, ankle = JOINT_INDEX["LELB"], JOINT_INDEX["LANK"]
+    walk = swinging_walk(40)
+    misnamed = walk.copy()
+    misnamed[:, [elbow, ankle]] = walk[:, [ankle, elbow]]
+    fresh = np.zeros((40, 12), bool)
+    fresh[0, elbow] = True
+    pairs = {3: (elbow, ankle), 1: (JOINT_INDEX["RSHO"], JOINT_INDEX["RHIP"])}
+    assert inverted_runs(misnamed, fresh, pairs) == [(elbow, ankle, 0, 40)]
+    assert inverted_runs(walk, fresh, pairs) == []
+    # Upside down (every ordered pair turned round), or seated (too little height to tell), nothing is swapped.
+    upside_down = walk.copy()
+    upside_down[..., 2] = 1600.0 - walk[..., 2]
+    assert inverted_runs(upside_down, fresh, pairs) == []
+    seated = misnamed.copy()
+    seated[..., 2] *= 0.8
+    assert inverted_runs(seated, fresh, pairs) == []
+    # Nor a raised arm's wrist above its shoulder: an arm's joints (or a leg's) may turn their order round.
+    wrist, shoulder = JOINT_INDEX["LWRI"], JOINT_INDEX["LSHO"]
+    raised = walk.copy()
+    raised[:, wrist, 2] = walk[:, shoulder, 2] + 300.0
+    assert inverted_runs(raised, fresh, {2: (shoulder, wrist)}) == []
 
 
 def test_a_ball_only_one_camera_sees_keeps_its_name_there():

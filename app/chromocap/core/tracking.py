@@ -786,6 +786,71 @@ def fresh_runs(fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]]) ->
     return out
 
 
+UPRIGHT_SPAN_MM = 1200.0
+"""A frame whose triangulated balls span this much height or more shows the actor upright (standing, walking,
+running): seated, kneeling or lying, an adult spans less."""
+INVERTED_GAP_MM = 300.0
+"""An arm joint and a leg joint sharing a colour whose standing heights differ by this much or more (a
+shoulder and a hip or below, an elbow and a knee or an ankle, a wrist and a knee or an ankle; not an elbow
+or a wrist and a hip) keep that order in height whenever the actor is upright ..."""
+INVERTED_SHARE = 0.9
+"""... so a run named the other way round in this share of its upright frames ..."""
+INVERTED_MIN_FRAMES = 8
+"""... of at least this many (both joints triangulated) is named the wrong way round."""
+_ARM = ("SHO", "ELB", "WRI")
+
+
+def _ordered_pairs(colour_joints: Mapping[int, Sequence[int]]) -> list[tuple[int, int]]:
+    """(higher, lower) of each colour's arm joint and leg joint whose standing heights differ by
+    `INVERTED_GAP_MM` or more."""
+    out = []
+    for joints in colour_joints.values():
+        if len(joints) != 2:
+            continue
+        j, k = joints
+        if (JOINTS[j][1:] in _ARM) == (JOINTS[k][1:] in _ARM):
+            continue  # a raised arm or leg turns its own joints' order round
+        if abs(upright_height_mm(JOINTS[j]) - upright_height_mm(JOINTS[k])) >= INVERTED_GAP_MM:
+            out.append((j, k) if upright_height_mm(JOINTS[j]) > upright_height_mm(JOINTS[k]) else (k, j))
+    return out
+
+
+def inverted_runs(
+    points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int]]:
+    """Runs of frames where a colour's arm and leg joint were followed under each other's names, shown by
+    their heights while the actor is upright: a seated actor's elbow and ankle can be named either way
+    round (the tracker names a lone ball by its height as if standing, and a seated wrist is at a standing
+    knee's height), and followed so until the actor stands, the elbow then on the floor.
+
+    A frame counts as upright where its balls span `UPRIGHT_SPAN_MM`, unless every one of two or more of the
+    colours' ordered pairs (`_ordered_pairs`) seen there stands the other way up (an actor upside down).
+    points : (F, 12, 3) triangulated joints, millimetres, z up; fresh : (F, 12) from `TrackedLabels`.
+    Returns (joint, other joint, first frame, stop frame) of each run (`fresh_runs`) to swap.
+    """
+    pairs = _ordered_pairs(colour_joints)
+    if not pairs:
+        return []
+    high, low = np.array(pairs).T
+    with np.errstate(invalid="ignore"):
+        heights = points[..., 2]
+        span = np.nanmax(np.where(np.isfinite(heights), heights, -np.inf), axis=1) - np.nanmin(
+            np.where(np.isfinite(heights), heights, np.inf), axis=1)
+        seen = np.isfinite(heights[:, high]) & np.isfinite(heights[:, low])  # (F, P)
+        inverted = seen & (heights[:, high] < heights[:, low])
+    upside_down = (inverted.sum(axis=1) == seen.sum(axis=1)) & (seen.sum(axis=1) >= 2)
+    upright = (span >= UPRIGHT_SPAN_MM) & ~upside_down
+    out = []
+    for j, k, start, stop in fresh_runs(fresh, colour_joints):
+        if (j, k) in pairs or (k, j) in pairs:
+            p = pairs.index((j, k) if (j, k) in pairs else (k, j))
+            frames = upright[start:stop] & seen[start:stop, p]
+            count = int(frames.sum())
+            if count >= INVERTED_MIN_FRAMES and inverted[start:stop, p][frames].mean() >= INVERTED_SHARE:
+                out.append((j, k, start, stop))
+    return out
+
+
 def swapped_runs(
     points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
 ) -> list[tuple[int, int, int, int]]:

@@ -27,7 +27,7 @@ from chromocap.core.relabel import camera_swaps, doubtful_joints, expected_posit
 from chromocap.core.silhouette import refit_centres, silhouette_shapes
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.split import SPLIT, split_blob
-from chromocap.core.tracking import MERGE_MARGIN_PX, MERGED, LabelTracker, swapped_runs
+from chromocap.core.tracking import MERGE_MARGIN_PX, MERGED, LabelTracker, inverted_runs, swapped_runs
 from chromocap.core.triangulation import OUTLIER_PX, Triangulation, join_triangulations, triangulate
 from chromocap.session.detection import (  # noqa: F401 (Cancelled and open_session: processing's own API)
     CameraWorkers,
@@ -196,6 +196,13 @@ def _mend_names(
     def joints_of(solved: Triangulation) -> np.ndarray:
         return solved.points.reshape(frame_count, len(JOINTS), 3)
 
+    # A run named upside down shows once the actor stands: swap it back.
+    runs = [(j, k, start, stop, slice(None)) for j, k, start, stop in inverted_runs(joints_of(first), fresh,
+                                                                                    colour_joints)
+            if not corrected[:, start:stop][..., [j, k]].any()]
+    if runs:
+        _swap_names(per_view, runs)
+        first = solve(flat_pixels)
     # A run followed under swapped names shows in wandering segment lengths: swap it back.
     runs = [(j, k, start, stop, slice(None)) for j, k, start, stop in swapped_runs(joints_of(first), fresh,
                                                                                     colour_joints)
