@@ -322,6 +322,16 @@ def test_a_run_named_upside_down_shows_once_the_actor_stands():
     assert inverted_runs(raised, fresh, {2: (shoulder, wrist)}) == []
 
 
+def test_a_lone_ball_of_an_actor_unlike_a_typical_adult_is_named_again_by_its_segments():
+    """Found in a sweep of random pairings on a sit-to-stand: a shoulder ball followed as the hip of its colour
+    for the whole take, the hip never seen; this actor's upper arm is 1.6 times a typical adult's, so that named
+    the shoulder its segments still miss a human's by 0.075, though named the hip they miss by 0.42."""
+    shoulder, hip = JOINT_INDEX["LSHO"], JOINT_INDEX["RHIP"]
+    take = swinging_walk(40)
+    take[:, [JOINT_INDEX["LELB"], JOINT_INDEX["LWRI"]]] += 0.6 * (take[:, [JOINT_INDEX["LELB"]]] - take[:, [shoulder]])
+    assert_named_again_when_misnamed(take, shoulder, hip)
+
+
 def test_a_ball_only_one_camera_sees_keeps_its_name_there():
     """A wrist that the other cameras lose (the actor near one camera) is followed in that camera's image."""
     from chromocap.core.tracking import track_labels

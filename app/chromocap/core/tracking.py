@@ -901,8 +901,11 @@ LONE_SWAP_GAIN = 0.04
 human's (mean squared log ratio per segment measured) ... Over the pairing sweep's takes, runs named right
 gain at most 0.013 named the other way; runs named wrongly gain 0.059-0.087 (a seated actor's wrist in the
 lap followed as the hip beside it)."""
-LONE_SWAP_FIT = 0.05
-"""... and to within this of a human's (a real segment misses by about 0.01-0.04)."""
+LONE_SWAP_FIT = 0.12
+"""... and to within this of a human's. A real segment misses a typical adult's by about 0.01-0.04, but an
+actor of other proportions more: the sit-to-stand actor's shoulder named right misses by 0.08-0.10 (a long
+upper arm), and at 0.05 a shoulder followed as the hip of its colour for a whole take (0.32 named the hip)
+was kept. No run named right over the pairing sweeps gains 0.04, whatever this bound."""
 LONE_OWN_FIT = 0.01
 """Where the seen ball has no segment measured under its name, it is named as the other joint where that
 brings its segments to within this of the actor's own lengths, measured over the rest of the take (a seated
