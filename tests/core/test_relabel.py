@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from chromocap.core.camera import Rig, ring_layout
-from chromocap.core.relabel import SUSPECT, camera_swaps, run_misfit, take_lengths
+from chromocap.core.relabel import SUSPECT, camera_swaps, run_misfit, steadier_camera_swaps, take_lengths
 from chromocap.core.skeleton import JOINT_INDEX
 from chromocap.core.triangulation import triangulate
-from tests.core.test_tracking import standing_pose
+from tests.core.test_tracking import standing_pose, swinging_walk
 
 WRIST, HIP = JOINT_INDEX["RWRI"], JOINT_INDEX["LHIP"]
 
@@ -52,6 +52,35 @@ def test_a_take_named_right_is_left_alone():
     fresh[0, :] = fresh[10, WRIST] = True
     points = triangulate(cams, pixels.reshape(3, -1, 2)).points.reshape(30, 12, 3)
     assert camera_swaps(cams, pixels, points, fresh, {6: (WRIST, HIP)}) == []
+
+
+def test_a_whole_take_one_camera_named_swapped_is_found_by_its_wandering_segments():
+    """Found in a sweep of random pairings on a walk and fall: only two cameras saw an elbow and the hip of its
+    colour, and one of them gave each the other's blob from the third frame to the end (92.9 % right, RMS
+    70 mm). Both pairings agree in the images, and the take-long lengths are the wrong run's own; but as the
+    actor walks, the wrong pairing's segments stretch and shrink."""
+    elbow, hip = JOINT_INDEX["RELB"], JOINT_INDEX["RHIP"]
+    cams = ring_layout(560, aim_height_mm=950)
+    walk = swinging_walk(40)
+    pixels = labelled_views(cams, walk)
+    pixels[2, :, [elbow, hip]] = np.nan
+    fresh = np.zeros((40, 12), bool)
+    fresh[0, :] = True
+    pair = {5: (elbow, hip)}
+
+    def swaps(views: np.ndarray) -> list:
+        points = triangulate(cams, views.reshape(3, -1, 2)).points.reshape(40, 12, 3)
+        return steadier_camera_swaps(cams, views, points, fresh, pair)
+
+    swapped = pixels.copy()
+    swapped[1, :, [elbow, hip]] = pixels[1, :, [hip, elbow]]
+    assert swaps(swapped) == [(elbow, hip, 0, 40, 1)]
+    assert swaps(pixels) == []
+    # Seen by three cameras, one of them wavering: with its views exchanged the triangulation leaves them out,
+    # which is steadier, but no swap.
+    wavering = labelled_views(cams, walk)
+    wavering[1, :, [elbow, hip], 0] += 10.0 * np.sin(np.arange(40) / 3)[None]
+    assert swaps(wavering) == []
 
 
 def test_an_unseen_segment_costs_its_share():

@@ -69,6 +69,9 @@ PAIRS_F = {"LSHO": "cyan", "RHIP": "cyan", "LELB": "green", "RANK": "green", "LW
 PAIRS_G = {"LSHO": "green", "LKNE": "green", "LELB": "yellow", "RHIP": "yellow", "LWRI": "magenta", "LANK": "magenta",
            "RSHO": "red", "RANK": "red", "RELB": "cyan", "RKNE": "cyan", "RWRI": "blue", "LHIP": "blue"}
 """A seventh: a wrist and the other hip."""
+PAIRS_H = {"LSHO": "red", "LHIP": "red", "LELB": "blue", "RKNE": "blue", "LWRI": "magenta", "LKNE": "magenta",
+           "RSHO": "yellow", "RANK": "yellow", "RELB": "cyan", "RHIP": "cyan", "RWRI": "green", "LANK": "green"}
+"""An eighth: an elbow and the hip below it, a shoulder and the hip below it."""
 
 
 def take(name: str, frames: int, markers: dict[str, str], seed: int, facing_deg: float) -> DemoSpec:
@@ -106,6 +109,10 @@ MOTIONS = {
     # RMS 17 mm), the hip and the elbow hidden: named the hip, each of its segments refuses the name.
     "sit to stand, a wrist followed as the other hip": lambda: take("sit2stand.csm", 90, PAIRS_G, 12,
                                                                     82.99484877236614),
+    # Two cameras alone saw an elbow and the hip below it, and one gave each the other's blob from the third
+    # frame to the end (92.9 % right, RMS 70 mm): both pairings agree, but the wrong one's segments wander.
+    "walk and fall, one camera's elbow and hip swapped throughout": lambda: take("walk2falldown.csm", 90, PAIRS_H,
+                                                                                  20, 35.62800329467145),
 }
 
 

@@ -12,14 +12,14 @@ Swapping the two names in that camera, and only there, brings them back.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 
 import numpy as np
 
 from chromocap.core.camera import Camera
 from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import BONE_INDEX, JOINTS, segment_lengths
-from chromocap.core.tracking import fresh_runs
+from chromocap.core.tracking import SWAP_BOTH_SEEN, SWAP_GAIN, SWAP_MIN_GAIN, fresh_runs, segment_rigidity
 from chromocap.core.triangulation import triangulate
 
 UNMEASURED = 0.15
@@ -97,16 +97,8 @@ def camera_swaps(
             named = run_misfit(points[start:stop], joints, lengths)
             if named < SUSPECT:
                 continue
-            views = pixels[:, start:stop][:, :, [j, k]]  # (C, n, 2, 2)
             best: tuple[float, int] | None = None
-            for c in range(len(cameras)):
-                if not np.isfinite(views[c, ..., 0]).any():
-                    continue
-                trial = views.copy()
-                trial[c] = trial[c][:, ::-1]
-                solved = triangulate(cameras, trial.reshape(len(cameras), -1, 2)).points
-                swapped = points[start:stop].copy()
-                swapped[:, [j, k]] = solved.reshape(-1, 2, 3)
+            for c, swapped, _ in _swapped_in_each_camera(cameras, pixels, points, joints, start, stop):
                 misfit = run_misfit(swapped, joints, lengths)
                 if best is None or misfit < best[0]:
                     best = (misfit, c)
@@ -119,6 +111,67 @@ def camera_swaps(
                 kept.append((start, stop))
                 out.append((j, k, start, stop, c))
     return sorted(out)
+
+
+def _swapped_in_each_camera(
+    cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, joints: tuple[int, int], start: int, stop: int,
+) -> Iterator[tuple[int, np.ndarray, float]]:
+    """(camera, frames start..stop of `points` (n, 12, 3) with the two `joints` triangulated again from
+    `pixels` (C, F, 12, 2) with their views exchanged in that camera, the share of that camera's views of
+    them the triangulation kept) for each camera naming either there."""
+    views = pixels[:, start:stop][:, :, list(joints)]  # (C, n, 2, 2)
+    for c in range(len(cameras)):
+        named = np.isfinite(views[c, ..., 0])  # (n, 2)
+        if not named.any():
+            continue
+        trial = views.copy()
+        trial[c] = trial[c][:, ::-1]
+        solved = triangulate(cameras, trial.reshape(len(cameras), -1, 2))
+        swapped = points[start:stop].copy()
+        swapped[:, list(joints)] = solved.points.reshape(-1, 2, 3)
+        kept = solved.views[:, c].reshape(-1, 2)[named[:, ::-1]].mean()
+        yield c, swapped, float(kept)
+
+
+def steadier_camera_swaps(
+    cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, fresh: np.ndarray,
+    colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
+) -> list[tuple[int, int, int, int, int]]:
+    """Runs of frames in which one camera gave a colour's two joints each other's blobs from the run's first
+    frame, found by their segments' steadiness.
+
+    Where two cameras alone see a colour's two joints, both pairings of their blobs agree in the images;
+    a run named wrongly for the whole take misses no take-long length (`camera_swaps`: the lengths are its
+    own), but its segments wander as the actor moves, as rigid ones do not. A run (`tracking.fresh_runs`,
+    both joints triangulated in most of its frames, and so once swapped) is swapped in the camera that
+    makes it steadiest, where that is far steadier (`tracking.SWAP_GAIN`, `tracking.SWAP_MIN_GAIN`) and the
+    triangulation keeps most of that camera's exchanged views.
+
+    cameras, pixels, points, fresh : as in `camera_swaps`.
+    Returns (joint, other joint, first frame, stop frame, camera) for each run to swap.
+    """
+    out = []
+    for j, k, start, stop in fresh_runs(fresh, colour_joints):
+        joints = (j, k)
+        if stop - start < min_frames or not _both_seen(points[start:stop], joints):
+            continue
+        kept = segment_rigidity(points[start:stop], joints)
+        best: tuple[float, int] | None = None
+        for c, swapped, kept_views in _swapped_in_each_camera(cameras, pixels, points, joints, start, stop):
+            # Steadier only because the triangulation left that camera's exchanged views out is no swap.
+            if kept_views < SWAP_BOTH_SEEN or not _both_seen(swapped, joints):
+                continue
+            steadiness = segment_rigidity(swapped, joints)
+            if best is None or steadiness < best[0]:
+                best = (steadiness, c)
+        if best is not None and best[0] < SWAP_GAIN * kept and kept - best[0] > SWAP_MIN_GAIN:
+            out.append((j, k, start, stop, best[1]))
+    return out
+
+
+def _both_seen(points: np.ndarray, joints: tuple[int, int]) -> bool:
+    """Whether both `joints` are triangulated in `tracking.SWAP_BOTH_SEEN` of frames (n, 12, 3)."""
+    return bool(np.isfinite(points[:, list(joints)]).all(axis=(1, 2)).mean() >= SWAP_BOTH_SEEN)
 
 
 SEGMENT_OFF = np.log(1.2)

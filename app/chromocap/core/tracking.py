@@ -760,6 +760,12 @@ def _segment_lengths(points: np.ndarray, joints: tuple[int, int]) -> np.ndarray:
     return segment_lengths(points, _segments_touching(joints)).T
 
 
+def segment_rigidity(points: np.ndarray, joints: tuple[int, int]) -> float:
+    """How much the rigid segments touching `joints` change length over frames (n, 12, 3): their summed
+    relative spread (`_rigidity`); 0 for steady segments."""
+    return _rigidity(_segment_lengths(points, joints))
+
+
 def _rigidity(lengths: np.ndarray) -> float:
     """Summed relative spread (standard deviation over median) of segment lengths (S, F) over frames,
     NaN where unmeasured; a segment measured in fewer than 3 frames counts nothing."""
@@ -889,7 +895,7 @@ def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> flo
     swapped[:, [j, k]] = swapped[:, [k, j]]
     if not (np.isfinite(run[:, [j, k]]).all(axis=(1, 2)).mean() >= SWAP_BOTH_SEEN):
         return _lone_swap_gain(run, swapped, (j, k), lambda: _lengths_outside(points, start, stop))
-    keep, swap = _rigidity(_segment_lengths(run, (j, k))), _rigidity(_segment_lengths(swapped, (j, k)))
+    keep, swap = segment_rigidity(run, (j, k)), segment_rigidity(swapped, (j, k))
     return keep - swap if swap < SWAP_GAIN * keep and keep - swap > SWAP_MIN_GAIN else None
 
 

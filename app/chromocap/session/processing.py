@@ -23,7 +23,14 @@ from chromocap.core.corrections import CORRECTED, apply_corrections
 from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views, label_lone_balls
 from chromocap.core.medians import nan_median
 from chromocap.core.plausibility import check_plausibility
-from chromocap.core.relabel import camera_swaps, doubtful_joints, expected_position, strays, take_lengths
+from chromocap.core.relabel import (
+    camera_swaps,
+    doubtful_joints,
+    expected_position,
+    steadier_camera_swaps,
+    strays,
+    take_lengths,
+)
 from chromocap.core.silhouette import refit_centres, silhouette_shapes
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.split import SPLIT, split_blob
@@ -216,6 +223,13 @@ def _mend_names(
                   if not corrected[c, start:stop][:, [j, k]].any()]
     if one_camera:
         _swap_names(per_view, one_camera)
+        first = solve(flat_pixels)
+    # A run one camera named swapped from its start, fitting its own lengths, shows in wandering segments.
+    steadier = [(j, k, start, stop, c) for j, k, start, stop, c in
+                steadier_camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints)
+                if not corrected[c, start:stop][:, [j, k]].any()]
+    if steadier:
+        _swap_names(per_view, steadier)
         first = solve(flat_pixels)
     # The triangulation left out these views: named wrongly, they must not show under that name either.
     wrong = _views_of_other_balls(cameras, first, flat_pixels, per_view[2].reshape(count_c, -1))
