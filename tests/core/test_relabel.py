@@ -76,8 +76,7 @@ def test_a_whole_take_one_camera_named_swapped_is_found_by_its_wandering_segment
     swapped[1, :, [elbow, hip]] = pixels[1, :, [hip, elbow]]
     assert swaps(swapped) == [(elbow, hip, 0, 40, 1)]
     assert swaps(pixels) == []
-    # Seen by three cameras, one of them wavering: with its views exchanged the triangulation leaves them out,
-    # which is steadier, but no swap.
+    # Seen by three cameras, one of them wavering: its segments wander, but no camera's names are swapped.
     wavering = labelled_views(cams, walk)
     wavering[1, :, [elbow, hip], 0] += 10.0 * np.sin(np.arange(40) / 3)[None]
     assert swaps(wavering) == []

@@ -12,15 +12,15 @@ Swapping the two names in that camera, and only there, brings them back.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from chromocap.core.camera import Camera
+from chromocap.core.camera import Camera, Rig
 from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import BONE_INDEX, JOINTS, segment_lengths
 from chromocap.core.tracking import SWAP_BOTH_SEEN, SWAP_GAIN, SWAP_MIN_GAIN, fresh_runs, segment_rigidity
-from chromocap.core.triangulation import triangulate
+from chromocap.core.triangulation import triangulate, triangulate_normalized
 
 UNMEASURED = 0.15
 """Misfit of a segment not measured in a frame (an end unseen): hiding a joint is no way to fit."""
@@ -97,8 +97,16 @@ def camera_swaps(
             named = run_misfit(points[start:stop], joints, lengths)
             if named < SUSPECT:
                 continue
+            views = pixels[:, start:stop][:, :, [j, k]]  # (C, n, 2, 2)
             best: tuple[float, int] | None = None
-            for c, swapped, _ in _swapped_in_each_camera(cameras, pixels, points, joints, start, stop):
+            for c in range(len(cameras)):
+                if not np.isfinite(views[c, ..., 0]).any():
+                    continue
+                trial = views.copy()
+                trial[c] = trial[c][:, ::-1]
+                solved = triangulate(cameras, trial.reshape(len(cameras), -1, 2)).points
+                swapped = points[start:stop].copy()
+                swapped[:, [j, k]] = solved.reshape(-1, 2, 3)
                 misfit = run_misfit(swapped, joints, lengths)
                 if best is None or misfit < best[0]:
                     best = (misfit, c)
@@ -113,26 +121,6 @@ def camera_swaps(
     return sorted(out)
 
 
-def _swapped_in_each_camera(
-    cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, joints: tuple[int, int], start: int, stop: int,
-) -> Iterator[tuple[int, np.ndarray, float]]:
-    """(camera, frames start..stop of `points` (n, 12, 3) with the two `joints` triangulated again from
-    `pixels` (C, F, 12, 2) with their views exchanged in that camera, the share of that camera's views of
-    them the triangulation kept) for each camera naming either there."""
-    views = pixels[:, start:stop][:, :, list(joints)]  # (C, n, 2, 2)
-    for c in range(len(cameras)):
-        named = np.isfinite(views[c, ..., 0])  # (n, 2)
-        if not named.any():
-            continue
-        trial = views.copy()
-        trial[c] = trial[c][:, ::-1]
-        solved = triangulate(cameras, trial.reshape(len(cameras), -1, 2))
-        swapped = points[start:stop].copy()
-        swapped[:, list(joints)] = solved.points.reshape(-1, 2, 3)
-        kept = solved.views[:, c].reshape(-1, 2)[named[:, ::-1]].mean()
-        yield c, swapped, float(kept)
-
-
 def steadier_camera_swaps(
     cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, fresh: np.ndarray,
     colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
@@ -142,30 +130,48 @@ def steadier_camera_swaps(
 
     Where two cameras alone see a colour's two joints, both pairings of their blobs agree in the images;
     a run named wrongly for the whole take misses no take-long length (`camera_swaps`: the lengths are its
-    own), but its segments wander as the actor moves, as rigid ones do not. A run (`tracking.fresh_runs`,
-    both joints triangulated in most of its frames, and so once swapped) is swapped in the camera that
-    makes it steadiest, where that is far steadier (`tracking.SWAP_GAIN`, `tracking.SWAP_MIN_GAIN`) and the
-    triangulation keeps most of that camera's exchanged views.
+    own), but its segments wander as the actor moves, as rigid ones do not. A run (`tracking.fresh_runs`)
+    whose two joints two cameras alone see, triangulated in most of its frames (and so once swapped), is
+    swapped in the camera that makes it steadiest, where that is far steadier (`tracking.SWAP_GAIN`,
+    `tracking.SWAP_MIN_GAIN`; a run already steady is left alone). Both ways are triangulated alike,
+    linearly: steadiness needs no refinement.
 
     cameras, pixels, points, fresh : as in `camera_swaps`.
     Returns (joint, other joint, first frame, stop frame, camera) for each run to swap.
     """
+    rig = Rig.of(cameras)
     out = []
     for j, k, start, stop in fresh_runs(fresh, colour_joints):
         joints = (j, k)
-        if stop - start < min_frames or not _both_seen(points[start:stop], joints):
+        views = pixels[:, start:stop][:, :, [j, k]]  # (C, n, 2, 2)
+        # With three views of a ball, triangulation leaves a wrong one out; with two it cannot tell.
+        two_views = (np.isfinite(views[..., 0]).sum(axis=0) == 2).all(axis=1).mean() >= SWAP_BOTH_SEEN
+        if stop - start < min_frames or not two_views or segment_rigidity(points[start:stop], joints) <= SWAP_MIN_GAIN:
             continue
-        kept = segment_rigidity(points[start:stop], joints)
+        normalized = np.stack([cam.undistort_points(v) for cam, v in zip(cameras, views, strict=True)])
+        kept = _with_pair_solved(rig, points[start:stop], joints, normalized)
+        steadiness = segment_rigidity(kept, joints)
+        if not _both_seen(kept, joints) or steadiness <= SWAP_MIN_GAIN:  # steady already: nothing to gain
+            continue
         best: tuple[float, int] | None = None
-        for c, swapped, kept_views in _swapped_in_each_camera(cameras, pixels, points, joints, start, stop):
-            # Steadier only because the triangulation left that camera's exchanged views out is no swap.
-            if kept_views < SWAP_BOTH_SEEN or not _both_seen(swapped, joints):
+        for c in range(len(cameras)):
+            if not np.isfinite(views[c, ..., 0]).any():
                 continue
-            steadiness = segment_rigidity(swapped, joints)
-            if best is None or steadiness < best[0]:
-                best = (steadiness, c)
-        if best is not None and best[0] < SWAP_GAIN * kept and kept - best[0] > SWAP_MIN_GAIN:
+            trial = normalized.copy()
+            trial[c] = trial[c][:, ::-1]
+            swapped = _with_pair_solved(rig, points[start:stop], joints, trial)
+            if _both_seen(swapped, joints):
+                best = min(best or (np.inf, -1), (segment_rigidity(swapped, joints), c))
+        if best is not None and best[0] < SWAP_GAIN * steadiness and steadiness - best[0] > SWAP_MIN_GAIN:
             out.append((j, k, start, stop, best[1]))
+    return out
+
+
+def _with_pair_solved(rig: Rig, run: np.ndarray, joints: tuple[int, int], normalized: np.ndarray) -> np.ndarray:
+    """Frames `run` (n, 12, 3) with the two `joints` triangulated linearly from their views `normalized`
+    (C, n, 2, 2), ideal normalised coordinates (NaN where none)."""
+    out = run.copy()
+    out[:, list(joints)] = triangulate_normalized(rig, normalized.reshape(len(normalized), -1, 2)).reshape(-1, 2, 3)
     return out
 
 
