@@ -332,6 +332,22 @@ def test_a_lone_ball_of_an_actor_unlike_a_typical_adult_is_named_again_by_its_se
     assert_named_again_when_misnamed(take, shoulder, hip)
 
 
+def test_a_run_the_heights_vouch_for_is_not_swapped_for_steadiness():
+    """Found in a sweep of random pairings on a hop: a shoulder ball wobbling on its sleeve, and the ankle
+    of its colour, whose knee went unseen, looked far steadier swapped, and the whole take was named with
+    the ankle at shoulder height (80.7 % right, RMS 646 mm). Upright, the heights say which is which."""
+    shoulder, ankle = JOINT_INDEX["LSHO"], JOINT_INDEX["RANK"]
+    take = swinging_walk(40)
+    take[:, shoulder] += np.random.default_rng(1).normal(0, 40, (40, 3))
+    take[:, JOINT_INDEX["RKNE"]] = np.nan
+    fresh = np.zeros((40, 12), bool)
+    fresh[0, :] = True
+    assert swapped_runs(take, fresh, {4: (shoulder, ankle)}) == []
+    seated = take.copy()  # too little height to tell: steadiness decides, as before
+    seated[..., 2] *= 0.8
+    assert swapped_runs(seated, fresh, {4: (shoulder, ankle)}) == [(shoulder, ankle, 0, 40)]
+
+
 def test_a_ball_only_one_camera_sees_keeps_its_name_there():
     """A wrist that the other cameras lose (the actor near one camera) is followed in that camera's image."""
     from chromocap.core.tracking import track_labels

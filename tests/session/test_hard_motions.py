@@ -72,6 +72,9 @@ PAIRS_G = {"LSHO": "green", "LKNE": "green", "LELB": "yellow", "RHIP": "yellow",
 PAIRS_H = {"LSHO": "red", "LHIP": "red", "LELB": "blue", "RKNE": "blue", "LWRI": "magenta", "LKNE": "magenta",
            "RSHO": "yellow", "RANK": "yellow", "RELB": "cyan", "RHIP": "cyan", "RWRI": "green", "LANK": "green"}
 """An eighth: an elbow and the hip below it, a shoulder and the hip below it."""
+PAIRS_I = {"LSHO": "blue", "RANK": "blue", "LELB": "red", "LANK": "red", "LWRI": "magenta", "LKNE": "magenta",
+           "RSHO": "yellow", "RHIP": "yellow", "RELB": "cyan", "RKNE": "cyan", "RWRI": "green", "LHIP": "green"}
+"""A ninth: a shoulder and the other ankle."""
 
 
 def take(name: str, frames: int, markers: dict[str, str], seed: int, facing_deg: float) -> DemoSpec:
@@ -113,6 +116,9 @@ MOTIONS = {
     # frame to the end (92.9 % right, RMS 70 mm): both pairings agree, but the wrong one's segments wander.
     "walk and fall, one camera's elbow and hip swapped throughout": lambda: take("walk2falldown.csm", 90, PAIRS_H,
                                                                                   20, 35.62800329467145),
+    # A shoulder and the ankle of its colour looked far steadier swapped, and the whole take was named with the
+    # ankle at shoulder height (80.7 % right, RMS 646 mm): upright, the heights say which is which.
+    "hop, a shoulder and the other ankle": lambda: take("hoponeleg.csm", 90, PAIRS_I, 24, 31.114965956750304),
 }
 
 
@@ -122,11 +128,13 @@ def hard_session(request, tmp_path_factory):
     return request.param, write_demo_session(tmp_path_factory.mktemp("hard"), spec)
 
 
-LONGEST_SWAP = {"lying from the start": 2, "sit to stand, a hip found on its wrist's rays": 2}
+LONGEST_SWAP = {"lying from the start": 2, "sit to stand, a hip found on its wrist's rays": 2,
+                "hop, a shoulder and the other ankle": 3}
 """Takes allowed a longer swap than one frame. Lying from the start: camera 1 sees a shoulder and the hip
 below it on nearly one line, and names them swapped for two frames twice in 110 (99.8 % right). The hip on
 its wrist's rays: where a hip and the wrist of its colour touch in one camera's image, the hip's view sits 4 px
-off its ball, nearer the wrist's centre, for two frames (99.9 % right)."""
+off its ball, nearer the wrist's centre, for two frames (99.9 % right). The hop: in its first three frames one
+camera names a wrist on the ball of the hip of its colour, 23-33 px from its own (99.9 % right)."""
 
 
 COMPLETENESS = {"sitting, hands in the lap": 0.98, "sit to stand, a knee on its shoulder's ball": 0.97,

@@ -821,40 +821,52 @@ def _ordered_pairs(colour_joints: Mapping[int, Sequence[int]]) -> list[tuple[int
     return out
 
 
+class _Heights:
+    """What the joints' heights say of a take's namings while the actor is upright (`inverted_runs`).
+
+    A frame counts as upright where its balls span `UPRIGHT_SPAN_MM`, unless every one of two or more of the
+    colours' ordered pairs (`_ordered_pairs`) seen there stands the other way up (an actor upside down).
+    """
+
+    def __init__(self, points: np.ndarray, colour_joints: Mapping[int, Sequence[int]]) -> None:
+        self.pairs = _ordered_pairs(colour_joints)
+        high, low = np.array(self.pairs, int).reshape(-1, 2).T
+        with np.errstate(invalid="ignore"):
+            heights = points[..., 2]
+            span = np.nanmax(np.where(np.isfinite(heights), heights, -np.inf), axis=1) - np.nanmin(
+                np.where(np.isfinite(heights), heights, np.inf), axis=1)
+            self._seen = np.isfinite(heights[:, high]) & np.isfinite(heights[:, low])  # (F, P)
+            self._inverted = self._seen & (heights[:, high] < heights[:, low])
+        upside_down = (self._inverted.sum(axis=1) == self._seen.sum(axis=1)) & (self._seen.sum(axis=1) >= 2)
+        self._upright = (span >= UPRIGHT_SPAN_MM) & ~upside_down
+
+    def inverted_share(self, j: int, k: int, start: int, stop: int) -> float | None:
+        """The share of frames start..stop, upright with both joints seen, in which joints j and k stand the
+        other way up; None where they are no ordered pair or fewer than `INVERTED_MIN_FRAMES` such frames."""
+        pair = (j, k) if (j, k) in self.pairs else (k, j)
+        if pair not in self.pairs:
+            return None
+        p = self.pairs.index(pair)
+        frames = self._upright[start:stop] & self._seen[start:stop, p]
+        if frames.sum() < INVERTED_MIN_FRAMES:
+            return None
+        return float(self._inverted[start:stop, p][frames].mean())
+
+
 def inverted_runs(
     points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
 ) -> list[tuple[int, int, int, int]]:
     """Runs of frames where a colour's arm and leg joint were followed under each other's names, shown by
-    their heights while the actor is upright: a seated actor's elbow and ankle can be named either way
-    round (the tracker names a lone ball by its height as if standing, and a seated wrist is at a standing
-    knee's height), and followed so until the actor stands, the elbow then on the floor.
+    their heights while the actor is upright (`_Heights`): a seated actor's elbow and ankle can be named
+    either way round (the tracker names a lone ball by its height as if standing, and a seated wrist is at
+    a standing knee's height), and followed so until the actor stands, the elbow then on the floor.
 
-    A frame counts as upright where its balls span `UPRIGHT_SPAN_MM`, unless every one of two or more of the
-    colours' ordered pairs (`_ordered_pairs`) seen there stands the other way up (an actor upside down).
     points : (F, 12, 3) triangulated joints, millimetres, z up; fresh : (F, 12) from `TrackedLabels`.
     Returns (joint, other joint, first frame, stop frame) of each run (`fresh_runs`) to swap.
     """
-    pairs = _ordered_pairs(colour_joints)
-    if not pairs:
-        return []
-    high, low = np.array(pairs).T
-    with np.errstate(invalid="ignore"):
-        heights = points[..., 2]
-        span = np.nanmax(np.where(np.isfinite(heights), heights, -np.inf), axis=1) - np.nanmin(
-            np.where(np.isfinite(heights), heights, np.inf), axis=1)
-        seen = np.isfinite(heights[:, high]) & np.isfinite(heights[:, low])  # (F, P)
-        inverted = seen & (heights[:, high] < heights[:, low])
-    upside_down = (inverted.sum(axis=1) == seen.sum(axis=1)) & (seen.sum(axis=1) >= 2)
-    upright = (span >= UPRIGHT_SPAN_MM) & ~upside_down
-    out = []
-    for j, k, start, stop in fresh_runs(fresh, colour_joints):
-        if (j, k) in pairs or (k, j) in pairs:
-            p = pairs.index((j, k) if (j, k) in pairs else (k, j))
-            frames = upright[start:stop] & seen[start:stop, p]
-            count = int(frames.sum())
-            if count >= INVERTED_MIN_FRAMES and inverted[start:stop, p][frames].mean() >= INVERTED_SHARE:
-                out.append((j, k, start, stop))
-    return out
+    heights = _Heights(points, colour_joints)
+    return [run for run in fresh_runs(fresh, colour_joints)
+            if (share := heights.inverted_share(*run)) is not None and share >= INVERTED_SHARE]
 
 
 def swapped_runs(
@@ -875,8 +887,11 @@ def swapped_runs(
     fits a body far better swapped, in the order they were found.
     """
     out: list[tuple[int, int, int, int]] = []
+    heights = _Heights(points, colour_joints)  # which names are which changes nothing of what is upright
     points = points.copy()
-    runs = [run for run in fresh_runs(fresh, colour_joints) if run[3] - run[2] >= min_frames]
+    # A run the heights vouch for, upright, keeps its names however steady the swap would look.
+    runs = [run for run in fresh_runs(fresh, colour_joints) if run[3] - run[2] >= min_frames
+            and not ((share := heights.inverted_share(*run)) is not None and share <= 1 - INVERTED_SHARE)]
     while True:
         gains = [(_swap_gain(points, *run), run) for run in runs if run not in out]
         gains = [(gain, run) for gain, run in gains if gain is not None]
