@@ -312,6 +312,11 @@ def test_a_run_named_upside_down_shows_once_the_actor_stands():
     upside_down = walk.copy()
     upside_down[..., 2] = 1600.0 - walk[..., 2]
     assert inverted_runs(upside_down, fresh, pairs) == []
+    # But every pair named upside down, the body a typical adult's only turned round, is named again.
+    shoulder, hip = pairs[1]
+    all_misnamed = misnamed.copy()
+    all_misnamed[:, [shoulder, hip]] = walk[:, [hip, shoulder]]
+    assert inverted_runs(all_misnamed, fresh, pairs) == [(elbow, ankle, 0, 40), (shoulder, hip, 0, 40)]
     seated = misnamed.copy()
     seated[..., 2] *= 0.8
     assert inverted_runs(seated, fresh, pairs) == []

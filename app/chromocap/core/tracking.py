@@ -825,7 +825,9 @@ class _Heights:
     """What the joints' heights say of a take's namings while the actor is upright (`inverted_runs`).
 
     A frame counts as upright where its balls span `UPRIGHT_SPAN_MM`, unless every one of two or more of the
-    colours' ordered pairs (`_ordered_pairs`) seen there stands the other way up (an actor upside down).
+    colours' ordered pairs (`_ordered_pairs`) seen there stands the other way up: an actor upside down, unless
+    over those frames the body fits a typical adult's proportions better with every such pair turned round
+    (a seated actor named upside down from the first frame, every pair at once, then standing).
     """
 
     def __init__(self, points: np.ndarray, colour_joints: Mapping[int, Sequence[int]]) -> None:
@@ -838,6 +840,14 @@ class _Heights:
             self._seen = np.isfinite(heights[:, high]) & np.isfinite(heights[:, low])  # (F, P)
             self._inverted = self._seen & (heights[:, high] < heights[:, low])
         upside_down = (self._inverted.sum(axis=1) == self._seen.sum(axis=1)) & (self._seen.sum(axis=1) >= 2)
+        upside_down &= span >= UPRIGHT_SPAN_MM
+        if upside_down.any():
+            # Or every pair named upside down: then the body fits a human's proportions better turned round.
+            turned = points[upside_down].copy()
+            turned[:, np.concatenate([high, low])] = turned[:, np.concatenate([low, high])]
+            as_named, as_turned = _body_misfit(points[upside_down]), _body_misfit(turned)
+            if as_named is not None and as_turned is not None and as_turned < as_named:
+                upside_down[:] = False
         self._upright = (span >= UPRIGHT_SPAN_MM) & ~upside_down
 
     def inverted_share(self, j: int, k: int, start: int, stop: int) -> float | None:
@@ -851,6 +861,14 @@ class _Heights:
         if frames.sum() < INVERTED_MIN_FRAMES:
             return None
         return float(self._inverted[start:stop, p][frames].mean())
+
+
+def _body_misfit(points: np.ndarray) -> float | None:
+    """Mean squared log ratio of each segment's median length over frames (n, 12, 3) to a typical adult's,
+    over the segments measured; None where none is."""
+    lengths = nan_median(segment_lengths(points), axis=0)
+    measured = np.isfinite(lengths)
+    return float(np.mean(np.log(lengths[measured] / BONE_LENGTHS_MM[measured]) ** 2)) if measured.any() else None
 
 
 def inverted_runs(
