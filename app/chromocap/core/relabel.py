@@ -12,7 +12,7 @@ Swapping the two names in that camera, and only there, brings them back.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -99,11 +99,7 @@ def camera_swaps(
                 continue
             views = pixels[:, start:stop][:, :, [j, k]]  # (C, n, 2, 2)
             best: tuple[float, int] | None = None
-            for c in range(len(cameras)):
-                if not np.isfinite(views[c, ..., 0]).any():
-                    continue
-                trial = views.copy()
-                trial[c] = trial[c][:, ::-1]
+            for c, trial in _exchanged_in_each_camera(views):
                 solved = triangulate(cameras, trial.reshape(len(cameras), -1, 2)).points
                 swapped = points[start:stop].copy()
                 swapped[:, [j, k]] = solved.reshape(-1, 2, 3)
@@ -154,17 +150,23 @@ def steadier_camera_swaps(
         if not _both_seen(kept, joints) or steadiness <= SWAP_MIN_GAIN:  # steady already: nothing to gain
             continue
         best: tuple[float, int] | None = None
-        for c in range(len(cameras)):
-            if not np.isfinite(views[c, ..., 0]).any():
-                continue
-            trial = normalized.copy()
-            trial[c] = trial[c][:, ::-1]
+        for c, trial in _exchanged_in_each_camera(normalized):
             swapped = _with_pair_solved(rig, points[start:stop], joints, trial)
             if _both_seen(swapped, joints):
                 best = min(best or (np.inf, -1), (segment_rigidity(swapped, joints), c))
         if best is not None and best[0] < SWAP_GAIN * steadiness and steadiness - best[0] > SWAP_MIN_GAIN:
             out.append((j, k, start, stop, best[1]))
     return out
+
+
+def _exchanged_in_each_camera(views: np.ndarray) -> Iterator[tuple[int, np.ndarray]]:
+    """(camera, a copy of `views` (C, n, 2, 2), two joints' views of n frames, with the two exchanged in that
+    camera) for each camera with a view of either."""
+    for c in range(len(views)):
+        if np.isfinite(views[c, ..., 0]).any():
+            trial = views.copy()
+            trial[c] = trial[c][:, ::-1]
+            yield c, trial
 
 
 def _with_pair_solved(rig: Rig, run: np.ndarray, joints: tuple[int, int], normalized: np.ndarray) -> np.ndarray:

@@ -203,34 +203,22 @@ def _mend_names(
     def joints_of(solved: Triangulation) -> np.ndarray:
         return solved.points.reshape(frame_count, len(JOINTS), 3)
 
-    # A run named upside down shows once the actor stands: swap it back.
-    runs = [(j, k, start, stop, slice(None)) for j, k, start, stop in inverted_runs(joints_of(first), fresh,
-                                                                                    colour_joints)
-            if not corrected[:, start:stop][..., [j, k]].any()]
-    if runs:
-        _swap_names(per_view, runs)
-        first = solve(flat_pixels)
-    # A run followed under swapped names shows in wandering segment lengths: swap it back.
-    runs = [(j, k, start, stop, slice(None)) for j, k, start, stop in swapped_runs(joints_of(first), fresh,
-                                                                                    colour_joints)
-            if not corrected[:, start:stop][..., [j, k]].any()]
-    if runs:
-        _swap_names(per_view, runs)
-        first = solve(flat_pixels)
-    # A run one camera named swapped shows in segments far from the actor's own lengths: swap it there.
-    one_camera = [(j, k, start, stop, c) for j, k, start, stop, c in
-                  camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints)
-                  if not corrected[c, start:stop][:, [j, k]].any()]
-    if one_camera:
-        _swap_names(per_view, one_camera)
-        first = solve(flat_pixels)
-    # A run one camera named swapped from its start, fitting its own lengths, shows in wandering segments.
-    steadier = [(j, k, start, stop, c) for j, k, start, stop, c in
-                steadier_camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints)
-                if not corrected[c, start:stop][:, [j, k]].any()]
-    if steadier:
-        _swap_names(per_view, steadier)
-        first = solve(flat_pixels)
+    finders = (
+        # A run named upside down shows once the actor stands.
+        lambda: [(*run, slice(None)) for run in inverted_runs(joints_of(first), fresh, colour_joints)],
+        # A run followed under swapped names shows in wandering segment lengths.
+        lambda: [(*run, slice(None)) for run in swapped_runs(joints_of(first), fresh, colour_joints)],
+        # A run one camera named swapped shows in segments far from the actor's own lengths: swapped there.
+        lambda: camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints),
+        # A run one camera named swapped from its start, fitting its own lengths, shows in wandering segments.
+        lambda: steadier_camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints),
+    )
+    for find in finders:  # each judges the names as the ones before it left them
+        runs = [(j, k, start, stop, c) for j, k, start, stop, c in find()
+                if not corrected[c, start:stop][..., [j, k]].any()]
+        if runs:
+            _swap_names(per_view, runs)
+            first = solve(flat_pixels)
     # The triangulation left out these views: named wrongly, they must not show under that name either.
     wrong = _views_of_other_balls(cameras, first, flat_pixels, per_view[2].reshape(count_c, -1))
     # Two views of two balls that met by chance: the actor's own segment lengths deny the point.
