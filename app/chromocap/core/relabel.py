@@ -19,7 +19,14 @@ import numpy as np
 from chromocap.core.camera import Camera, Rig
 from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import BONE_INDEX, JOINTS, segment_lengths
-from chromocap.core.tracking import SWAP_BOTH_SEEN, SWAP_GAIN, SWAP_MIN_GAIN, fresh_runs, segment_rigidity
+from chromocap.core.tracking import (
+    SWAP_BOTH_SEEN,
+    SWAP_GAIN,
+    SWAP_MIN_GAIN,
+    both_seen,
+    fresh_runs,
+    segment_rigidity,
+)
 from chromocap.core.triangulation import triangulate, triangulate_normalized
 
 UNMEASURED = 0.15
@@ -147,12 +154,12 @@ def steadier_camera_swaps(
         normalized = np.stack([cam.undistort_points(v) for cam, v in zip(cameras, views, strict=True)])
         kept = _with_pair_solved(rig, points[start:stop], joints, normalized)
         steadiness = segment_rigidity(kept, joints)
-        if not _both_seen(kept, joints) or steadiness <= SWAP_MIN_GAIN:  # steady already: nothing to gain
+        if not both_seen(kept, joints) or steadiness <= SWAP_MIN_GAIN:  # steady already: nothing to gain
             continue
         best: tuple[float, int] | None = None
         for c, trial in _exchanged_in_each_camera(normalized):
             swapped = _with_pair_solved(rig, points[start:stop], joints, trial)
-            if _both_seen(swapped, joints):
+            if both_seen(swapped, joints):
                 best = min(best or (np.inf, -1), (segment_rigidity(swapped, joints), c))
         if best is not None and best[0] < SWAP_GAIN * steadiness and steadiness - best[0] > SWAP_MIN_GAIN:
             out.append((j, k, start, stop, best[1]))
@@ -175,11 +182,6 @@ def _with_pair_solved(rig: Rig, run: np.ndarray, joints: tuple[int, int], normal
     out = run.copy()
     out[:, list(joints)] = triangulate_normalized(rig, normalized.reshape(len(normalized), -1, 2)).reshape(-1, 2, 3)
     return out
-
-
-def _both_seen(points: np.ndarray, joints: tuple[int, int]) -> bool:
-    """Whether both `joints` are triangulated in `tracking.SWAP_BOTH_SEEN` of frames (n, 12, 3)."""
-    return bool(np.isfinite(points[:, list(joints)]).all(axis=(1, 2)).mean() >= SWAP_BOTH_SEEN)
 
 
 SEGMENT_OFF = np.log(1.2)

@@ -766,6 +766,11 @@ def segment_rigidity(points: np.ndarray, joints: tuple[int, int]) -> float:
     return _rigidity(_segment_lengths(points, joints))
 
 
+def both_seen(points: np.ndarray, joints: tuple[int, int]) -> bool:
+    """Whether both `joints` are triangulated in `SWAP_BOTH_SEEN` of frames (n, 12, 3)."""
+    return bool(np.isfinite(points[:, list(joints)]).all(axis=(1, 2)).mean() >= SWAP_BOTH_SEEN)
+
+
 def _rigidity(lengths: np.ndarray) -> float:
     """Summed relative spread (standard deviation over median) of segment lengths (S, F) over frames,
     NaN where unmeasured; a segment measured in fewer than 3 frames counts nothing."""
@@ -835,12 +840,13 @@ class _Heights:
         high, low = np.array(self.pairs, int).reshape(-1, 2).T
         with np.errstate(invalid="ignore"):
             heights = points[..., 2]
-            span = np.nanmax(np.where(np.isfinite(heights), heights, -np.inf), axis=1) - np.nanmin(
-                np.where(np.isfinite(heights), heights, np.inf), axis=1)
+            known = np.isfinite(heights)
+            span = np.where(known, heights, -np.inf).max(axis=1) - np.where(known, heights, np.inf).min(axis=1)
+            tall = span >= UPRIGHT_SPAN_MM
             self._seen = np.isfinite(heights[:, high]) & np.isfinite(heights[:, low])  # (F, P)
             self._inverted = self._seen & (heights[:, high] < heights[:, low])
         upside_down = (self._inverted.sum(axis=1) == self._seen.sum(axis=1)) & (self._seen.sum(axis=1) >= 2)
-        upside_down &= span >= UPRIGHT_SPAN_MM
+        upside_down &= tall
         if upside_down.any():
             # Or every pair named upside down: then the body fits a human's proportions better turned round.
             turned = points[upside_down].copy()
@@ -848,7 +854,7 @@ class _Heights:
             as_named, as_turned = _body_misfit(points[upside_down]), _body_misfit(turned)
             if as_named is not None and as_turned is not None and as_turned < as_named:
                 upside_down[:] = False
-        self._upright = (span >= UPRIGHT_SPAN_MM) & ~upside_down
+        self._upright = tall & ~upside_down
 
     def inverted_share(self, j: int, k: int, start: int, stop: int) -> float | None:
         """The share of frames start..stop, upright with both joints seen, in which joints j and k stand the
@@ -926,7 +932,7 @@ def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> flo
     run = points[start:stop]
     swapped = run.copy()
     swapped[:, [j, k]] = swapped[:, [k, j]]
-    if not (np.isfinite(run[:, [j, k]]).all(axis=(1, 2)).mean() >= SWAP_BOTH_SEEN):
+    if not both_seen(run, (j, k)):
         return _lone_swap_gain(run, swapped, (j, k), lambda: _lengths_outside(points, start, stop))
     keep, swap = segment_rigidity(run, (j, k)), segment_rigidity(swapped, (j, k))
     return keep - swap if swap < SWAP_GAIN * keep and keep - swap > SWAP_MIN_GAIN else None
