@@ -18,9 +18,12 @@ from chromocap.core.tracking import (
     _initialise,
     _match_predictions,
     _Naming,
+    continued_runs,
+    human_trunk,
     inverted_runs,
     skeleton_misfit,
     swapped_runs,
+    twisted_runs,
     upright_margin,
 )
 
@@ -429,3 +432,69 @@ def test_a_wrist_followed_onto_the_hip_of_its_colour_trades_balls_with_it():
         assert tracker._trade_with_twin(0, hip, naming, seen, _fits_skeleton(seen, hip)) is traded
         assert (tracker._assignment[0, :, wrist] == (wrist if traded else followed_at)).all()
         assert (tracker._assignment[0, :, hip] == (hip if traded else -1)).all()
+
+
+def lying_down(take: np.ndarray) -> np.ndarray:
+    """A take (F, 12, 3) turned onto its back: a quarter turn about the x axis."""
+    return take @ np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])
+
+
+def wrist_in_front_named_as_the_other_hip() -> tuple[np.ndarray, np.ndarray]:
+    """Ten frames of a standing pose with the right wrist held in front of the belly: (named right, the wrist's
+    ball named the left hip of its colour and the hip's ball the wrist)."""
+    wrist, hip = JOINT_INDEX["RWRI"], JOINT_INDEX["LHIP"]
+    pose = standing_pose()
+    pose[wrist] = [200.0, -150.0, 900.0]
+    right = np.repeat(pose[None], 10, axis=0)
+    misnamed = right.copy()
+    misnamed[:, [wrist, hip]] = right[:, [hip, wrist]]
+    return right, misnamed
+
+
+def test_a_trunk_no_human_could_have_shows_a_run_named_swapped_in_any_pose():
+    """Found in the pairing sweep on a sit-to-stand: seated, a wrist in the lap was followed as the other hip
+    for 77 frames (74 % right), which twists the hip line towards the forearm's; segment lengths could not tell,
+    this actor's thighs stretching 40 % as the hips bend. Standing or lying, swapped back the trunk is square."""
+    wrist, hip = JOINT_INDEX["RWRI"], JOINT_INDEX["LHIP"]
+    shoulder, other_hip = JOINT_INDEX["LSHO"], JOINT_INDEX["RHIP"]
+    right, misnamed = wrist_in_front_named_as_the_other_hip()
+    fresh = np.zeros(right.shape[:2], bool)
+    fresh[0] = True
+    colours = {1: (shoulder, other_hip), 2: (wrist, hip)}
+    assert human_trunk(right)[0].all() and not human_trunk(misnamed)[0].any()
+    for pose in (lambda take: take, lying_down):
+        assert twisted_runs(pose(misnamed), fresh, colours) == [(wrist, hip, 0, 10)]
+        assert twisted_runs(pose(right), fresh, colours) == []
+    # Swapping the shoulder and the other hip squares that trunk too, by chance, but leaves their segments
+    # missing a human's by 0.48: the trunk alone does not name them so.
+    assert twisted_runs(misnamed, fresh, {1: (shoulder, other_hip)}) == []
+    # Where both swaps square the trunk and fit a human's segments (the arm across the chest, the wrist at the
+    # left shoulder), the one that fits them better is taken, and the other is then no longer due.
+    across = right.copy()
+    across[:, [JOINT_INDEX["RELB"], wrist]] = [[100.0, -100.0, 1100.0], [100.0, 150.0, 1150.0]]
+    across_misnamed = across.copy()
+    across_misnamed[:, [wrist, hip]] = across[:, [hip, wrist]]
+    assert twisted_runs(across_misnamed, fresh, colours) == [(wrist, hip, 0, 10)]
+    # A trunk sheared sideways (a shoulder and the hip below it raised 400 mm) is no human's either.
+    sheared = right.copy()
+    sheared[:, [shoulder, hip], 2] += 400.0
+    assert not human_trunk(sheared)[0].any()
+    # Nor does it say which of a left and a right joint sharing a colour is which.
+    hips_swapped = right.copy()
+    hips_swapped[:, [hip, other_hip]] = right[:, [other_hip, hip]]
+    assert not human_trunk(hips_swapped)[0].any()
+    assert twisted_runs(hips_swapped, fresh, {3: (hip, other_hip)}) == []
+
+
+def test_runs_join_where_a_followed_ball_keeps_its_name():
+    """A colour's runs join across a frame where one joint is named afresh while the other, triangulated there
+    and in the frame before, is followed; not where both are named afresh or the followed one is unseen."""
+    wrist, hip = JOINT_INDEX["RWRI"], JOINT_INDEX["LHIP"]
+    take = swinging_walk(30)
+    fresh = np.zeros((30, 12), bool)
+    fresh[0, [wrist, hip]] = fresh[10, wrist] = fresh[20, [wrist, hip]] = True
+    colours = {2: (wrist, hip)}
+    assert continued_runs(take, fresh, colours) == [(wrist, hip, 0, 20), (wrist, hip, 20, 30)]
+    hidden = take.copy()
+    hidden[9, hip] = np.nan
+    assert continued_runs(hidden, fresh, colours) == [(wrist, hip, 0, 10), (wrist, hip, 10, 20), (wrist, hip, 20, 30)]

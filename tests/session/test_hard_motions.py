@@ -75,6 +75,9 @@ PAIRS_H = {"LSHO": "red", "LHIP": "red", "LELB": "blue", "RKNE": "blue", "LWRI":
 PAIRS_I = {"LSHO": "blue", "RANK": "blue", "LELB": "red", "LANK": "red", "LWRI": "magenta", "LKNE": "magenta",
            "RSHO": "yellow", "RHIP": "yellow", "RELB": "cyan", "RKNE": "cyan", "RWRI": "green", "LHIP": "green"}
 """A ninth: a shoulder and the other ankle."""
+PAIRS_J = {"LSHO": "yellow", "RKNE": "yellow", "LELB": "blue", "LHIP": "blue", "LWRI": "green", "RHIP": "green",
+           "RSHO": "red", "LKNE": "red", "RELB": "cyan", "LANK": "cyan", "RWRI": "magenta", "RANK": "magenta"}
+"""A tenth: a wrist and the other hip, an elbow and the hip below it."""
 
 
 def take(name: str, frames: int, markers: dict[str, str], seed: int, facing_deg: float) -> DemoSpec:
@@ -119,6 +122,11 @@ MOTIONS = {
     # A shoulder and the ankle of its colour looked far steadier swapped, and the whole take was named with the
     # ankle at shoulder height (80.7 % right, RMS 646 mm): upright, the heights say which is which.
     "hop, a shoulder and the other ankle": lambda: take("hoponeleg.csm", 90, PAIRS_I, 24, 31.114965956750304),
+    # Seated, a wrist in the lap was followed as the other hip for 77 frames, and the elbow as the hip below it
+    # (74 % right, RMS 150 mm); this actor's thighs stretch 40 % as the hips bend, so the segment lengths could
+    # not tell, but the hip line twisted to the forearm's: no human's trunk, swapped back a square one.
+    "sit to stand, a wrist followed as the other hip, twisting the trunk": lambda: take(
+        "sit2stand.csm", 90, PAIRS_J, 14, 274.4328321112296),
 }
 
 
@@ -129,12 +137,16 @@ def hard_session(request, tmp_path_factory):
 
 
 LONGEST_SWAP = {"lying from the start": 2, "sit to stand, a hip found on its wrist's rays": 2,
-                "hop, a shoulder and the other ankle": 3}
+                "hop, a shoulder and the other ankle": 3,
+                "sit to stand, a wrist followed as the other hip, twisting the trunk": 5}
 """Takes allowed a longer swap than one frame. Lying from the start: camera 1 sees a shoulder and the hip
 below it on nearly one line, and names them swapped for two frames twice in 110 (99.8 % right). The hip on
 its wrist's rays: where a hip and the wrist of its colour touch in one camera's image, the hip's view sits 4 px
 off its ball, nearer the wrist's centre, for two frames (99.9 % right). The hop: in its first three frames one
-camera names a wrist on the ball of the hip of its colour, 23-33 px from its own (99.9 % right)."""
+camera names a wrist on the ball of the hip of its colour, 23-33 px from its own (99.9 % right). The twisting
+trunk: rising, the second camera sees the hip and the elbow of its colour 6 px apart, each partly hidden, and
+names the hip on the one blob they make for five frames, its centre 4-6 px off the hip's ball and nearer the
+elbow's (99.7 % right)."""
 
 
 COMPLETENESS = {"sitting, hands in the lap": 0.98, "sit to stand, a knee on its shoulder's ball": 0.97,

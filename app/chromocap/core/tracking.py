@@ -797,6 +797,25 @@ def fresh_runs(fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]]) ->
     return out
 
 
+def continued_runs(
+    points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int]]:
+    """`fresh_runs` joined across each frame where only one of the colour's joints was named afresh while the
+    other, triangulated in that frame and the one before, was followed: the followed ball keeps its name, so
+    the fresh one, the colour's other ball, keeps its own too, named right or wrong as before.
+    points : (F, 12, 3) triangulated joints."""
+    known = np.isfinite(points).all(axis=-1)
+    out: list[tuple[int, int, int, int]] = []
+    for j, k, start, stop in fresh_runs(fresh, colour_joints):
+        if out and out[-1][:2] == (j, k) and start > 0 and fresh[start, j] != fresh[start, k]:
+            followed = k if fresh[start, j] else j
+            if known[start - 1, followed] and known[start, followed]:
+                out[-1] = (j, k, out[-1][2], stop)
+                continue
+        out.append((j, k, start, stop))
+    return out
+
+
 UPRIGHT_SPAN_MM = 1200.0
 """A frame whose triangulated balls span this much height or more shows the actor upright (standing, walking,
 running): seated, kneeling or lying, an adult spans less."""
@@ -1011,3 +1030,96 @@ def _length_misfit(run: np.ndarray, joints: tuple[int, int], lengths: np.ndarray
     None where none is measured."""
     misses = _segment_misses(run, joints, lengths)
     return float(np.mean(misses**2)) if len(misses) else None
+
+
+TRUNK = tuple(JOINTS.index(name) for name in ("LSHO", "RSHO", "LHIP", "RHIP"))
+"""The trunk's four joints, whose shape is a human's in every pose, upright or not."""
+TWIST_MIN_COS = 0.5
+"""A human's shoulder line (left to right) and hip line stay within 60 degrees of parallel however the trunk
+twists (at most 38 over the real takes kept with the tests) ..."""
+TILT_MAX_COS = 0.5
+"""... and each stays within 30 degrees of square to the spine (the hips' middle to the shoulders'), however
+the trunk bends sideways (at most 13 over those takes)."""
+TWISTED_SHARE = 0.2
+"""A run whose trunk is a human's in at most this share of its frames (all four trunk joints triangulated) ..."""
+UNTWISTED_SHARE = 0.8
+"""... and in at least this share with the run's two joints swapped ..."""
+TWIST_MIN_FRAMES = 5
+"""... over at least this many frames ..."""
+UNTWISTED_LENGTH_FIT = 0.25
+"""... is swapped, unless that takes the swapped joints' segments this far from a human's (`_length_misfit`):
+a trunk can come out square by chance with a shoulder swapped for a hip where the other hip is also named
+wrongly, but the shoulder's segments then miss a human's by 0.45 (runs named wrongly, swapped back: at most
+0.11 over the pairing sweeps)."""
+
+
+def _unit(vectors: np.ndarray) -> np.ndarray:
+    """Vectors (..., 3) scaled to length 1 (NaN where unknown or zero)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return vectors / np.linalg.norm(vectors, axis=-1, keepdims=True)
+
+
+def human_trunk(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Whether each frame's trunk has a human's shape: shoulder and hip lines near parallel
+    (`TWIST_MIN_COS`) and each near square to the spine (`TILT_MAX_COS`), whatever the pose.
+
+    points : (F, 12, 3) joints, NaN where unknown. Returns (F,) bool human, (F,) bool all four trunk
+    joints known (a frame with one unknown is not human).
+    """
+    left_shoulder, right_shoulder, left_hip, right_hip = (points[:, j] for j in TRUNK)
+    shoulders, hips = _unit(right_shoulder - left_shoulder), _unit(right_hip - left_hip)
+    spine = _unit(left_shoulder + right_shoulder - left_hip - right_hip)
+    with np.errstate(invalid="ignore"):
+        human = ((np.sum(shoulders * hips, axis=-1) >= TWIST_MIN_COS)
+                 & (np.abs(np.sum(hips * spine, axis=-1)) <= TILT_MAX_COS)
+                 & (np.abs(np.sum(shoulders * spine, axis=-1)) <= TILT_MAX_COS))
+    return human, np.isfinite(points[:, list(TRUNK)]).all(axis=(1, 2))
+
+
+def twisted_runs(
+    points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int]]:
+    """Runs of frames where a colour's two joints, one of them on the trunk, were followed under each other's
+    names, shown by a trunk no human could have (`human_trunk`) that swapping them makes a human's: a seated
+    actor's wrist in the lap followed as the hip beside it twists the hip line to the forearm's. Unlike
+    heights, this holds lying, falling or upside down; unlike segment lengths, whatever the actor's build.
+
+    A colour worn on a left and a right joint of one kind is left alone: the trunk tells that one of two
+    such colours is swapped, not which. The swaps are taken one at a time, the largest gain first (the
+    swapped segments' fit to a human's breaking ties), each judged on the joints as the ones before left them.
+
+    points : (F, 12, 3) triangulated joints, millimetres; fresh : (F, 12) from `TrackedLabels`.
+    Returns (joint, other joint, first frame, stop frame) of each run to swap, in the order found.
+    """
+    runs = [(j, k, start, stop) for j, k, start, stop in continued_runs(points, fresh, colour_joints)
+            if (j in TRUNK or k in TRUNK) and JOINTS[j][1:] != JOINTS[k][1:] and stop - start >= TWIST_MIN_FRAMES]
+    points = points.copy()
+    out: list[tuple[int, int, int, int]] = []
+    while True:
+        gains = [(gain, run) for run in runs if run not in out and (gain := _untwist_gain(points, *run)) is not None]
+        if not gains:
+            return out
+        _, (j, k, start, stop) = max(gains)
+        points[start:stop, [j, k]] = points[start:stop, [k, j]]
+        out.append((j, k, start, stop))
+
+
+def _untwist_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> tuple[float, float] | None:
+    """(gain in share of human trunks, minus the swapped segments' length misfit) of swapping joints j and k
+    over frames start..stop of `points` (F, 12, 3), where the swap is due (`TWISTED_SHARE`,
+    `UNTWISTED_SHARE`, `TWIST_MIN_FRAMES`, `UNTWISTED_LENGTH_FIT`); else None."""
+    run = points[start:stop]
+    swapped = run.copy()
+    swapped[:, [j, k]] = swapped[:, [k, j]]
+    human, known = human_trunk(run)
+    human_swapped, known_swapped = human_trunk(swapped)
+    both = known & known_swapped
+    if both.sum() < TWIST_MIN_FRAMES:
+        return None
+    keep, swap = human[both].mean(), human_swapped[both].mean()
+    if keep > TWISTED_SHARE or swap < UNTWISTED_SHARE:
+        return None
+    misfit = _length_misfit(swapped, (j, k))
+    if misfit is None or misfit > UNTWISTED_LENGTH_FIT:
+        return None
+    return float(swap - keep), -misfit

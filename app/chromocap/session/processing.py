@@ -34,7 +34,14 @@ from chromocap.core.relabel import (
 from chromocap.core.silhouette import refit_centres, silhouette_shapes
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.split import SPLIT, split_blob
-from chromocap.core.tracking import MERGE_MARGIN_PX, MERGED, LabelTracker, inverted_runs, swapped_runs
+from chromocap.core.tracking import (
+    MERGE_MARGIN_PX,
+    MERGED,
+    LabelTracker,
+    inverted_runs,
+    swapped_runs,
+    twisted_runs,
+)
 from chromocap.core.triangulation import OUTLIER_PX, Triangulation, join_triangulations, triangulate
 from chromocap.session.detection import (  # noqa: F401 (Cancelled and open_session: processing's own API)
     CameraWorkers,
@@ -204,6 +211,8 @@ def _mend_names(
         return solved.points.reshape(frame_count, len(JOINTS), 3)
 
     finders = (
+        # A run named swapped shows in a trunk no human could have, in any pose.
+        lambda: [(*run, slice(None)) for run in twisted_runs(joints_of(first), fresh, colour_joints)],
         # A run named upside down shows once the actor stands.
         lambda: [(*run, slice(None)) for run in inverted_runs(joints_of(first), fresh, colour_joints)],
         # A run followed under swapped names shows in wandering segment lengths.
