@@ -123,3 +123,32 @@ def test_a_blob_named_from_the_other_views_is_not_named_again_by_elimination():
     assert label_lone_balls(cams, points, np.zeros((3, 1, 12)), np.zeros((3, 1, 12)), spares, {4: (elbow, hip)},
                             solved) == 0
     assert np.isnan(points[:, 0, hip]).all()
+
+
+def test_a_blob_named_since_the_spares_were_listed_is_not_named_again_from_the_other_views():
+    """After the mending, a blob one camera was left with may have been named by elimination since: it is no
+    second joint's too, however well it agrees with that joint's other views; nor is a view the user cleared."""
+    from chromocap.core.camera import Rig, ring_layout
+    from chromocap.core.labelling import SpareBlobs, label_by_other_views
+    from chromocap.core.skeleton import JOINT_INDEX
+
+    cams = ring_layout(560, aim_height_mm=950)
+    elbow, hip = JOINT_INDEX["RELB"], JOINT_INDEX["LHIP"]
+    seen = Rig.of(cams).project(np.array([[0.0, -250.0, 1170.0]]))[:, 0]  # the elbow, in each camera
+    empty = SpareBlobs(np.zeros(0, int), np.zeros(0, np.uint8), np.empty((0, 2)), np.zeros(0), np.zeros(0))
+    spares = [empty, empty, SpareBlobs(np.zeros(1, int), np.full(1, 5, np.uint8), seen[2][None], np.full(1, 60),
+                                       np.full(1, 4.5))]
+
+    def named(points, fixed=None):
+        return label_by_other_views(cams, points, np.zeros((3, 1, 12)), np.zeros((3, 1, 12)), spares,
+                                    {5: (elbow, hip)}, fixed=fixed)
+
+    points = np.full((3, 1, 12, 2), np.nan)
+    points[:2, 0, elbow] = seen[:2]
+    cleared = np.zeros((3, 1, 12), bool)
+    cleared[2, 0, elbow] = True
+    assert named(points.copy(), cleared) == 0
+    points[2, 0, hip] = seen[2]  # named the hip by elimination since
+    assert named(points) == 0 and np.isnan(points[2, 0, elbow]).all()
+    points[2, 0, hip] = np.nan
+    assert named(points) == 1 and np.allclose(points[2, 0, elbow], seen[2])

@@ -18,9 +18,11 @@ from chromocap.core.tracking import (
     _initialise,
     _match_predictions,
     _Naming,
-    continued_runs,
+    fresh_runs,
     human_trunk,
     inverted_runs,
+    renamings,
+    sandwiched_runs,
     skeleton_misfit,
     swapped_runs,
     twisted_runs,
@@ -494,7 +496,26 @@ def test_runs_join_where_a_followed_ball_keeps_its_name():
     fresh = np.zeros((30, 12), bool)
     fresh[0, [wrist, hip]] = fresh[10, wrist] = fresh[20, [wrist, hip]] = True
     colours = {2: (wrist, hip)}
-    assert continued_runs(take, fresh, colours) == [(wrist, hip, 0, 20), (wrist, hip, 20, 30)]
+    assert fresh_runs(renamings(take, fresh, colours), colours) == [(wrist, hip, 0, 20), (wrist, hip, 20, 30)]
     hidden = take.copy()
     hidden[9, hip] = np.nan
-    assert continued_runs(hidden, fresh, colours) == [(wrist, hip, 0, 10), (wrist, hip, 10, 20), (wrist, hip, 20, 30)]
+    assert np.array_equal(renamings(hidden, fresh, colours), fresh)
+
+
+def test_a_short_run_between_two_runs_swapped_in_a_camera_is_swapped_there_too():
+    """Found in the pairing sweep on a sit-to-stand: a wrist and the hip of its colour were named swapped for the
+    first 46 frames and, in one camera, from frame 51 on; the five frames between, too few to show it, kept the
+    wrong names (RMS 8 mm)."""
+    wrist, hip = JOINT_INDEX["LWRI"], JOINT_INDEX["LHIP"]
+    fresh = np.zeros((80, 12), bool)
+    fresh[[0, 46, 51, 74], wrist] = True
+    swapped = np.zeros((3, 80, 12), bool)
+    swapped[:, :46, [wrist, hip]] = True
+    swapped[0, 51:74, [wrist, hip]] = True
+    colours = {2: (wrist, hip)}
+    assert sandwiched_runs(swapped, fresh, colours) == [(wrist, hip, 46, 51, 0)]
+    fresh[49, hip] = True  # two runs between: each is short, neither is between two swapped ones
+    assert sandwiched_runs(swapped, fresh, colours) == []
+    fresh[49, hip] = False
+    swapped[0, 51:74] = False  # swapped on one side only
+    assert sandwiched_runs(swapped, fresh, colours) == []

@@ -294,3 +294,37 @@ def test_camera_workers_end_with_the_process_that_started_them(demo_session):
     while any(alive(pid) for pid in pids) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not any(alive(pid) for pid in pids), [pid for pid in pids if alive(pid)]
+
+
+def test_a_ball_hidden_behind_its_twin_leaves_the_one_blob_to_the_ball_in_front():
+    """Where both joints of a colour lie on one blob no bigger than one ball, the ball nearer the camera hides
+    the other: the blob is the front ball's (a seated actor's elbow, the hip behind it, was named in neither)."""
+    from chromocap.core.blobs import OUTLINE_MOMENTS
+    from chromocap.core.tracking import MERGED
+    from chromocap.session.processing import _ViewSplitter
+
+    elbow, hip = 4, 6
+    count_c, frame_count = 2, 1
+    pixels = np.full((count_c, frame_count, 12, 2), np.nan)
+    per_view = (pixels, np.zeros((count_c, frame_count, 12)), np.zeros((count_c, frame_count, 12)),
+                np.full((count_c, frame_count, 12, 2), np.nan),
+                np.full((count_c, frame_count, 12, len(OUTLINE_MOMENTS)), np.nan))
+    flags = np.zeros((count_c, frame_count, 12), np.uint8)
+    flags[0, 0, [elbow, hip]] = MERGED
+    images = np.full((count_c, frame_count, 12, 2), np.nan)
+    images[0, 0, elbow], images[0, 0, hip] = [300.0, 200.0], [302.0, 201.0]
+    depth = np.full((count_c, frame_count, 12), 3000.0)
+    depth[0, 0, hip] = 3200.0  # behind the elbow
+    splitter = _ViewSplitter(None, per_view, flags, np.zeros((frame_count, 12, 3)), images,
+                             np.full((count_c, frame_count, 12), 5.0), 25.0, np.zeros(flags.shape, bool), depth)
+    one_ball = Blobs(np.array([[300.2, 200.1]]), np.array([[300.0, 200.0]]), np.array([78]), np.array([3], np.uint8),
+                     np.zeros((1, 4), np.int32), np.array([5.0]), np.zeros((1, len(OUTLINE_MOMENTS))))
+    assert splitter.split(None, 0, 0, one_ball, 3, (elbow, hip)) == 1
+    assert np.allclose(pixels[0, 0, elbow], [300.2, 200.1]) and np.isnan(pixels[0, 0, hip]).all()
+    assert flags[0, 0, elbow] == 0 and flags[0, 0, hip] == MERGED
+    # Given already, the blob is no one else's. With the hip in front instead, it is the hip's.
+    assert splitter.split(None, 0, 0, one_ball, 3, (elbow, hip)) == 0
+    pixels[0, 0, elbow] = np.nan
+    depth[0, 0, hip] = 2800.0
+    assert splitter.split(None, 0, 0, one_ball, 3, (elbow, hip)) == 1
+    assert np.isfinite(pixels[0, 0, hip]).all() and np.isnan(pixels[0, 0, elbow]).all()

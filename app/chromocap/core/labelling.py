@@ -117,7 +117,7 @@ class SpareBlobs:
 def label_by_other_views(
     cameras: Sequence[Camera], points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
     spares: Sequence[SpareBlobs], colour_joints: Mapping[int, Sequence[int]],
-    max_error_px: float = MULTIVIEW_MAX_ERROR_PX,
+    max_error_px: float = MULTIVIEW_MAX_ERROR_PX, fixed: np.ndarray | None = None,
 ) -> int:
     """Name blobs that one camera could not, from what the other cameras saw.
 
@@ -129,12 +129,19 @@ def label_by_other_views(
 
     points : (C, F, 12, 2) labelled pixels, NaN where missing; filled in place.
     areas, radii : (C, F, 12) blob areas and fitted radii; filled in place.
+    fixed : (C, F, 12) bool, views not to name (the user cleared them by hand).
+    A spare blob named since the spares were listed is left as it is.
     Returns the number of blobs labelled.
     """
     cam_idx, blob_idx, joint_idx = [], [], []
     for c, spare in enumerate(spares):
+        named = (points[c, spare.frames] == spare.centres[:, None]).all(axis=-1).any(axis=-1)
         for s, (frame, colour) in enumerate(zip(spare.frames, spare.colours, strict=True)):
+            if named[s]:
+                continue
             for j in colour_joints.get(int(colour), ()):
+                if fixed is not None and fixed[c, frame, j]:
+                    continue
                 if np.isnan(points[c, frame, j, 0]) and np.isfinite(np.delete(points[:, frame, j, 0], c)).any():
                     cam_idx.append(c)
                     blob_idx.append(s)

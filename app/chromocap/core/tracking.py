@@ -797,23 +797,41 @@ def fresh_runs(fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]]) ->
     return out
 
 
-def continued_runs(
-    points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
-) -> list[tuple[int, int, int, int]]:
-    """`fresh_runs` joined across each frame where only one of the colour's joints was named afresh while the
-    other, triangulated in that frame and the one before, was followed: the followed ball keeps its name, so
-    the fresh one, the colour's other ball, keeps its own too, named right or wrong as before.
-    points : (F, 12, 3) triangulated joints."""
+def renamings(points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]]) -> np.ndarray:
+    """(F, 12) bool: `fresh` without the frames where only one of a colour's two joints was named afresh while
+    the other, triangulated in that frame and the one before, was followed. The followed ball keeps its name,
+    so the fresh one, the colour's other ball, keeps its own too, named right or wrong as before: the colour's
+    `fresh_runs` join there. points : (F, 12, 3) the tracker's triangulated joints, before any mending."""
     known = np.isfinite(points).all(axis=-1)
-    out: list[tuple[int, int, int, int]] = []
-    for j, k, start, stop in fresh_runs(fresh, colour_joints):
-        if out and out[-1][:2] == (j, k) and start > 0 and fresh[start, j] != fresh[start, k]:
-            followed = k if fresh[start, j] else j
-            if known[start - 1, followed] and known[start, followed]:
-                out[-1] = (j, k, out[-1][2], stop)
-                continue
-        out.append((j, k, start, stop))
+    out = fresh.copy()
+    for joints in colour_joints.values():
+        if len(joints) != 2:
+            continue
+        j, k = joints
+        lone = fresh[1:, j] != fresh[1:, k]
+        followed = np.where(fresh[1:, j], k, j)
+        frames = np.arange(1, len(fresh))
+        kept = lone & known[frames - 1, followed] & known[frames, followed]
+        out[frames[kept], j] = out[frames[kept], k] = False
     return out
+
+
+SANDWICH_FRAMES = 8
+"""A run this short between two runs its colour's joints were swapped in, in one camera, is swapped there too:
+too short to show it was named wrongly, it most likely went on with the names before and after it."""
+
+
+def sandwiched_runs(
+    swapped: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int, int]]:
+    """(joint, other joint, first frame, stop frame, camera) of each run (`fresh_runs`) of at most
+    `SANDWICH_FRAMES` left as named in a camera between two frames swapped there.
+    swapped : (C, F, 12) bool, the views the mending named the other way round from the tracker."""
+    count_c, frame_count = swapped.shape[:2]
+    return [(j, k, start, stop, c) for j, k, start, stop in fresh_runs(fresh, colour_joints)
+            if start > 0 and stop < frame_count and stop - start <= SANDWICH_FRAMES
+            for c in range(count_c) if swapped[c, start - 1, j] and swapped[c, stop, j]
+            and not swapped[c, start:stop, j].any()]
 
 
 UPRIGHT_SPAN_MM = 1200.0
@@ -1091,7 +1109,7 @@ def twisted_runs(
     points : (F, 12, 3) triangulated joints, millimetres; fresh : (F, 12) from `TrackedLabels`.
     Returns (joint, other joint, first frame, stop frame) of each run to swap, in the order found.
     """
-    runs = [(j, k, start, stop) for j, k, start, stop in continued_runs(points, fresh, colour_joints)
+    runs = [(j, k, start, stop) for j, k, start, stop in fresh_runs(fresh, colour_joints)
             if (j in TRUNK or k in TRUNK) and JOINTS[j][1:] != JOINTS[k][1:] and stop - start >= TWIST_MIN_FRAMES]
     points = points.copy()
     out: list[tuple[int, int, int, int]] = []

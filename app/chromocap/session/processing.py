@@ -39,6 +39,8 @@ from chromocap.core.tracking import (
     MERGED,
     LabelTracker,
     inverted_runs,
+    renamings,
+    sandwiched_runs,
     swapped_runs,
     twisted_runs,
 )
@@ -210,11 +212,13 @@ def _mend_names(
     def joints_of(solved: Triangulation) -> np.ndarray:
         return solved.points.reshape(frame_count, len(JOINTS), 3)
 
+    # Where one joint of a colour was named afresh beside its followed twin, both keep their names (right or wrong).
+    renamed = renamings(joints_of(first), fresh, colour_joints)
     finders = (
         # A run named swapped shows in a trunk no human could have, in any pose.
-        lambda: [(*run, slice(None)) for run in twisted_runs(joints_of(first), fresh, colour_joints)],
+        lambda: [(*run, slice(None)) for run in twisted_runs(joints_of(first), renamed, colour_joints)],
         # A run named upside down shows once the actor stands.
-        lambda: [(*run, slice(None)) for run in inverted_runs(joints_of(first), fresh, colour_joints)],
+        lambda: [(*run, slice(None)) for run in inverted_runs(joints_of(first), renamed, colour_joints)],
         # A run followed under swapped names shows in wandering segment lengths.
         lambda: [(*run, slice(None)) for run in swapped_runs(joints_of(first), fresh, colour_joints)],
         # A run one camera named swapped shows in segments far from the actor's own lengths: swapped there.
@@ -222,12 +226,21 @@ def _mend_names(
         # A run one camera named swapped from its start, fitting its own lengths, shows in wandering segments.
         lambda: steadier_camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints),
     )
+    swapped = np.zeros((count_c, frame_count, len(JOINTS)), bool)  # named the other way round from the tracker
     for find in finders:  # each judges the names as the ones before it left them
         runs = [(j, k, start, stop, c) for j, k, start, stop, c in find()
                 if not corrected[c, start:stop][..., [j, k]].any()]
         if runs:
             _swap_names(per_view, runs)
+            for j, k, start, stop, c in runs:
+                swapped[c, start:stop, [j, k]] ^= True
             first = solve(flat_pixels)
+    # A short run between two swapped runs of its colour in a camera was too short to show it: swapped too.
+    between = [(j, k, start, stop, c) for j, k, start, stop, c in sandwiched_runs(swapped, fresh, colour_joints)
+               if not corrected[c, start:stop][..., [j, k]].any()]
+    if between:
+        _swap_names(per_view, between)
+        first = solve(flat_pixels)
     # The triangulation left out these views: named wrongly, they must not show under that name either.
     wrong = _views_of_other_balls(cameras, first, flat_pixels, per_view[2].reshape(count_c, -1))
     # Two views of two balls that met by chance: the actor's own segment lengths deny the point.
@@ -302,7 +315,8 @@ def _split_merged_views(
             touching = apart < ball_px[:, :, j] + ball_px[:, :, k] + SPLIT_MARGIN_PX
         touching &= ~(corrected[:, :, j] & corrected[:, :, k])
         candidates += [(int(c), int(f), colour, j, k) for c, f in zip(*np.nonzero(touching), strict=True)]
-    splitter = _ViewSplitter(opened, per_view, flags, joints, images, ball_px, radius_mm, corrected)
+    splitter = _ViewSplitter(opened, per_view, flags, joints, images, ball_px, radius_mm, corrected,
+                             depth.reshape(count_c, frame_count, len(JOINTS)))
     named = 0
     for c in sorted({c for c, *_ in candidates}):
         with open_recording(opened.session.video_path(c), opened.session.fps) as video:
@@ -316,14 +330,16 @@ class _ViewSplitter:
 
     per_view, flags, corrected : as `_split_merged_views` has them (the first two changed in place);
     joints : (F, 12, 3) mm, with the frames around a merged ball's standing in for it; images :
-    (C, F, 12, 2) their pixels; ball_px : (C, F, 12) the balls' radii there, pixels.
+    (C, F, 12, 2) their pixels; ball_px : (C, F, 12) the balls' radii there, pixels; depth : (C, F, 12)
+    their depths, millimetres.
     """
 
     def __init__(self, opened: OpenedSession, per_view: tuple[np.ndarray, ...], flags: np.ndarray,
                  joints: np.ndarray, images: np.ndarray, ball_px: np.ndarray, radius_mm: float,
-                 corrected: np.ndarray) -> None:
+                 corrected: np.ndarray, depth: np.ndarray) -> None:
         self.opened, self.per_view, self.flags, self.corrected = opened, per_view, flags, corrected
         self.joints, self.images, self.ball_px, self.radius_mm = joints, images, ball_px, radius_mm
+        self.depth = depth
 
     def split(self, video: Any, c: int, f: int, found: Blobs | None, colour: int, pair: tuple[int, int]) -> int:
         """Split camera `c`'s blob of `colour` at session frame `f` (`video` its recording, `found` its
@@ -336,7 +352,10 @@ class _ViewSplitter:
             reach = found.radii[:, None] + MERGE_MARGIN_PX
             near = np.linalg.norm(found.centres[:, None] - self.images[c, f][[j, k]][None], axis=-1) <= reach
             big = found.areas >= _MERGED_AREA_SHARE * np.pi * np.nanmax(ball_px[[j, k]]) ** 2
-        merged = np.nonzero((found.colours == colour) & near.all(axis=1) & big)[0]
+        on_both = (found.colours == colour) & near.all(axis=1)
+        merged = np.nonzero(on_both & big)[0]
+        if not len(merged) and on_both.sum() == 1:
+            return self._name_front(c, f, found, int(np.argmax(on_both)), pair)
         frame = video.read(f + self.opened.session.cameras[c].offset) if len(merged) else None
         if frame is None:
             return 0
@@ -362,6 +381,26 @@ class _ViewSplitter:
             flags[c, f, joint] = (flags[c, f, joint] & (0xFF ^ MERGED)) | SPLIT
             named += 1
         return named
+
+    def _name_front(self, c: int, f: int, found: Blobs, blob: int, pair: tuple[int, int]) -> int:
+        """Give camera `c`'s blob `blob` at frame `f`, on which both joints of `pair` lie but no bigger than one
+        ball, to the joint nearer the camera: the other is hidden behind it. Its twin loses the blob if it had
+        it. Returns 1 where the blob was given, else 0."""
+        depth = self.depth[c, f, list(pair)]
+        if not np.isfinite(depth).all():
+            return 0
+        front, back = pair if depth[0] < depth[1] else pair[::-1]
+        pixels, areas, radii, centroids, moments = self.per_view
+        if self.corrected[c, f, front] or self.corrected[c, f, back] or np.isfinite(pixels[c, f, front, 0]):
+            return 0
+        if np.allclose(pixels[c, f, back], found.centres[blob]):
+            for array, blank in zip(self.per_view, _UNNAMED, strict=True):
+                array[c, f, back] = blank
+        pixels[c, f, front], centroids[c, f, front] = found.centres[blob], found.centroids[blob]
+        areas[c, f, front], radii[c, f, front] = found.areas[blob], found.radii[blob]
+        moments[c, f, front] = found.moments[blob] if found.moments is not None else np.nan
+        self.flags[c, f, front] &= 0xFF ^ MERGED
+        return 1
 
 
 KNOWN_OUTLINE_PASSES = 1
@@ -558,6 +597,9 @@ def _finish(
         lone = pixels.copy()
         label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
                          first.points.reshape(frame_count, len(JOINTS), 3), corrected)
+        # Views of joints named only now (the tracker refused them beside a joint it had named wrongly).
+        label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
+                             fixed=corrected)
         moments[~(pixels == lone).all(axis=-1)] = np.nan
     radius_mm, note = _ball_radius(opened, first.points, blob_areas.reshape(count_c, -1),
                                    blob_radii.reshape(count_c, -1))
