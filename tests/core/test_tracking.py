@@ -519,3 +519,26 @@ def test_a_short_run_between_two_runs_swapped_in_a_camera_is_swapped_there_too()
     fresh[49, hip] = False
     swapped[0, 51:74] = False  # swapped on one side only
     assert sandwiched_runs(swapped, fresh, colours) == []
+
+
+def test_a_lone_ball_of_an_actor_no_typical_adult_fits_is_named_by_the_actors_own_lengths():
+    """Found in the pairing sweep on a sit-to-stand: seated, a shoulder was followed as the other hip of its colour
+    for 44 frames (92.9 % right), the hip unseen. This actor's short trunk and long upper arms fit a typical adult
+    about as badly either way (0.14 named the hip, 0.10 named the shoulder), but the actor's own lengths, from the
+    rest of the take, fit the shoulder exactly and the hip not at all."""
+    shoulder, hip = JOINT_INDEX["RSHO"], JOINT_INDEX["LHIP"]
+    take = swinging_walk(40)
+    take[:, [JOINT_INDEX["LSHO"], shoulder], 2] -= 140.0  # a short trunk
+    take[:, [1, 2, 4, 5], 2] -= 260.0  # long upper arms: elbows and wrists lower
+    take[:20, [JOINT_INDEX["LSHO"], JOINT_INDEX["LKNE"]]] = np.nan  # only the hip line left to judge a hip by
+    right = take.copy()
+    right[:20, hip] = np.nan
+    misnamed = right.copy()
+    misnamed[:20, hip], misnamed[:20, shoulder] = right[:20, shoulder], np.nan
+    fresh = np.zeros((40, 12), bool)
+    fresh[[0, 20], hip] = True
+    pair = {3: (shoulder, hip)}
+    assert swapped_runs(misnamed, fresh, pair) == [(shoulder, hip, 0, 20)]
+    assert swapped_runs(right, fresh, pair) == []
+    fresh[[5, 10, 15], hip] = True  # in runs too short to say
+    assert swapped_runs(misnamed, fresh, pair) == []

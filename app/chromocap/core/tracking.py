@@ -1002,6 +1002,15 @@ about 15 %): the skeleton refuses the name (a seated actor's wrist followed as t
 frames: 0.17, its other segments further off; every run over the pairing sweeps named right: at most 0.10)."""
 
 
+LONE_OWN_MIN_FRAMES = 8
+"""Where a human's proportions cannot tell (an actor of other build), a run of at least this many frames ..."""
+LONE_OWN_GAIN = 0.08
+"""... is named the other way round where that brings the seen ball's segments this much nearer the actor's own
+lengths (measured over the rest of the take), and to within `LONE_OWN_FIT` of them. Over the pairing sweeps,
+no such run named right gains more than 0.036; runs named wrongly gain up to 0.36 (a seated actor's shoulder
+followed as the hip of its colour for 44 frames: 0.097)."""
+
+
 def _lengths_outside(points: np.ndarray, start: int, stop: int) -> np.ndarray:
     """(12,) each segment's median length over frames (F, 12, 3) before `start` and from `stop` on, NaN where
     never measured there."""
@@ -1027,7 +1036,15 @@ def _lone_swap_gain(
         misses = _segment_misses(run, joints, own_lengths())
         nearest = float(misses.min()) if len(misses) >= 2 else 0.0
         return nearest - LONE_OWN_MISS if nearest >= LONE_OWN_MISS else None
-    return keep - swap if keep - swap >= LONE_SWAP_GAIN and swap <= LONE_SWAP_FIT else None
+    if keep - swap >= LONE_SWAP_GAIN and swap <= LONE_SWAP_FIT:
+        return keep - swap
+    if len(run) < LONE_OWN_MIN_FRAMES:
+        return None
+    lengths = own_lengths()
+    keep_own, swap_own = _length_misfit(run, joints, lengths), _length_misfit(swapped, joints, lengths)
+    if keep_own is None or swap_own is None or swap_own > LONE_OWN_FIT or keep_own - swap_own < LONE_OWN_GAIN:
+        return None
+    return keep_own - swap_own
 
 
 def _segment_misses(run: np.ndarray, joints: tuple[int, int], lengths: np.ndarray = BONE_LENGTHS_MM) -> np.ndarray:
