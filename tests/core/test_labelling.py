@@ -152,3 +152,39 @@ def test_a_blob_named_since_the_spares_were_listed_is_not_named_again_from_the_o
     assert named(points) == 0 and np.isnan(points[2, 0, elbow]).all()
     points[2, 0, hip] = np.nan
     assert named(points) == 1 and np.allclose(points[2, 0, elbow], seen[2])
+
+
+def test_two_balls_of_a_colour_each_seen_by_one_camera_are_named_by_their_rays():
+    """Found in the pairing sweep on a standing pose: a hip seen only by one camera, the wrist of its colour only by
+    another, neither ever triangulated, were named in neither (recall 89.7 %). A ball whose ray passes nowhere near
+    where a joint could be, by that joint's known neighbours, is the other joint; and the other camera's ball, whose
+    ray does not meet it, is then the first."""
+    from chromocap.core.camera import Rig, ring_layout
+    from chromocap.core.labelling import SpareBlobs, label_lone_pairs
+    from chromocap.core.skeleton import BONE_LENGTHS_MM, JOINT_INDEX
+    from tests.core.test_tracking import standing_pose
+
+    cams = ring_layout(560, aim_height_mm=950)
+    hip, wrist = JOINT_INDEX["LHIP"], JOINT_INDEX["RWRI"]
+    pose = standing_pose()
+    seen = Rig.of(cams).project(pose)  # (3, 12, 2)
+    solved = pose[None].copy()
+    solved[0, [hip, wrist]] = np.nan
+
+    def spare(centres):
+        n = len(centres)
+        return SpareBlobs(np.zeros(n, int), np.full(n, 2, np.uint8), np.array(centres, float).reshape(-1, 2),
+                          np.full(n, 60), np.full(n, 4.5))
+
+    def named(spares):
+        points = np.full((3, 1, 12, 2), np.nan)
+        count = label_lone_pairs(cams, points, np.zeros((3, 1, 12)), np.zeros((3, 1, 12)), spares, {2: (hip, wrist)},
+                                 solved, BONE_LENGTHS_MM)
+        return count, points
+
+    # The first camera's ball comes no nearer than 67 % off a wrist's segment: the hip; then the third's, the wrist.
+    count, points = named([spare([seen[0, hip]]), spare([]), spare([seen[2, wrist]])])
+    assert count == 2
+    assert np.allclose(points[0, 0, hip], seen[0, hip]) and np.allclose(points[2, 0, wrist], seen[2, wrist])
+    # Seen from the second camera instead, the hip's ball could be the wrist as well: neither is named.
+    assert named([spare([]), spare([seen[1, hip]]), spare([seen[2, wrist]])])[0] == 0

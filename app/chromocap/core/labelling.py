@@ -19,7 +19,7 @@ import numpy as np
 
 from chromocap.core.blobs import Blobs
 from chromocap.core.camera import Camera
-from chromocap.core.skeleton import JOINTS, upright_rank
+from chromocap.core.skeleton import BONE_INDEX, JOINTS, upright_rank
 from chromocap.core.triangulation import triangulate
 
 MULTIVIEW_MAX_ERROR_PX = 3.0
@@ -229,3 +229,90 @@ def label_lone_balls(
                 radii[c, f, j] = spare.radii[s]
                 named += 1
     return named
+
+
+RAY_MISS = np.log(1.5)
+"""A ball seen by one camera alone cannot be a joint where no point on its ray lies within half as much again
+(or less) of every known neighbour's segment length (actors' skin markers stretch segments by up to 40 %)."""
+_RAY_DEPTHS_MM = np.arange(300.0, 12000.0, 10.0)
+"""Depths along a ray tried for where its ball could be."""
+
+
+def _ray_misfit(cam: Camera, pixel: np.ndarray, joint: int, pose: np.ndarray, lengths: np.ndarray) -> float | None:
+    """The least, over the points of `pixel`'s ray in `cam`, of the largest |log ratio| of that point's distance
+    to each known neighbour of `joint` in `pose` (12, 3) to their segment's length in `lengths` (S,); None where
+    no neighbour is known."""
+    segments = [(s, int(b if a == joint else a)) for s, (a, b) in enumerate(BONE_INDEX) if joint in (a, b)]
+    segments = [(s, n) for s, n in segments if np.isfinite(pose[n]).all()]
+    if not segments:
+        return None
+    x, y = cam.undistort_points(np.asarray(pixel, float)[None])[0]
+    direction = cam.rotation_matrix.T @ np.array([x, y, 1.0])
+    along = cam.position + _RAY_DEPTHS_MM[:, None] * (direction / np.linalg.norm(direction))
+    neighbours = pose[[n for _, n in segments]]  # (N, 3)
+    distance = np.linalg.norm(along[:, None] - neighbours[None], axis=-1)  # (D, N)
+    misses = np.abs(np.log(np.maximum(distance, 1.0) / lengths[[s for s, _ in segments]]))
+    return float(misses.max(axis=1).min())
+
+
+def label_lone_pairs(
+    cameras: Sequence[Camera], points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
+    spares: Sequence[SpareBlobs], colour_joints: Mapping[int, Sequence[int]], solved: np.ndarray,
+    lengths: np.ndarray, fixed: np.ndarray | None = None,
+) -> int:
+    """Name the balls of a colour neither of whose two joints any camera names or places in 3D, where each
+    ball is seen by one camera alone: a ball whose ray comes nowhere near where one joint could be (`RAY_MISS`,
+    by that joint's known neighbours) is the other; and with one camera's ball so named, another camera's
+    ball whose ray does not meet it is the first joint (a hip seen only by one camera, the wrist of its colour
+    only by another).
+
+    points, areas, radii, spares, fixed : as in `label_lone_balls`, the first three filled in place;
+    solved : (F, 12, 3) joints triangulated from the named views; lengths : (S,) the actor's segment lengths,
+    millimetres (a typical adult's where unmeasured). Returns the number of blobs named.
+    """
+    count_c, frame_count = points.shape[:2]
+    lone: dict[tuple[int, int], dict[int, int]] = {}  # (frame, colour) -> camera -> spare blob
+    for c, spare in enumerate(spares):
+        key = spare.frames.astype(np.int64) * 8 + spare.colours
+        _, first, count = np.unique(key, return_index=True, return_counts=True)
+        for s in first[count == 1].tolist():
+            lone.setdefault((int(spare.frames[s]), int(spare.colours[s])), {})[c] = s
+    named = 0
+    for (f, colour), blobs in lone.items():
+        joints = tuple(colour_joints.get(colour, ()))
+        if len(joints) != 2 or np.isfinite(solved[f, list(joints)]).any():
+            continue
+        if np.isfinite(points[:, f, list(joints)]).any() or (fixed is not None and fixed[:, f, list(joints)].any()):
+            continue
+        centres = {c: spares[c].centres[s] for c, s in blobs.items()}
+        if any((points[c, f] == centre).all(axis=-1).any() for c, centre in centres.items()):
+            continue
+        ruled_out = {c: [(m := _ray_misfit(cameras[c], centre, j, solved[f], lengths)) is not None and m > RAY_MISS
+                         for j in joints] for c, centre in centres.items()}
+        names = {c: joints[1 - out.index(True)] for c, out in ruled_out.items() if sum(out) == 1}
+        if len(names) == 1 and len(blobs) == 2:
+            (known, joint), = names.items()
+            other = next(c for c in blobs if c != known)
+            pair = np.full((count_c, 1, 2), np.nan)
+            pair[known, 0], pair[other, 0] = centres[known], centres[other]
+            twin = joints[1 - joints.index(joint)]
+            if not ruled_out[other][joints.index(twin)] and _views_disagree(cameras, pair):
+                names[other] = twin
+        if len(set(names.values())) != len(names):
+            continue  # two cameras' balls named as one joint, though no view of theirs agreed on a point
+        for c, j in names.items():
+            s = blobs[c]
+            points[c, f, j] = spares[c].centres[s]
+            areas[c, f, j], radii[c, f, j] = spares[c].areas[s], spares[c].radii[s]
+            named += 1
+    return named
+
+
+def _views_disagree(cameras: Sequence[Camera], pair: np.ndarray) -> bool:
+    """Whether the two views (C, 1, 2) cannot be one ball: their point reprojects `MULTIVIEW_MAX_ERROR_PX` off."""
+    solved = triangulate(cameras, pair, outlier_px=np.inf)
+    if not np.isfinite(solved.points).all():
+        return True
+    seen = np.isfinite(pair[..., 0])
+    errors = np.linalg.norm(np.stack([cam.project(solved.points) for cam in cameras]) - pair, axis=-1)
+    return bool(np.nanmax(np.where(seen, errors, np.nan)) > MULTIVIEW_MAX_ERROR_PX)

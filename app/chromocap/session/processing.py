@@ -20,7 +20,13 @@ from chromocap.core.camera import Camera, Rig
 from chromocap.core.choices import LABELLINGS
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
 from chromocap.core.corrections import CORRECTED, apply_corrections
-from chromocap.core.labelling import SpareBlobs, label_blobs, label_by_other_views, label_lone_balls
+from chromocap.core.labelling import (
+    SpareBlobs,
+    label_blobs,
+    label_by_other_views,
+    label_lone_balls,
+    label_lone_pairs,
+)
 from chromocap.core.medians import nan_median
 from chromocap.core.plausibility import check_plausibility
 from chromocap.core.relabel import (
@@ -32,7 +38,7 @@ from chromocap.core.relabel import (
     take_lengths,
 )
 from chromocap.core.silhouette import refit_centres, silhouette_shapes
-from chromocap.core.skeleton import JOINTS
+from chromocap.core.skeleton import BONE_LENGTHS_MM, JOINTS
 from chromocap.core.split import SPLIT, split_blob
 from chromocap.core.tracking import (
     MERGE_MARGIN_PX,
@@ -250,6 +256,13 @@ def _mend_names(
     wrong &= ~corrected.reshape(count_c, -1)
     _unname(per_view, wrong)
     return solve(flat_pixels) if met_by_chance.any() else first
+
+
+def _lengths_or_typical(points: np.ndarray) -> np.ndarray:
+    """(S,) each segment's median length over the take's joints (F * 12, 3), a typical adult's where never
+    measured."""
+    lengths = take_lengths(points.reshape(-1, len(JOINTS), 3))
+    return np.where(np.isfinite(lengths), lengths, BONE_LENGTHS_MM)
 
 
 def _swap_names(per_view: tuple[np.ndarray, ...], runs: list[tuple[int, int, int, int, int | slice]]) -> None:
@@ -597,6 +610,10 @@ def _finish(
         lone = pixels.copy()
         label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
                          first.points.reshape(frame_count, len(JOINTS), 3), corrected)
+        # A colour neither of whose joints is known, each ball seen by one camera alone: the rays tell which.
+        label_lone_pairs(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
+                         first.points.reshape(frame_count, len(JOINTS), 3), _lengths_or_typical(first.points),
+                         corrected)
         # Views of joints named only now (the tracker refused them beside a joint it had named wrongly).
         label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
                              fixed=corrected)
