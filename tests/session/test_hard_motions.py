@@ -4,7 +4,7 @@ On renders of the real sit-to-stand and hop-on-one-leg takes, of a walk
 tipped over until the actor lies on the floor, of a take lying from its first
 frame, and of a jog across the whole thesis ring (near one camera, out of
 another's view): >= 99.5 % of detections labelled right, no identity swap
-longer than one frame (two lying from the start), >= 99 % of joint-frames
+longer than one frame (a few where two balls of a colour touch), >= 99 % of joint-frames
 visible in >= 2 cameras triangulated, RMS <= 6 mm. The thesis rule
 (`labelling="paper"`) is kept for comparison and fails lying down.
 """
@@ -136,17 +136,13 @@ def hard_session(request, tmp_path_factory):
     return request.param, write_demo_session(tmp_path_factory.mktemp("hard"), spec)
 
 
-LONGEST_SWAP = {"lying from the start": 2, "sit to stand, a hip found on its wrist's rays": 2,
-                "hop, a shoulder and the other ankle": 3,
+LONGEST_SWAP = {"sit to stand, a hip found on its wrist's rays": 2,
                 "sit to stand, a wrist followed as the other hip, twisting the trunk": 5}
-"""Takes allowed a longer swap than one frame. Lying from the start: camera 1 sees a shoulder and the hip
-below it on nearly one line, and names them swapped for two frames twice in 110 (99.8 % right). The hip on
-its wrist's rays: where a hip and the wrist of its colour touch in one camera's image, the hip's view sits 4 px
-off its ball, nearer the wrist's centre, for two frames (99.9 % right). The hop: in its first three frames one
-camera names a wrist on the ball of the hip of its colour, 23-33 px from its own (99.9 % right). The twisting
-trunk: rising, the second camera sees the hip and the elbow of its colour 6 px apart, each partly hidden, and
-names the hip on the one blob they make for five frames, its centre 4-6 px off the hip's ball and nearer the
-elbow's (99.7 % right)."""
+"""Takes allowed a longer swap than one frame. The hip on its wrist's rays: where a hip and the wrist of its
+colour touch in one camera's image, the hip's view sits 4 px off its ball, nearer the wrist's centre, for two
+frames (99.9 % right). The twisting trunk: rising, the second camera sees the hip and the elbow of its colour
+6 px apart, each partly hidden, and names the hip on the one blob they make for five frames, its centre 4-6 px
+off the hip's ball and nearer the elbow's (99.7 % right)."""
 
 
 COMPLETENESS = {"sitting, hands in the lap": 0.98, "sit to stand, a knee on its shoulder's ball": 0.97,

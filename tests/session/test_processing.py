@@ -328,3 +328,40 @@ def test_a_ball_hidden_behind_its_twin_leaves_the_one_blob_to_the_ball_in_front(
     depth[0, 0, hip] = 2800.0
     assert splitter.split(None, 0, 0, one_ball, 3, (elbow, hip)) == 1
     assert np.isfinite(pixels[0, 0, hip]).all() and np.isnan(pixels[0, 0, elbow]).all()
+
+
+def test_a_point_whose_two_views_miss_it_is_dropped_with_their_names():
+    """Two views of two balls whose rays pass near each other make a point that neither view's blob lies on:
+    over the pairing sweeps every two-view point missed by 6 px or more lay 31-230 mm from its ball."""
+    from chromocap.core.blobs import OUTLINE_MOMENTS
+    from chromocap.core.triangulation import Triangulation
+    from chromocap.session.processing import _drop_late_strays
+    from tests.core.test_tracking import standing_pose
+
+    count_c, frame_count = 3, 6
+    wrist = 2
+    pixels = np.full((count_c, frame_count, 12, 2), 100.0)
+    per_view = (pixels, np.full((count_c, frame_count, 12), 60.0), np.full((count_c, frame_count, 12), 5.0),
+                pixels.copy(), np.full((count_c, frame_count, 12, len(OUTLINE_MOMENTS)), np.nan))
+    points = np.repeat(standing_pose()[None], frame_count, axis=0)
+    views = np.ones((frame_count, 12, count_c), bool)
+    views[:, wrist, 2] = False  # the wrist seen by two cameras
+    none = np.zeros((count_c, frame_count, 12), bool)
+
+    def dropped(typical: float, wrist_miss: float, corrected: np.ndarray = none) -> np.ndarray:
+        pixels[:] = 100.0
+        errors = np.full((frame_count, 12), typical)
+        errors[:, wrist] = 3.0  # a ball partly hidden in one view
+        errors[3, wrist] = wrist_miss  # the wrist's two views in frame 3 saw two balls
+        solved = Triangulation(points.reshape(-1, 3), errors.reshape(-1), views.reshape(-1, count_c))
+        return ~np.isfinite(_drop_late_strays(per_view, solved, corrected).points.reshape(frame_count, 12, 3)).all(-1)
+
+    gone = dropped(0.3, 9.0)
+    assert gone.sum() == 1 and gone[3, wrist]
+    assert np.isnan(pixels[:2, 3, wrist]).all() and np.isfinite(pixels[:2, 2, wrist]).all()
+    # A looser calibration misses every point by more: there, only five times its typical miss tells.
+    assert not dropped(1.6, 7.0).any() and dropped(1.6, 12.0)[3, wrist]
+    # Named by hand, the views stay, and so does their point.
+    corrected = none.copy()
+    corrected[0, 3, wrist] = True
+    assert not dropped(0.3, 9.0, corrected).any()

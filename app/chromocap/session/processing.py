@@ -278,15 +278,28 @@ _MERGED_AREA_SHARE = 1.2
 """A blob that two balls made is at least this much larger than the larger ball alone."""
 
 
+PAIR_MISS_PX = 6.0
+"""A point of two views that miss it by this much (RMS) or more is of two balls' rays: over the pairing sweeps'
+takes every such point lay 31-230 mm from the ball, and none of the others (all within 30 mm) missed by 3.5 px ..."""
+PAIR_MISS_SHARE = 5.0
+"""... or, where the calibration is looser, by this many times the take's typical miss."""
+
+
 def _drop_late_strays(per_view: tuple[np.ndarray, ...], solved: Triangulation, corrected: np.ndarray) -> Triangulation:
-    """`solved` without its two-view points that leave their path (`relabel.strays`), whose views lose their
-    names: a view named after the names were mended (a split blob, a lone ball) can make a point of two balls'
-    rays with a view named wrongly, which the mending never saw. per_view : as in `_mend_names`, changed in
-    place; corrected : (C, F, 12) views named by hand, which stay (and keep their point)."""
+    """`solved` without its two-view points that leave their path (`relabel.strays`) or whose views miss them
+    (`PAIR_MISS_PX`), whose views lose their names: a view named after the names were mended (a split blob, a
+    lone ball) can make a point of two balls' rays with a view named wrongly, which the mending never saw.
+    per_view : as in `_mend_names`, changed in place; corrected : (C, F, 12) views named by hand, which stay
+    (and keep their point)."""
     count_c, frame_count = per_view[0].shape[:2]
     views = solved.views.reshape(frame_count, len(JOINTS), count_c)
     points = solved.points.reshape(frame_count, len(JOINTS), 3)
-    late = strays(points, views.sum(axis=-1), take_lengths(points)) & ~corrected.any(axis=0)
+    pairs = views.sum(axis=-1) == 2
+    typical = float(np.nanmedian(solved.errors)) if np.isfinite(solved.errors).any() else 0.0
+    with np.errstate(invalid="ignore"):
+        missed = solved.errors.reshape(frame_count, len(JOINTS)) > max(PAIR_MISS_PX, PAIR_MISS_SHARE * typical)
+    missed &= pairs
+    late = (strays(points, views.sum(axis=-1), take_lengths(points)) | missed) & ~corrected.any(axis=0)
     if not late.any():
         return solved
     _unname(per_view, (views & late[..., None]).transpose(2, 0, 1).reshape(count_c, -1))
