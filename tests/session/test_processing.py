@@ -332,7 +332,7 @@ def test_a_ball_hidden_behind_its_twin_leaves_the_one_blob_to_the_ball_in_front(
 
 def test_a_point_whose_two_views_miss_it_is_dropped_with_their_names():
     """Two views of two balls whose rays pass near each other make a point that neither view's blob lies on:
-    over the pairing sweeps every two-view point missed by 6 px or more lay 31-230 mm from its ball."""
+    over the pairing sweeps every two-view point missed by 3.5 px or more lay 68-346 mm from its ball."""
     from chromocap.core.blobs import OUTLINE_MOMENTS
     from chromocap.core.triangulation import Triangulation
     from chromocap.session.processing import _drop_late_strays

@@ -278,9 +278,10 @@ _MERGED_AREA_SHARE = 1.2
 """A blob that two balls made is at least this much larger than the larger ball alone."""
 
 
-PAIR_MISS_PX = 6.0
+PAIR_MISS_PX = 3.5
 """A point of two views that miss it by this much (RMS) or more is of two balls' rays: over the pairing sweeps'
-takes every such point lay 31-230 mm from the ball, and none of the others (all within 30 mm) missed by 3.5 px ..."""
+takes all 51 such points lay 68-346 mm from the ball, and no point within 30 mm of its ball missed by more than
+3.42 px (a few points of two balls' rays miss by less, 2-3.5 px, and are left to the other checks) ..."""
 PAIR_MISS_SHARE = 5.0
 """... or, where the calibration is looser, by this many times the take's typical miss."""
 
