@@ -328,6 +328,10 @@ def test_a_ball_hidden_behind_its_twin_leaves_the_one_blob_to_the_ball_in_front(
     depth[0, 0, hip] = 2800.0
     assert splitter.split(None, 0, 0, one_ball, 3, (elbow, hip)) == 1
     assert np.isfinite(pixels[0, 0, hip]).all() and np.isnan(pixels[0, 0, elbow]).all()
+    # The hidden ball's joint, followed onto the blob, gives it up to the ball in front.
+    depth[0, 0, hip] = 3200.0
+    assert splitter.split(None, 0, 0, one_ball, 3, (elbow, hip)) == 1
+    assert np.allclose(pixels[0, 0, elbow], [300.2, 200.1]) and np.isnan(pixels[0, 0, hip]).all()
 
 
 def test_a_point_whose_two_views_miss_it_is_dropped_with_their_names():
