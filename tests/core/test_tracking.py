@@ -542,3 +542,31 @@ def test_a_lone_ball_of_an_actor_no_typical_adult_fits_is_named_by_the_actors_ow
     assert swapped_runs(right, fresh, pair) == []
     fresh[[5, 10, 15], hip] = True  # in runs too short to say
     assert swapped_runs(misnamed, fresh, pair) == []
+
+
+def test_a_ball_followed_under_its_twins_name_between_two_handovers_is_named_again():
+    """Found in the pairing sweep on a hop: the elbow swung past the hip of its colour, and for six frames the hip
+    was followed on the elbow's ball while the elbow was lost (99.29 % right); the elbow was then found again
+    where the hip's track left off. Between the two handovers the ball is the elbow's."""
+    from chromocap.core.tracking import handed_over_runs
+
+    elbow, hip = JOINT_INDEX["LELB"], JOINT_INDEX["LHIP"]
+    take = swinging_walk(40)
+    take[:, hip] = np.nan  # hidden from all but one camera
+    misnamed = take.copy()
+    misnamed[20:26, hip], misnamed[20:26, elbow] = take[20:26, elbow], np.nan
+    errors = np.where(np.isfinite(misnamed[..., 0]), 0.5, np.nan)
+    colours = {1: (elbow, hip)}
+    assert handed_over_runs(misnamed, errors, colours) == [(elbow, hip, 20, 26)]
+    assert handed_over_runs(take, errors, colours) == []
+    # Not where the followed ball's views disagree (one camera naming the other ball), nor in a 3-frame tangle.
+    errors[22, hip] = 4.0
+    assert handed_over_runs(misnamed, errors, colours) == []
+    errors[22, hip] = 0.5
+    short = take.copy()
+    short[20:23, hip], short[20:23, elbow] = take[20:23, elbow], np.nan
+    assert handed_over_runs(short, errors, colours) == []
+    # Nor where the track taken up starts far from where the joint's left off.
+    far = misnamed.copy()
+    far[20:26, hip] += [0.0, 0.0, 200.0]
+    assert handed_over_runs(far, errors, colours) == []

@@ -127,6 +127,10 @@ MOTIONS = {
     # not tell, but the hip line twisted to the forearm's: no human's trunk, swapped back a square one.
     "sit to stand, a wrist followed as the other hip, twisting the trunk": lambda: take(
         "sit2stand.csm", 90, PAIRS_J, 14, 274.4328321112296),
+    # The elbow swung past the hip of its colour, which was followed on the elbow's ball for six frames while the
+    # elbow was lost, with no fresh naming to start a run there (99.29 % right): two handovers bracket it.
+    "hop, a hip followed on the elbow swinging past it": lambda: take("hoponeleg.csm", 90, PAIRS_J, 14,
+                                                                      274.4328321112296),
 }
 
 

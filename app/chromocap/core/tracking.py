@@ -834,6 +834,54 @@ def sandwiched_runs(
             and not swapped[c, start:stop, j].any()]
 
 
+HANDOVER_FRAMES = 30
+"""A joint's ball followed as its twin's for at most this many frames, between two handovers ..."""
+HANDOVER_MIN_FRAMES = 4
+"""... and at least this many (two balls crossing can be named either way frame by frame: a tangle the other
+checks sort out, which a shorter run mended whole would break, as it did a sprint's wrist and hip) ..."""
+HANDOVER_ERROR_PX = 2.0
+"""... the twin's views agreeing on its point within this throughout (RMS; where one camera alone names the
+other ball, as a seated actor's did for 15 frames, the point its views make misses them, and the swap is that
+camera's, not every camera's) ..."""
+HANDOVER_MM = 150.0
+"""... where the twin's track takes up within this distance where the joint's left off, and gives back so."""
+
+
+def handed_over_runs(
+    points: np.ndarray, errors: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int]]:
+    """Runs of frames start..stop where a colour's joint was lost as its twin took up its ball, and found again
+    as the twin let go: one ball followed under the other's name as the two pass (a hopper's elbow swinging
+    past the hip of its colour, the hip followed onto it). The joint's track ends at start - 1 within
+    `HANDOVER_MM` of where the twin's begins at start, and the twin's ends at stop - 1 within that of where the
+    joint's begins again at stop; the joint is unknown in between, the twin known throughout.
+
+    points : (F, 12, 3) triangulated joints, millimetres. Returns (joint, twin, start, stop) of each run to swap.
+    """
+    known = np.isfinite(points).all(axis=-1)
+    frame_count = len(points)
+    out = []
+    for joints in colour_joints.values():
+        if len(joints) != 2:
+            continue
+        for j, k in (joints, joints[::-1]):
+            # The twin's tracks that begin as the joint's ends: frames where k appears and j vanishes.
+            starts = np.nonzero(known[1:, k] & ~known[:-1, k] & known[:-1, j] & ~known[1:, j])[0] + 1
+            for start in starts.tolist():
+                if np.linalg.norm(points[start, k] - points[start - 1, j]) > HANDOVER_MM:
+                    continue
+                stop = start
+                while stop < frame_count and known[stop, k] and not known[stop, j]:
+                    stop += 1
+                if stop >= frame_count or stop - start > HANDOVER_FRAMES or not known[stop, j]:
+                    continue
+                if stop - start < HANDOVER_MIN_FRAMES or np.nanmax(errors[start:stop, k]) > HANDOVER_ERROR_PX:
+                    continue  # too short to tell from a tangle, or views of two balls, not one followed
+                if np.linalg.norm(points[stop, j] - points[stop - 1, k]) <= HANDOVER_MM:
+                    out.append((j, k, start, stop))
+    return out
+
+
 UPRIGHT_SPAN_MM = 1200.0
 """A frame whose triangulated balls span this much height or more shows the actor upright (standing, walking,
 running): seated, kneeling or lying, an adult spans less."""

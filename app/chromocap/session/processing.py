@@ -44,6 +44,7 @@ from chromocap.core.tracking import (
     MERGE_MARGIN_PX,
     MERGED,
     LabelTracker,
+    handed_over_runs,
     inverted_runs,
     renamings,
     sandwiched_runs,
@@ -227,6 +228,9 @@ def _mend_names(
         lambda: [(*run, slice(None)) for run in inverted_runs(joints_of(first), renamed, colour_joints)],
         # A run followed under swapped names shows in wandering segment lengths.
         lambda: [(*run, slice(None)) for run in swapped_runs(joints_of(first), fresh, colour_joints)],
+        # A ball followed under its twin's name as the two pass shows in the handovers that bracket it.
+        lambda: [(*run, slice(None)) for run in handed_over_runs(
+            joints_of(first), first.errors.reshape(frame_count, len(JOINTS)), colour_joints)],
         # A run one camera named swapped shows in segments far from the actor's own lengths: swapped there.
         lambda: camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints),
         # A run one camera named swapped from its start, fitting its own lengths, shows in wandering segments.
