@@ -178,13 +178,14 @@ def test_tracking_keeps_identity_through_hard_motions(hard_session, capsys):
     assert result.rms_mm <= 6.0
 
 
+@pytest.mark.parametrize("hard_session", ["fall and lie", "lying from the start"], indirect=True)
 def test_thesis_rule_is_still_available_and_fails_lying_down(hard_session, capsys):
+    """The thesis rule against tracking on every take: `python bench/bench_hard_motions.py`."""
     name, session = hard_session
     result = evaluate(session, "paper")
     with capsys.disabled():
         print(f"\n  {name} (thesis rule): {result.summary()}")
-    if name in ("fall and lie", "lying from the start"):
-        assert result.label_accuracy < 0.9 and result.longest_swap > 10
+    assert result.label_accuracy < 0.9 and result.longest_swap > 10
 
 
 SIDE_PAIRS = {"LSHO": "red", "RKNE": "red", "LELB": "yellow", "RANK": "yellow", "LWRI": "green", "LHIP": "green",
