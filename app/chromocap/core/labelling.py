@@ -152,10 +152,7 @@ def label_by_other_views(
     frames = np.array([spares[c].frames[s] for c, s in zip(cam_idx, blob_idx, strict=True)])
     trial = points[:, frames, joint_idx].copy()  # (C, M, 2)
     trial[cam_idx, np.arange(len(cam_idx))] = [spares[c].centres[s] for c, s in zip(cam_idx, blob_idx, strict=True)]
-    solved = triangulate(cameras, trial, outlier_px=np.inf)
-    per_view = np.linalg.norm(np.stack([cam.project(solved.points) for cam in cameras]) - trial, axis=-1)
-    worst = np.nanmax(np.where(np.isfinite(per_view), per_view, -1.0), axis=0)
-    worst[~np.isfinite(solved.points[:, 0])] = np.inf
+    worst = _worst_reprojection(cameras, trial)
     labelled = 0
     # Best candidates first, so that a joint goes to the blob that fits it best.
     taken: set[tuple[int, int, int]] = set()
@@ -310,9 +307,14 @@ def label_lone_pairs(
 
 def _views_disagree(cameras: Sequence[Camera], pair: np.ndarray) -> bool:
     """Whether the two views (C, 1, 2) cannot be one ball: their point reprojects `MULTIVIEW_MAX_ERROR_PX` off."""
-    solved = triangulate(cameras, pair, outlier_px=np.inf)
-    if not np.isfinite(solved.points).all():
-        return True
-    seen = np.isfinite(pair[..., 0])
-    errors = np.linalg.norm(np.stack([cam.project(solved.points) for cam in cameras]) - pair, axis=-1)
-    return bool(np.nanmax(np.where(seen, errors, np.nan)) > MULTIVIEW_MAX_ERROR_PX)
+    return bool(_worst_reprojection(cameras, pair)[0] > MULTIVIEW_MAX_ERROR_PX)
+
+
+def _worst_reprojection(cameras: Sequence[Camera], pixels: np.ndarray) -> np.ndarray:
+    """(N,) pixels: the largest distance of any view (C, N, 2) from the reprojection of the point all of them
+    make together (none left out); infinite where they make none."""
+    solved = triangulate(cameras, pixels, outlier_px=np.inf)
+    per_view = np.linalg.norm(np.stack([cam.project(solved.points) for cam in cameras]) - pixels, axis=-1)
+    worst = np.nanmax(np.where(np.isfinite(per_view), per_view, -1.0), axis=0)
+    worst[~np.isfinite(solved.points[:, 0])] = np.inf
+    return worst

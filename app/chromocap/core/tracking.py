@@ -995,15 +995,25 @@ def swapped_runs(
     Returns (joint, other joint, first frame, stop frame) for each run that
     fits a body far better swapped, in the order they were found.
     """
-    out: list[tuple[int, int, int, int]] = []
     heights = _Heights(points, colour_joints)  # which names are which changes nothing of what is upright
-    points = points.copy()
     # A run the heights vouch for, upright, keeps its names however steady the swap would look.
     runs = [run for run in fresh_runs(fresh, colour_joints) if run[3] - run[2] >= min_frames
             and not ((share := heights.inverted_share(*run)) is not None and share <= 1 - INVERTED_SHARE)]
+    return _swaps_one_at_a_time(points, runs, _swap_gain)
+
+
+Run = tuple[int, int, int, int]
+"""(joint, other joint, first frame, stop frame)."""
+
+
+def _swaps_one_at_a_time(points: np.ndarray, runs: list[Run], gain: Callable[..., object | None]) -> list[Run]:
+    """The runs to swap, taken one at a time: the largest `gain(points, j, k, start, stop)` first (None where
+    not due; gains compare as numbers or tuples of them), each judged on a copy of `points` (F, 12, 3) with
+    the swaps before it made. In the order taken."""
+    points = points.copy()
+    out: list[Run] = []
     while True:
-        gains = [(_swap_gain(points, *run), run) for run in runs if run not in out]
-        gains = [(gain, run) for gain, run in gains if gain is not None]
+        gains = [(value, run) for run in runs if run not in out and (value := gain(points, *run)) is not None]
         if not gains:
             return out
         _, (j, k, start, stop) = max(gains)
@@ -1176,15 +1186,7 @@ def twisted_runs(
     """
     runs = [(j, k, start, stop) for j, k, start, stop in fresh_runs(fresh, colour_joints)
             if (j in TRUNK or k in TRUNK) and JOINTS[j][1:] != JOINTS[k][1:] and stop - start >= TWIST_MIN_FRAMES]
-    points = points.copy()
-    out: list[tuple[int, int, int, int]] = []
-    while True:
-        gains = [(gain, run) for run in runs if run not in out and (gain := _untwist_gain(points, *run)) is not None]
-        if not gains:
-            return out
-        _, (j, k, start, stop) = max(gains)
-        points[start:stop, [j, k]] = points[start:stop, [k, j]]
-        out.append((j, k, start, stop))
+    return _swaps_one_at_a_time(points, runs, _untwist_gain)
 
 
 def _untwist_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> tuple[float, float] | None:
