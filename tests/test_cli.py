@@ -184,6 +184,16 @@ def test_console_script_ends_with_every_output_whole(demo_session, tmp_path):
     assert len(read_csm(out / "capture.csm").frames) == 90
 
 
+def test_processing_never_loads_numpy_masked_arrays(demo_session, tmp_path):
+    # np.median and np.nanmedian load numpy.ma on their first call, 15-30 ms of the process's own
+    # time while the camera workers want the cores: processing uses core.medians instead.
+    code = ("import sys; from chromocap.cli import main; "
+            f"code = main(['process', {str(demo_session.folder)!r}, '--out', {str(tmp_path / 'out')!r}]); "
+            "print(code, 'numpy.ma' in sys.modules)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert result.stdout.splitlines()[-1] == "0 False", result.stderr
+
+
 def test_demo_with_a_take_lacking_markers_names_the_file(tmp_path, capsys):
     from chromocap.core.csm import format_csm
 

@@ -300,7 +300,7 @@ def _drop_late_strays(per_view: tuple[np.ndarray, ...], solved: Triangulation, c
     views = solved.views.reshape(frame_count, len(JOINTS), count_c)
     points = solved.points.reshape(frame_count, len(JOINTS), 3)
     pairs = views.sum(axis=-1) == 2
-    typical = float(np.nanmedian(solved.errors)) if np.isfinite(solved.errors).any() else 0.0
+    typical = float(nan_median(solved.errors)) if np.isfinite(solved.errors).any() else 0.0
     with np.errstate(invalid="ignore"):
         missed = solved.errors.reshape(frame_count, len(JOINTS)) > max(PAIR_MISS_PX, PAIR_MISS_SHARE * typical)
     missed &= pairs
