@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import pickle
 import signal
+import sys
 import time
 from concurrent.futures import BrokenExecutor
 
@@ -70,6 +71,18 @@ def test_calls_answers_errors_and_messages_cross_in_order():
             workers.submit(lambda: 1)
         big = bytes(5 * 2**20)  # more than a pipe holds, both ways
         assert workers.submit(_say_then_add, [], big, b"!").result(timeout=30) == big + b"!"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="pipes are made roomier on Linux only")
+def test_a_call_is_handed_over_while_its_worker_is_still_busy():
+    # The finishing sends half a take's points to a spare worker, then works on the other half: the sending
+    # must not wait for the worker to read them.
+    with ForkedWorkers(1, _keep_line, (SharedFlag(), shared_integers(1))) as workers:
+        busy = workers.submit(_sleep, 2.0)
+        started = time.monotonic()
+        handed = workers.submit(_say_then_add, [], bytes(700_000), b"!")
+        assert time.monotonic() - started < 1.0  # not the two seconds until the worker reads
+        assert busy.result(timeout=30) == 2.0 and len(handed.result(timeout=30)) == 700_001
 
 
 def test_a_worker_that_dies_breaks_its_call_and_the_others_go_on():

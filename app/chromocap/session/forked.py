@@ -15,6 +15,7 @@ here in `ForkedWorkers.messages` in the order each worker sent them.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import mmap
 import os
 import pickle
@@ -27,6 +28,21 @@ from collections.abc import Callable
 from typing import Any, NoReturn
 
 _LENGTH = struct.Struct("<Q")
+
+
+_PIPE_BYTES = 1 << 20
+"""What each pipe asks to hold (Linux's most by default): a call's arguments or an answer of up to
+this much is written at once and read at leisure. In the default 64 kB, the finishing's calls
+(half a take's points, each view's outline moments) wrote until their worker had read them, while
+the main process's own half of the work waited: 9 ms of the bench take's 75 ms of finishing."""
+
+
+def _roomy_pipe() -> tuple[int, int]:
+    """os.pipe(), asked to hold `_PIPE_BYTES` (where the system cannot, it keeps its own size)."""
+    read_end, write_end = os.pipe()
+    with contextlib.suppress(AttributeError, OSError):  # F_SETPIPE_SZ is Linux's
+        fcntl.fcntl(write_end, fcntl.F_SETPIPE_SZ, _PIPE_BYTES)
+    return read_end, write_end
 
 
 def _pickled(item: Any) -> bytes:
@@ -152,8 +168,8 @@ class ForkedWorkers:
         self._numbers = iter(range(1 << 62))
         self._closed = False
         for _ in range(count):
-            calls_in, calls_out = os.pipe()
-            answers_in, answers_out = os.pipe()
+            calls_in, calls_out = _roomy_pipe()
+            answers_in, answers_out = _roomy_pipe()
             pid = os.fork()
             if pid == 0:
                 # The pipes of the workers forked before this one are theirs and this process's: holding
