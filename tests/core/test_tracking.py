@@ -570,3 +570,27 @@ def test_a_ball_followed_under_its_twins_name_between_two_handovers_is_named_aga
     far = misnamed.copy()
     far[20:26, hip] += [0.0, 0.0, 200.0]
     assert handed_over_runs(far, errors, colours) == []
+
+
+def test_a_handover_may_leave_a_frame_of_both_balls_and_give_back_a_frame_early():
+    """Found in the pairing sweep on a sprint (98.66 % right): as the elbow swung past the hip, its views named
+    both balls for two frames (a point missing them by 8 px), the hip was then followed on the elbow's ball for
+    nine, and the elbow was found again a frame before the hip let go, there on the hip's ball."""
+    from chromocap.core.tracking import handed_over_runs
+
+    elbow, hip = JOINT_INDEX["LELB"], JOINT_INDEX["LHIP"]
+    take = swinging_walk(40)
+    hip_ball = take[:, hip].copy()
+    take[:, hip] = np.nan  # hidden from all but one camera
+    misnamed = take.copy()
+    misnamed[22:31, hip] = take[22:31, elbow]
+    misnamed[21:30, elbow] = np.nan
+    misnamed[21, elbow] = take[21, elbow] + [60.0, 0.0, 0.0]
+    misnamed[30, elbow] = hip_ball[30]
+    errors = np.where(np.isfinite(misnamed[..., 0]), 0.5, np.nan)
+    errors[21, elbow] = 8.5
+    colours = {1: (elbow, hip)}
+    assert handed_over_runs(misnamed, errors, colours) == [(elbow, hip, 22, 31)]
+    # Not where the elbow's last sure point is two frames before the hip takes up its ball.
+    errors[20, elbow] = 8.5
+    assert handed_over_runs(misnamed, errors, colours) == []

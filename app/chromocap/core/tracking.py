@@ -844,7 +844,29 @@ HANDOVER_ERROR_PX = 2.0
 other ball, as a seated actor's did for 15 frames, the point its views make misses them, and the swap is that
 camera's, not every camera's) ..."""
 HANDOVER_MM = 150.0
-"""... where the twin's track takes up within this distance where the joint's left off, and gives back so."""
+"""... where the twin's track takes up within this distance where the joint's left off, and gives back so ..."""
+HANDOVER_GAP_FRAMES = 1
+"""... or, as the two pass, a frame after the joint's last sure point (this much further per frame between,
+where its views named both balls at once; a sprinter's elbow past the hip), or with the joint's own track
+taken up a frame before the twin's ends (there on the twin's ball)."""
+
+
+def _handover_end(points: np.ndarray, known: np.ndarray, sure: np.ndarray, j: int, k: int, start: int) -> int | None:
+    """Where the twin k's track, taken up at `start`, gives the ball back to joint j (the first frame j has it again,
+    see `handed_over_runs`), or None where it does not."""
+    frame_count = len(points)
+    stop = start
+    while stop < frame_count and known[stop, k] and not sure[stop, j]:
+        stop += 1
+    if stop >= frame_count:
+        return None
+    if known[stop, k] and stop + 1 < frame_count and not known[stop + 1, k] and sure[stop + 1, j]:
+        # j taken up a frame early, on the ball k still holds there: that frame is handed back too.
+        near = np.linalg.norm(points[stop + 1, j] - points[stop, k]) <= HANDOVER_MM
+        return stop + 1 if near else None
+    if not sure[stop, j]:
+        return None
+    return stop if np.linalg.norm(points[stop, j] - points[stop - 1, k]) <= HANDOVER_MM else None
 
 
 def handed_over_runs(
@@ -854,31 +876,34 @@ def handed_over_runs(
     as the twin let go: one ball followed under the other's name as the two pass (a hopper's elbow swinging
     past the hip of its colour, the hip followed onto it). The joint's track ends at start - 1 within
     `HANDOVER_MM` of where the twin's begins at start, and the twin's ends at stop - 1 within that of where the
-    joint's begins again at stop; the joint is unknown in between, the twin known throughout.
+    joint's begins again at stop; the joint is unknown in between, the twin known throughout (a point of the
+    joint whose views disagree counts as unknown; see `HANDOVER_GAP_FRAMES` for the frames the two may share).
 
-    points : (F, 12, 3) triangulated joints, millimetres. Returns (joint, twin, start, stop) of each run to swap.
+    points : (F, 12, 3) triangulated joints, millimetres; errors : (F, 12) their RMS reprojection errors,
+    pixels. Returns (joint, twin, start, stop) of each run to swap.
     """
     known = np.isfinite(points).all(axis=-1)
-    frame_count = len(points)
+    with np.errstate(invalid="ignore"):
+        sure = known & (errors <= HANDOVER_ERROR_PX)
     out = []
     for joints in colour_joints.values():
         if len(joints) != 2:
             continue
         for j, k in (joints, joints[::-1]):
-            # The twin's tracks that begin as the joint's ends: frames where k appears and j vanishes.
-            starts = np.nonzero(known[1:, k] & ~known[:-1, k] & known[:-1, j] & ~known[1:, j])[0] + 1
-            for start in starts.tolist():
-                if np.linalg.norm(points[start, k] - points[start - 1, j]) > HANDOVER_MM:
+            # The twin's tracks that begin as the joint's ends: frames where k appears and j is not sure.
+            for start in (np.nonzero(known[1:, k] & ~known[:-1, k] & ~sure[1:, j])[0] + 1).tolist():
+                last = next((e for e in range(start - 1, max(start - 2 - HANDOVER_GAP_FRAMES, -1), -1) if sure[e, j]),
+                            None)  # the joint's last sure point
+                if last is None or known[last + 1:start, k].any():
                     continue
-                stop = start
-                while stop < frame_count and known[stop, k] and not known[stop, j]:
-                    stop += 1
-                if stop >= frame_count or stop - start > HANDOVER_FRAMES or not known[stop, j]:
+                if np.linalg.norm(points[start, k] - points[last, j]) > HANDOVER_MM * (start - last):
+                    continue
+                stop = _handover_end(points, known, sure, j, k, start)
+                if stop is None or stop - start > HANDOVER_FRAMES:
                     continue
                 if stop - start < HANDOVER_MIN_FRAMES or np.nanmax(errors[start:stop, k]) > HANDOVER_ERROR_PX:
                     continue  # too short to tell from a tangle, or views of two balls, not one followed
-                if np.linalg.norm(points[stop, j] - points[stop - 1, k]) <= HANDOVER_MM:
-                    out.append((j, k, start, stop))
+                out.append((j, k, start, stop))
     return out
 
 
