@@ -23,6 +23,7 @@ from chromocap.core.tracking import (
     inverted_runs,
     renamings,
     sandwiched_runs,
+    segment_rigidity,
     skeleton_misfit,
     swapped_runs,
     twisted_runs,
@@ -175,12 +176,12 @@ def test_fits_skeleton():
     assert _fits_skeleton(lonely, K)  # no neighbour known: nothing to refuse it by
 
 
-def swinging_walk(frames: int) -> np.ndarray:
-    """(F, 12, 3) arms and legs swinging in opposition, as in walking."""
+def swinging_walk(frames: int, swing: float = 0.6) -> np.ndarray:
+    """(F, 12, 3) arms and legs swinging in opposition, as in walking (up to `swing` radians either way)."""
     pose = standing_pose()
     out = np.repeat(pose[None], frames, axis=0)
     for f in range(frames):
-        a = 0.6 * np.sin(2 * np.pi * f / 30)
+        a = swing * np.sin(2 * np.pi * f / 30)
         for shoulder, elbow, wrist, hip, knee, ankle, sign in ((0, 1, 2, 6, 7, 8, 1), (3, 4, 5, 9, 10, 11, -1)):
             c, s = np.cos(sign * a), np.sin(sign * a)
             turn = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
@@ -200,6 +201,22 @@ def test_swapped_runs_finds_a_run_followed_under_swapped_names():
     fresh[10, E] = fresh[30, K] = True
     assert swapped_runs(seen, fresh, {2: (E, K)}) == [(E, K, 10, 30)]
     assert swapped_runs(walk, fresh, {2: (E, K)}) == []
+
+
+def test_a_gentle_walk_followed_with_an_elbow_and_hip_swapped_is_swapped_back(rng):
+    """Found in a held-out pairing sweep (a walk, then a fall; 87.83 % right): an elbow and the hip of its colour,
+    both about 400 mm from the shoulder, were named the other way round from the start. The arms swung little, so
+    the swapped segments wandered only 0.09 more (summed relative spread) than the right ones."""
+    elbow, hip = JOINT_INDEX["RELB"], JOINT_INDEX["RHIP"]
+    walk = swinging_walk(60, swing=0.2) + rng.normal(0.0, 2.0, (60, 12, 3))
+    misnamed = walk.copy()
+    misnamed[:, [elbow, hip]] = misnamed[:, [hip, elbow]]
+    fresh = np.zeros((60, 12), bool)
+    fresh[0, [elbow, hip]] = True
+    gain = segment_rigidity(misnamed, (elbow, hip)) - segment_rigidity(walk, (elbow, hip))
+    assert 0.05 < gain < 0.1
+    assert swapped_runs(misnamed, fresh, {2: (elbow, hip)}) == [(elbow, hip, 0, 60)]
+    assert swapped_runs(walk, fresh, {2: (elbow, hip)}) == []
 
 
 def test_a_run_is_not_swapped_just_because_the_other_joint_is_hidden():
