@@ -87,7 +87,7 @@ SWAP_GAIN = 0.5
 SWAP_MIN_GAIN = 0.05
 """... and by at least this much in summed relative spread (so that steady runs are left alone). Over 336
 pairing-sweep takes, runs named right that swapping would make half as steady gain at most 0.026 (one, 0.14, the
-heights or later checks keep); a gentle walk's elbow and hip named the other way round gained 0.09."""
+swap of another colour sharing its segments, taken first, settles); a gentle walk's elbow and hip named the other way round gained 0.09."""
 SWAP_BOTH_SEEN = 0.5
 """... and only when both joints are triangulated in at least this share of the run's frames: swapping a
 followed joint onto one that is hidden leaves fewer segments to measure, which only looks steadier."""
