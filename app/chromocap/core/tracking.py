@@ -86,8 +86,9 @@ SWAP_GAIN = 0.5
 """A run is swapped back when swapping makes its segments at least this much steadier ..."""
 SWAP_MIN_GAIN = 0.05
 """... and by at least this much in summed relative spread (so that steady runs are left alone). Over 336
-pairing-sweep takes, runs named right that swapping would make half as steady gain at most 0.026 (one, 0.14, the
-swap of another colour sharing its segments, taken first, settles); a gentle walk's elbow and hip named the other way round gained 0.09."""
+pairing-sweep takes, runs named right that swapping would make half as steady gain at most 0.026 (one, 0.14,
+the swap of another colour sharing its segments, taken first, settles); a gentle walk's elbow and hip named
+the other way round gained 0.09."""
 SWAP_BOTH_SEEN = 0.5
 """... and only when both joints are triangulated in at least this share of the run's frames: swapping a
 followed joint onto one that is hidden leaves fewer segments to measure, which only looks steadier."""
