@@ -589,6 +589,27 @@ def test_a_ball_followed_under_its_twins_name_between_two_handovers_is_named_aga
     assert handed_over_runs(far, errors, colours) == []
 
 
+def test_a_ball_followed_under_its_twins_name_to_the_takes_end_is_named_by_its_segments():
+    """Found in a held-out pairing sweep on a jog (98.39 % right): the elbow swung past the hip in the take's last
+    twelve frames and was followed as the hip to the end, the elbow never seen again. No handover back tells
+    whose ball it was; its segments do: an elbow's, not a hip's."""
+    from chromocap.core.tracking import handed_over_runs
+
+    elbow, hip = JOINT_INDEX["LELB"], JOINT_INDEX["LHIP"]
+    take = swinging_walk(40)
+    take[:, hip] = np.nan  # hidden from all but one camera
+    misnamed = take.copy()
+    misnamed[28:, hip], misnamed[28:, elbow] = take[28:, elbow], np.nan
+    errors = np.where(np.isfinite(misnamed[..., 0]), 0.5, np.nan)
+    colours = {1: (elbow, hip)}
+    assert handed_over_runs(misnamed, errors, colours) == [(elbow, hip, 28, 40)]
+    # Where the ball's segments fit a hip's, it is left to the hip.
+    as_hip = misnamed.copy()
+    as_hip[28:, hip] = take[28:, JOINT_INDEX["LKNE"]] + [0.0, 0.0, 430.0]
+    as_hip[28, hip] = take[27, elbow] + [0.0, 0.0, -100.0]  # taken up where the elbow's track left off
+    assert handed_over_runs(as_hip, errors, colours) == []
+
+
 def test_a_handover_may_leave_a_frame_of_both_balls_and_give_back_a_frame_early():
     """Found in the pairing sweep on a sprint (98.66 % right): as the elbow swung past the hip, its views named
     both balls for two frames (a point missing them by 8 px), the hip was then followed on the elbow's ball for

@@ -16,6 +16,7 @@ and the other cameras decide.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from itertools import permutations, product
@@ -872,6 +873,21 @@ def _handover_end(points: np.ndarray, known: np.ndarray, sure: np.ndarray, j: in
     return stop if np.linalg.norm(points[stop, j] - points[stop - 1, k]) <= HANDOVER_MM else None
 
 
+def _held_for_good(points: np.ndarray, known: np.ndarray, j: int, k: int, start: int) -> int | None:
+    """Where the twin k's track, taken up at `start` from joint j, which is never sure again, ends (the frame
+    after its last point), when its segments fit j's (`_lone_swap_gain`, against the actor's own lengths over
+    the rest of the take); else None. A jogger's elbow past the hip in the take's last frames, followed as
+    the hip to the end."""
+    held = start + int(np.argmin(np.append(known[start:, k], False)))
+    if held - start < HANDOVER_MIN_FRAMES:
+        return None
+    run = points[start:held]
+    swapped = run.copy()
+    swapped[:, [j, k]] = swapped[:, [k, j]]
+    gain = _lone_swap_gain(run, swapped, (j, k), functools.partial(_lengths_outside, points, start, held))
+    return held if gain is not None else None
+
+
 def handed_over_runs(
     points: np.ndarray, errors: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
 ) -> list[tuple[int, int, int, int]]:
@@ -881,6 +897,8 @@ def handed_over_runs(
     `HANDOVER_MM` of where the twin's begins at start, and the twin's ends at stop - 1 within that of where the
     joint's begins again at stop; the joint is unknown in between, the twin known throughout (a point of the
     joint whose views disagree counts as unknown; see `HANDOVER_GAP_FRAMES` for the frames the two may share).
+    Where the joint is never seen again, the twin's track is handed back where its segments fit the joint's
+    (`_held_for_good`).
 
     points : (F, 12, 3) triangulated joints, millimetres; errors : (F, 12) their RMS reprojection errors,
     pixels. Returns (joint, twin, start, stop) of each run to swap.
@@ -902,6 +920,8 @@ def handed_over_runs(
                 if np.linalg.norm(points[start, k] - points[last, j]) > HANDOVER_MM * (start - last):
                     continue
                 stop = _handover_end(points, known, sure, j, k, start)
+                if stop is None and not sure[start:, j].any():
+                    stop = _held_for_good(points, known, j, k, start)
                 if stop is None or stop - start > HANDOVER_FRAMES:
                     continue
                 if stop - start < HANDOVER_MIN_FRAMES or np.nanmax(errors[start:stop, k]) > HANDOVER_ERROR_PX:
