@@ -188,3 +188,44 @@ def test_two_balls_of_a_colour_each_seen_by_one_camera_are_named_by_their_rays()
     assert np.allclose(points[0, 0, hip], seen[0, hip]) and np.allclose(points[2, 0, wrist], seen[2, wrist])
     # Seen from the second camera instead, the hip's ball could be the wrist as well: neither is named.
     assert named([spare([]), spare([seen[1, hip]]), spare([seen[2, wrist]])])[0] == 0
+
+
+def test_a_blob_the_twin_holds_where_the_joints_other_views_point_is_traded():
+    """Found in a held-out pairing sweep on a walk and fall (98.98 % right): in one camera the elbow's ball lay a
+    few pixels from the hip of its colour, and the hip was followed onto it there for eight frames; elimination
+    then named the elbow on the hip's ball. The elbow's two other views point at the blob the hip held, and the
+    hip's other view fits the ball left over better: the two trade."""
+    from chromocap.core.camera import Rig, ring_layout
+    from chromocap.core.labelling import SpareBlobs, trade_with_twins
+
+    cams = ring_layout(560, aim_height_mm=950)
+    elbow, hip = J["RELB"], J["RHIP"]
+    balls = np.zeros((12, 3))
+    balls[elbow] = [0.0, -250.0, 1070.0]
+    # Where the hip's view in camera 1 and the elbow's in camera 3 make a point missing them by 1.5 px.
+    balls[hip] = [-167.3, -378.4, 1087.8]
+    seen = Rig.of(cams).project(balls)  # (3, 12, 2)
+    points = np.full((3, 1, 12, 2), np.nan)
+    points[:2, 0, elbow] = seen[:2, elbow]  # the elbow named in cameras 1 and 2
+    points[0, 0, hip] = seen[0, hip]  # the hip in camera 1 alone ...
+    points[2, 0, hip] = seen[2, elbow] + [0.8, 0.0]  # ... and in camera 3 on the elbow's ball (its centre 0.8 px off)
+    areas, radii, centroids = np.full((3, 1, 12), 60.0), np.full((3, 1, 12), 4.5), points.copy()
+    spares = [SpareBlobs(np.zeros(0, int), np.zeros(0, np.uint8), np.empty((0, 2)), np.zeros(0), np.zeros(0))] * 2
+    spares.append(SpareBlobs(np.zeros(1, int), np.full(1, 5, np.uint8), seen[2, hip][None], np.full(1, 70.0),
+                             np.full(1, 5.0)))
+    per_view = (points, areas, radii, centroids)
+    assert np.linalg.norm(seen[2, hip] - seen[2, elbow]) > 5  # two blobs, a few pixels apart
+    cleared = np.zeros((3, 1, 12), bool)
+    cleared[2, 0, hip] = True
+    assert trade_with_twins(cams, per_view, spares, {5: (elbow, hip)}, cleared) == 0  # the user's name stays
+    assert trade_with_twins(cams, per_view, spares, {5: (elbow, hip)}) == 1
+    assert np.allclose(points[2, 0, elbow], seen[2, elbow] + [0.8, 0.0])
+    assert np.allclose(points[2, 0, hip], seen[2, hip])
+    assert np.allclose(centroids[2, 0, elbow], points[2, 0, elbow]) and np.isnan(centroids[2, 0, hip]).all()
+    assert radii[2, 0, hip] == 5.0 and areas[2, 0, elbow] == 60.0
+    assert trade_with_twins(cams, per_view, spares, {5: (elbow, hip)}) == 0  # once is enough
+    # Not where the hip's views as they stand make no point: then its other camera's view is the wrong one.
+    points[2, 0, [elbow, hip]] = points[2, 0, [hip, elbow]]
+    points[2, 0, elbow] = np.nan
+    points[0, 0, hip] = seen[0, elbow] + [0.0, -40.0]
+    assert trade_with_twins(cams, (points, areas, radii), spares, {5: (elbow, hip)}) == 0

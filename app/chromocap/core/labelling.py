@@ -175,6 +175,79 @@ def label_by_other_views(
     return labelled
 
 
+TRADE_FIT_PX = 1.5
+"""A joint that two or more other cameras see takes, in one camera, the blob its twin holds where its views, that
+blob among them, all fall within this of the point they make ..."""
+
+
+def trade_with_twins(
+    cameras: Sequence[Camera], per_view: Sequence[np.ndarray], spares: Sequence[SpareBlobs],
+    colour_joints: Mapping[int, Sequence[int]], fixed: np.ndarray | None = None,
+    max_error_px: float = MULTIVIEW_MAX_ERROR_PX,
+) -> int:
+    """In a camera where a colour's joint k holds the blob that its twin j's other views point at, the two trade:
+    j takes that blob, k the other blob of the colour there (j's own, or one no joint has) where k's other
+    views fit it better than the blob k held, which they fit within `max_error_px`. Two balls of a colour a
+    few pixels apart in one image (a fallen actor's elbow by the hip): the tracker can follow one onto the
+    other there, and elimination then names the one left over wrongly as well.
+
+    per_view : (C, F, 12, ...) arrays of the named views, pixels (C, F, 12, 2) first, then their areas and radii
+    (C, F, 12), then any others that go with a blob from joint to joint (NaN for a spare's); changed in place.
+    spares : each camera's blobs no joint was given; fixed : (C, F, 12) views not to change (named by hand).
+    Returns the number of trades.
+    """
+    points = per_view[0]
+    candidates = []  # (camera, frame, j, k, the other blob: a spare's index, or -1 for j's own)
+    for c, spare in enumerate(spares):
+        named = (points[c, spare.frames] == spare.centres[:, None]).all(axis=-1).any(axis=-1)
+        for colour, joints in colour_joints.items():
+            if len(joints) != 2:
+                continue
+            for j, k in (joints, joints[::-1]):
+                here = np.isfinite(points[c, :, k, 0])
+                here &= np.isfinite(np.delete(points[:, :, j, 0], c, axis=0)).sum(axis=0) >= 2
+                here &= np.isfinite(np.delete(points[:, :, k, 0], c, axis=0)).any(axis=0)
+                if fixed is not None:
+                    here &= ~fixed[c, :, j] & ~fixed[c, :, k]
+                for f in np.flatnonzero(here).tolist():
+                    if np.isfinite(points[c, f, j, 0]):
+                        candidates.append((c, f, j, k, -1))
+                    free = np.flatnonzero((spare.frames == f) & (spare.colours == colour) & ~named)
+                    candidates.extend((c, f, j, k, s) for s in free.tolist())
+    if not candidates:
+        return 0
+    cams, frames, js, ks, others = (np.array(column) for column in zip(*candidates, strict=True))
+    index = np.arange(len(cams))
+    spare_centres = np.array([spares[c].centres[s] if s >= 0 else (np.nan, np.nan)
+                              for c, s in zip(cams.tolist(), others.tolist(), strict=True)]).reshape(-1, 2)
+    other = np.where((others < 0)[:, None], points[cams, frames, js], spare_centres)
+    j_trial = points[:, frames, js].copy()
+    j_trial[cams, index] = points[cams, frames, ks]  # the blob k holds
+    k_trial = points[:, frames, ks].copy()
+    k_now = _worst_reprojection(cameras, k_trial)
+    k_trial[cams, index] = other
+    k_then = _worst_reprojection(cameras, k_trial)
+    # k's views as they are must make a point (else another camera's view of k is wrong, not this one).
+    fits = (_worst_reprojection(cameras, j_trial) <= TRADE_FIT_PX) & (k_then < k_now) & (k_now <= max_error_px)
+    traded = 0
+    done: set[tuple[int, int, int]] = set()
+    for m in np.flatnonzero(fits)[np.argsort(k_then[fits], kind="stable")].tolist():
+        c, f, j, k, s = int(cams[m]), int(frames[m]), int(js[m]), int(ks[m]), int(others[m])
+        if (c, f, j) in done or (c, f, k) in done:
+            continue
+        spare = spares[c]
+        for n, array in enumerate(per_view):
+            given = array[c, f, k].copy()
+            if s < 0:
+                array[c, f, k] = array[c, f, j]
+            else:  # the spare's centre, area and radius; nothing else is known of it
+                array[c, f, k] = (spare.centres[s], spare.areas[s], spare.radii[s])[n] if n < 3 else np.nan
+            array[c, f, j] = given
+        done.update({(c, f, j), (c, f, k)})
+        traded += 1
+    return traded
+
+
 def label_lone_balls(
     cameras: Sequence[Camera], points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
     spares: Sequence[SpareBlobs], colour_joints: Mapping[int, Sequence[int]], solved: np.ndarray,

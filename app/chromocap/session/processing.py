@@ -26,6 +26,7 @@ from chromocap.core.labelling import (
     label_by_other_views,
     label_lone_balls,
     label_lone_pairs,
+    trade_with_twins,
 )
 from chromocap.core.medians import nan_median
 from chromocap.core.plausibility import check_plausibility
@@ -624,6 +625,9 @@ def _finish(
         corrected = (view_flags & CORRECTED) > 0  # (C, F, 12)
         first = _mend_names(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments), first,
                             tracked.fresh, colour_joints, corrected, solve)
+        # A blob the twin holds in one camera where the joint's other views point: the two trade there.
+        trade_with_twins(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments),
+                         [t.spare for t in tracks], colour_joints, corrected)
         # Balls only one camera sees, named by elimination: they add no 3D, but they are those joints.
         lone = pixels.copy()
         label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
