@@ -224,6 +224,11 @@ def test_a_blob_the_twin_holds_where_the_joints_other_views_point_is_traded():
     assert np.allclose(centroids[2, 0, elbow], points[2, 0, elbow]) and np.isnan(centroids[2, 0, hip]).all()
     assert radii[2, 0, hip] == 5.0 and areas[2, 0, elbow] == 60.0
     assert trade_with_twins(cams, per_view, spares, {5: (elbow, hip)}) == 0  # once is enough
+    # The two named the other way round in camera 3, 16 px apart: they trade there too.
+    for array in per_view:
+        array[2, 0, [elbow, hip]] = array[2, 0, [hip, elbow]]
+    assert trade_with_twins(cams, per_view, spares, {5: (elbow, hip)}) == 1
+    assert np.allclose(points[2, 0, hip], seen[2, hip]) and np.allclose(centroids[2, 0, elbow], points[2, 0, elbow])
     # Not where the hip's views as they stand make no point: then its other camera's view is the wrong one.
     points[2, 0, [elbow, hip]] = points[2, 0, [hip, elbow]]
     points[2, 0, elbow] = np.nan

@@ -178,6 +178,9 @@ def label_by_other_views(
 TRADE_FIT_PX = 1.5
 """A joint that two or more other cameras see takes, in one camera, the blob its twin holds where its views, that
 blob among them, all fall within this of the point they make ..."""
+TRADE_NEAR_RADII = 4.0
+"""... where the joint has no blob there, or one within this many times the two blobs' radii (summed) of the
+twin's: two balls a few pixels apart, followed the other way round."""
 
 
 def trade_with_twins(
@@ -186,20 +189,21 @@ def trade_with_twins(
     max_error_px: float = MULTIVIEW_MAX_ERROR_PX,
 ) -> int:
     """In a camera where a colour's joint k holds the blob that its twin j's other views point at, the two trade:
-    j takes that blob, k the other blob of the colour there (j's own, or one no joint has) where k's other
-    views fit it better than the blob k held, which they fit within `max_error_px`. Two balls of a colour a
-    few pixels apart in one image (a fallen actor's elbow by the hip): the tracker can follow one onto the
-    other there, and elimination then names the one left over wrongly as well.
+    j takes that blob, k the other blob of the colour there (one no joint has, or j's own beside it; see
+    `TRADE_NEAR_RADII`), where k's other views fit it better than the blob k held, which they fit within
+    `max_error_px`. Two balls of a colour a few pixels
+    apart in one image (a fallen actor's elbow by the hip): the tracker can follow one onto the other there,
+    and elimination then names the one left over wrongly as well.
 
     per_view : (C, F, 12, ...) arrays of the named views, pixels (C, F, 12, 2) first, then their areas and radii
     (C, F, 12), then any others that go with a blob from joint to joint (NaN for a spare's); changed in place.
     spares : each camera's blobs no joint was given; fixed : (C, F, 12) views not to change (named by hand).
     Returns the number of trades.
     """
-    points = per_view[0]
-    candidates = []  # (camera, frame, j, k, the other blob: a spare's index, or -1 for j's own)
+    points, radii = per_view[0], per_view[2]
+    found = []  # per camera and pair: (camera, frames, j, k, the other blob: a spare's index, or -1 for j's own)
     for c, spare in enumerate(spares):
-        named = (points[c, spare.frames] == spare.centres[:, None]).all(axis=-1).any(axis=-1)
+        free = ~(points[c, spare.frames] == spare.centres[:, None]).all(axis=-1).any(axis=-1)
         for colour, joints in colour_joints.items():
             if len(joints) != 2:
                 continue
@@ -209,18 +213,25 @@ def trade_with_twins(
                 here &= np.isfinite(np.delete(points[:, :, k, 0], c, axis=0)).any(axis=0)
                 if fixed is not None:
                     here &= ~fixed[c, :, j] & ~fixed[c, :, k]
-                for f in np.flatnonzero(here).tolist():
-                    if np.isfinite(points[c, f, j, 0]):
-                        candidates.append((c, f, j, k, -1))
-                    free = np.flatnonzero((spare.frames == f) & (spare.colours == colour) & ~named)
-                    candidates.extend((c, f, j, k, s) for s in free.tolist())
-    if not candidates:
+                unnamed = np.isnan(points[c, :, j, 0])
+                blobs = np.flatnonzero((spare.colours == colour) & free & (here & unnamed)[spare.frames])
+                # Or j named there too, on a blob beside k's: the two balls a tangle, named the other way round.
+                with np.errstate(invalid="ignore"):
+                    beside = np.linalg.norm(points[c, :, j] - points[c, :, k], axis=-1) \
+                        <= TRADE_NEAR_RADII * (radii[c, :, j] + radii[c, :, k])
+                swapped = np.flatnonzero(here & ~unnamed & beside)
+                frames = np.concatenate([spare.frames[blobs], swapped])
+                found.append((np.full(len(frames), c), frames, np.full(len(frames), j), np.full(len(frames), k),
+                              np.concatenate([blobs, np.full(len(swapped), -1)])))
+    if not found:
         return 0
-    cams, frames, js, ks, others = (np.array(column) for column in zip(*candidates, strict=True))
+    cams, frames, js, ks, blobs = (np.concatenate(column).astype(int) for column in zip(*found, strict=True))
+    if not len(cams):
+        return 0
     index = np.arange(len(cams))
-    spare_centres = np.array([spares[c].centres[s] if s >= 0 else (np.nan, np.nan)
-                              for c, s in zip(cams.tolist(), others.tolist(), strict=True)]).reshape(-1, 2)
-    other = np.where((others < 0)[:, None], points[cams, frames, js], spare_centres)
+    other = np.array([spares[c].centres[s] if s >= 0 else (np.nan, np.nan)
+                      for c, s in zip(cams.tolist(), blobs.tolist(), strict=True)]).reshape(-1, 2)
+    other = np.where((blobs < 0)[:, None], points[cams, frames, js], other)  # the blob k would take
     j_trial = points[:, frames, js].copy()
     j_trial[cams, index] = points[cams, frames, ks]  # the blob k holds
     k_trial = points[:, frames, ks].copy()
@@ -232,17 +243,17 @@ def trade_with_twins(
     traded = 0
     done: set[tuple[int, int, int]] = set()
     for m in np.flatnonzero(fits)[np.argsort(k_then[fits], kind="stable")].tolist():
-        c, f, j, k, s = int(cams[m]), int(frames[m]), int(js[m]), int(ks[m]), int(others[m])
+        c, f, j, k, s = int(cams[m]), int(frames[m]), int(js[m]), int(ks[m]), int(blobs[m])
         if (c, f, j) in done or (c, f, k) in done:
             continue
         spare = spares[c]
         for n, array in enumerate(per_view):
-            given = array[c, f, k].copy()
+            held = array[c, f, k].copy()
             if s < 0:
                 array[c, f, k] = array[c, f, j]
             else:  # the spare's centre, area and radius; nothing else is known of it
                 array[c, f, k] = (spare.centres[s], spare.areas[s], spare.radii[s])[n] if n < 3 else np.nan
-            array[c, f, j] = given
+            array[c, f, j] = held
         done.update({(c, f, j), (c, f, k)})
         traded += 1
     return traded
