@@ -34,7 +34,8 @@ _PIPE_BYTES = 1 << 20
 """What each pipe asks to hold (Linux's most by default): a call's arguments or an answer of up to
 this much is written at once and read at leisure. In the default 64 kB, the finishing's calls
 (half a take's points, each view's outline moments) wrote until their worker had read them, while
-the main process's own half of the work waited: 9 ms of the bench take's 75 ms of finishing."""
+the main process's own half of the work waited: on the bench take its writes took 9 ms of the
+75 ms of finishing, 3-5 ms in pipes this size."""
 
 
 def _roomy_pipe() -> tuple[int, int]:
