@@ -135,7 +135,7 @@ def label_by_other_views(
     """
     cam_idx, blob_idx, joint_idx = [], [], []
     for c, spare in enumerate(spares):
-        named = (points[c, spare.frames] == spare.centres[:, None]).all(axis=-1).any(axis=-1)
+        named = _named_since(points[c], spare)
         for s, (frame, colour) in enumerate(zip(spare.frames, spare.colours, strict=True)):
             if named[s]:
                 continue
@@ -191,9 +191,9 @@ def trade_with_twins(
     """In a camera where a colour's joint k holds the blob that its twin j's other views point at, the two trade:
     j takes that blob, k the other blob of the colour there (one no joint has, or j's own beside it; see
     `TRADE_NEAR_RADII`), where k's other views fit it better than the blob k held, which they fit within
-    `max_error_px`. Two balls of a colour a few pixels
-    apart in one image (a fallen actor's elbow by the hip): the tracker can follow one onto the other there,
-    and elimination then names the one left over wrongly as well.
+    `max_error_px`. Two balls of a colour a few pixels apart in one image (a fallen actor's elbow by the
+    hip): the tracker can follow one onto the other there, and elimination then names the one left over
+    wrongly as well.
 
     per_view : (C, F, 12, ...) arrays of the named views, pixels (C, F, 12, 2) first, then their areas and radii
     (C, F, 12), then any others that go with a blob from joint to joint (NaN for a spare's); changed in place.
@@ -201,19 +201,20 @@ def trade_with_twins(
     Returns the number of trades.
     """
     points, radii = per_view[0], per_view[2]
+    named = np.isfinite(points[..., 0])  # (C, F, 12)
     found = []  # per camera and pair: (camera, frames, j, k, the other blob: a spare's index, or -1 for j's own)
     for c, spare in enumerate(spares):
-        free = ~(points[c, spare.frames] == spare.centres[:, None]).all(axis=-1).any(axis=-1)
+        free = ~_named_since(points[c], spare)
         for colour, joints in colour_joints.items():
             if len(joints) != 2:
                 continue
             for j, k in (joints, joints[::-1]):
-                here = np.isfinite(points[c, :, k, 0])
-                here &= np.isfinite(np.delete(points[:, :, j, 0], c, axis=0)).sum(axis=0) >= 2
-                here &= np.isfinite(np.delete(points[:, :, k, 0], c, axis=0)).any(axis=0)
+                # k named here and by another camera, j by two others.
+                here = named[c, :, k] & (named[:, :, k].sum(axis=0) >= 2)
+                here &= named[:, :, j].sum(axis=0) - named[c, :, j] >= 2
                 if fixed is not None:
                     here &= ~fixed[c, :, j] & ~fixed[c, :, k]
-                unnamed = np.isnan(points[c, :, j, 0])
+                unnamed = ~named[c, :, j]
                 blobs = np.flatnonzero((spare.colours == colour) & free & (here & unnamed)[spare.frames])
                 # Or j named there too, on a blob beside k's: the two balls a tangle, named the other way round.
                 with np.errstate(invalid="ignore"):
@@ -392,6 +393,12 @@ def label_lone_pairs(
 def _views_disagree(cameras: Sequence[Camera], pair: np.ndarray) -> bool:
     """Whether the two views (C, 1, 2) cannot be one ball: their point reprojects `MULTIVIEW_MAX_ERROR_PX` off."""
     return bool(_worst_reprojection(cameras, pair)[0] > MULTIVIEW_MAX_ERROR_PX)
+
+
+def _named_since(points: np.ndarray, spare: SpareBlobs) -> np.ndarray:
+    """(S,) bool: which of one camera's spare blobs some joint has been given since they were listed, by
+    that camera's labelled pixels (F, 12, 2)."""
+    return (points[spare.frames] == spare.centres[:, None]).all(axis=-1).any(axis=-1)
 
 
 def _worst_reprojection(cameras: Sequence[Camera], pixels: np.ndarray) -> np.ndarray:

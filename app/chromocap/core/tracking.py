@@ -855,6 +855,14 @@ where its views named both balls at once; a sprinter's elbow past the hip), or w
 taken up a frame before the twin's ends (there on the twin's ball)."""
 
 
+def _run_and_swapped(points: np.ndarray, j: int, k: int, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+    """Frames start..stop of `points` (F, 12, 3), and a copy of them with joints j and k exchanged."""
+    run = points[start:stop]
+    swapped = run.copy()
+    swapped[:, [j, k]] = swapped[:, [k, j]]
+    return run, swapped
+
+
 def _handover_end(points: np.ndarray, known: np.ndarray, sure: np.ndarray, j: int, k: int, start: int) -> int | None:
     """Where the twin k's track, taken up at `start`, gives the ball back to joint j (the first frame j has it again,
     see `handed_over_runs`), or None where it does not."""
@@ -881,9 +889,7 @@ def _held_for_good(points: np.ndarray, known: np.ndarray, j: int, k: int, start:
     held = start + int(np.argmin(np.append(known[start:, k], False)))
     if held - start < HANDOVER_MIN_FRAMES:
         return None
-    run = points[start:held]
-    swapped = run.copy()
-    swapped[:, [j, k]] = swapped[:, [k, j]]
+    run, swapped = _run_and_swapped(points, j, k, start, held)
     gain = _lone_swap_gain(run, swapped, (j, k), functools.partial(_lengths_outside, points, start, held))
     return held if gain is not None else None
 
@@ -1072,9 +1078,7 @@ def _swaps_one_at_a_time(points: np.ndarray, runs: list[Run], gain: Callable[...
 def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> float | None:
     """How much steadier (summed relative spread) swapping joints j and k over frames start..stop makes
     their segments, where it is enough to swap (`SWAP_GAIN`, `SWAP_MIN_GAIN`, `SWAP_BOTH_SEEN`); else None."""
-    run = points[start:stop]
-    swapped = run.copy()
-    swapped[:, [j, k]] = swapped[:, [k, j]]
+    run, swapped = _run_and_swapped(points, j, k, start, stop)
     if not both_seen(run, (j, k)):
         return _lone_swap_gain(run, swapped, (j, k), lambda: _lengths_outside(points, start, stop))
     keep, swap = segment_rigidity(run, (j, k)), segment_rigidity(swapped, (j, k))
@@ -1241,9 +1245,7 @@ def _untwist_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> 
     """(gain in share of human trunks, minus the swapped segments' length misfit) of swapping joints j and k
     over frames start..stop of `points` (F, 12, 3), where the swap is due (`TWISTED_SHARE`,
     `UNTWISTED_SHARE`, `TWIST_MIN_FRAMES`, `UNTWISTED_LENGTH_FIT`); else None."""
-    run = points[start:stop]
-    swapped = run.copy()
-    swapped[:, [j, k]] = swapped[:, [k, j]]
+    run, swapped = _run_and_swapped(points, j, k, start, stop)
     human, known = human_trunk(run)
     human_swapped, known_swapped = human_trunk(swapped)
     both = known & known_swapped
