@@ -632,3 +632,60 @@ def test_a_handover_may_leave_a_frame_of_both_balls_and_give_back_a_frame_early(
     # Not where the elbow's last sure point is two frames before the hip takes up its ball.
     errors[20, elbow] = 8.5
     assert handed_over_runs(misnamed, errors, colours) == []
+
+
+def test_a_ball_that_goes_on_under_its_twins_name_takes_the_later_name_back():
+    """Found in the pairing sweep on a sit-to-stand (90.84 % right): the seated actor's elbow was followed as the
+    ankle of its colour for 47 frames, the ankle hidden; as the ankle came into view the tracker named both
+    afresh, right, and the elbow's ball went on under its own name. The run before is named as the later one,
+    and the runs across the change and the short one after it become one."""
+    from chromocap.core.tracking import carried_over_runs
+
+    elbow, ankle = JOINT_INDEX["RELB"], JOINT_INDEX["RANK"]
+    take = swinging_walk(40)
+    misnamed = take.copy()
+    misnamed[:20, ankle], misnamed[:20, elbow] = take[:20, elbow], np.nan
+    fresh = np.zeros((40, 12), bool)
+    fresh[0, [elbow, ankle]] = fresh[20, [elbow, ankle]] = fresh[21, [elbow, ankle]] = True
+    fresh[30, [elbow, ankle]] = True  # the ball out of sight across this one: the run after stands alone
+    misnamed[28:30, elbow] = np.nan
+    colours = {4: (elbow, ankle)}
+    errors = np.where(np.isfinite(misnamed[..., 0]), 0.5, np.nan)
+    runs, joined = carried_over_runs(misnamed, errors, fresh, colours)
+    assert runs == [(elbow, ankle, 0, 20)]
+    assert fresh_runs(joined, colours) == [(elbow, ankle, 0, 30), (elbow, ankle, 30, 40)]
+    # Named alike throughout, nothing changes.
+    assert carried_over_runs(take, errors, fresh, colours)[0] == []
+    # Not where the name leaps to a ball far from the one it was on, nor where the twin's ball is near.
+    leap = misnamed.copy()
+    leap[20:, elbow] += [0.0, 0.0, 200.0]
+    assert carried_over_runs(leap, errors, fresh, colours)[0] == []
+    near = misnamed.copy()
+    near[20:, ankle] = near[20:, elbow] + [0.0, 100.0, 0.0]
+    assert carried_over_runs(near, errors, fresh, colours)[0] == []
+    # Nor where the cameras named the balls differently in the run before (its points miss their views).
+    mixed = errors.copy()
+    mixed[5:15, ankle] = 6.0
+    assert carried_over_runs(misnamed, mixed, fresh, colours)[0] == []
+
+
+def test_a_name_that_leaps_to_its_own_ball_was_on_its_twins_before():
+    """Found in the pairing sweep on a sit-to-stand (90.37 % right): the seated actor's knee was named on the ball
+    of the wrist sharing its colour for 49 frames, the wrist unseen, then afresh on its own ball 588 mm away. A
+    colour has two balls: the one before was the wrist's. Not where the name leaps to two balls' rays meeting
+    by chance, far from any joint's place."""
+    from chromocap.core.tracking import carried_over_runs
+
+    wrist, knee = JOINT_INDEX["RWRI"], JOINT_INDEX["LKNE"]
+    take = swinging_walk(40)
+    misnamed = take.copy()
+    misnamed[:, wrist] = np.nan
+    misnamed[:20, knee] = take[:20, wrist]
+    fresh = np.zeros((40, 12), bool)
+    fresh[0, [wrist, knee]] = fresh[20, [wrist, knee]] = True
+    errors = np.where(np.isfinite(misnamed[..., 0]), 0.5, np.nan)
+    colours = {5: (wrist, knee)}
+    assert carried_over_runs(misnamed, errors, fresh, colours)[0] == [(wrist, knee, 0, 20)]
+    chance = misnamed.copy()
+    chance[20:, knee] = take[20:, knee] + [900.0, 0.0, 0.0]
+    assert carried_over_runs(chance, errors, fresh, colours)[0] == []

@@ -78,6 +78,9 @@ PAIRS_I = {"LSHO": "blue", "RANK": "blue", "LELB": "red", "LANK": "red", "LWRI":
 PAIRS_J = {"LSHO": "yellow", "RKNE": "yellow", "LELB": "blue", "LHIP": "blue", "LWRI": "green", "RHIP": "green",
            "RSHO": "red", "LKNE": "red", "RELB": "cyan", "LANK": "cyan", "RWRI": "magenta", "RANK": "magenta"}
 """A tenth: a wrist and the other hip, an elbow and the hip below it."""
+PAIRS_K = {"LSHO": "magenta", "RKNE": "magenta", "LELB": "yellow", "LANK": "yellow", "LWRI": "blue", "LKNE": "blue",
+           "RSHO": "red", "LHIP": "red", "RELB": "cyan", "RANK": "cyan", "RWRI": "green", "RHIP": "green"}
+"""An eleventh: an elbow and the ankle below it, a wrist and the hip beside it."""
 
 
 def take(name: str, frames: int, markers: dict[str, str], seed: int, facing_deg: float) -> DemoSpec:
@@ -131,6 +134,11 @@ MOTIONS = {
     # elbow was lost, with no fresh naming to start a run there (99.29 % right): two handovers bracket it.
     "hop, a hip followed on the elbow swinging past it": lambda: take("hoponeleg.csm", 90, PAIRS_J, 14,
                                                                       274.4328321112296),
+    # Seated, the elbow was followed as the ankle of its colour for 47 frames, the ankle hidden, and this actor's
+    # elbow sat a shin's length from the knee (90.8 % right, RMS 178 mm); as the ankle came into view the tracker
+    # named both afresh, right, the elbow's ball going on under its own name: the later names stand.
+    "sit to stand, an elbow followed as its ankle until the ankle shows": lambda: take(
+        "sit2stand.csm", 90, PAIRS_K, 19, 112.19955041657539),
 }
 
 

@@ -820,6 +820,159 @@ def renamings(points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int,
     return out
 
 
+CARRY_FRAMES = 3
+"""A ball is followed across a fresh naming from its last point in this many frames before it to its first in
+this many after ..."""
+CARRY_MM = 60.0
+"""... where it lands within this of where its last two points before carry it (constant velocity) ..."""
+CARRY_CLEAR_MM = 150.0
+"""... and the colour's other ball is at least this far from both ends, so that the two cannot be mixed up ..."""
+CARRY_MIXED_SHARE = 0.25
+"""... and at most this share of the two joints' points in the runs on either side miss their views by more than
+`HANDOVER_ERROR_PX`: where more do, the cameras named the two balls differently (a seated actor's wrist on the
+knee of its colour, one camera naming each), and no swap of both names mends it."""
+
+
+def _carried(points: np.ndarray, n: int, m: int, joints: tuple[int, int], before: range, after: range) -> bool:
+    """Whether the ball named n in its last frame of `before` is the one named m in its first of `after`, n and m
+    being of a colour's two `joints` (points : (F, 12, 3); see `CARRY_MM`, `CARRY_CLEAR_MM`)."""
+    known = np.isfinite(points[..., 0])
+    f0 = next((f for f in reversed(before) if known[f, n]), None)
+    f1 = next((f for f in after if known[f, m]), None)
+    if f0 is None or f1 is None:
+        return False
+    velocity = points[f0, n] - points[f0 - 1, n] if f0 - 1 in before and known[f0 - 1, n] else 0.0
+    if np.linalg.norm(points[f1, m] - (points[f0, n] + velocity * (f1 - f0))) > CARRY_MM:
+        return False
+    return all(not known[f, other] or np.linalg.norm(points[f, other] - points[f0, n]) >= CARRY_CLEAR_MM
+               for f, other in ((f0, joints[joints[0] == n]), (f1, joints[joints[0] == m])))
+
+
+CARRY_LEAP_MM = 300.0
+"""A name that leaps this far across a fresh naming, its colour's other joint unseen on either side, was on the
+other ball before it or after it: a colour has two (see `_leaps`)."""
+
+
+CARRY_HELD_FRAMES = 8
+"""The later naming stands only where it held for a run of this many frames: not a tangle of balls passing,
+named afresh frame by frame."""
+
+
+def _leaps(points: np.ndarray, n: int, m: int, before: range, after: range) -> bool:
+    """Whether the name n leaps from its last point in `before` to its first in `after` (`CARRY_LEAP_MM`), its
+    twin m unseen in both (points : (F, 12, 3))."""
+    known = np.isfinite(points[..., 0])
+    if known[list(before), m].any() or known[list(after), m].any():
+        return False
+    f0 = next((f for f in reversed(before) if known[f, n]), None)
+    f1 = next((f for f in after if known[f, n]), None)
+    if f0 is None or f1 is None or np.linalg.norm(points[f1, n] - points[f0, n]) <= CARRY_LEAP_MM:
+        return False
+    # Two views of two balls can meet by chance far from either: only a name leaping to where it fits the
+    # skeleton, from a ball that fits it as the twin, tells.
+    as_twin = points[f0].copy()
+    as_twin[[n, m]] = as_twin[[m, n]]
+    return _fits_skeleton(points[f1], n) and _fits_skeleton(as_twin, m)
+
+
+def _followed_since(points: np.ndarray, n: int, start: int, stop: int) -> int:
+    """The first frame, not before `start`, of the stretch up to `stop` over which the ball named n at its last
+    point before `stop` was followed under that name: back to a leap (`CARRY_MM` from where its later points
+    carry it back) or a gap of more than `CARRY_FRAMES` frames. points : (F, 12, 3)."""
+    known = np.isfinite(points[start:stop, n, 0])
+    seen = np.nonzero(known)[0] + start
+    if not len(seen):
+        return stop
+    first, velocity = int(seen[-1]), np.zeros(3)
+    for f in seen[::-1][1:].tolist():
+        back = first - f
+        if back > CARRY_FRAMES + 1 or np.linalg.norm(points[f, n] - (points[first, n] - velocity * back)) > CARRY_MM:
+            break
+        velocity = (points[first, n] - points[f, n]) / back
+        first = f
+    return first
+
+
+def carried_over_runs(
+    points: np.ndarray, errors: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+) -> tuple[list[tuple[int, int, int, int]], np.ndarray]:
+    """Runs named the other way round from the runs after them, where one ball goes on from one to the next under
+    the other name (`_carried`), or a name leaps from one ball to the other, its twin unseen (`_leaps`): a ball
+    cannot change joints, so one of the two is named wrongly. Runs that
+    balls go on across, under the same names or the other, make a chain; in a chain with a change of names,
+    the last run's naming stands (the tracker named it afresh with more seen: a seated actor's elbow followed
+    as the ankle of its colour until the ankle came into view, then the ankle found), back to where the ball
+    carried across was taken up (`_followed_since`, the longer of two balls carried: a name may pass from
+    one ball to the other within a run, as a hip's did onto the elbow swinging past it). The runs on either
+    side of a change become one (with the runs of fewer than `CARRY_FRAMES` after it), judged whole by the
+    mending after.
+
+    points : (F, 12, 3) triangulated joints; errors : (F, 12) their RMS reprojection errors, pixels (see
+    `CARRY_MIXED_SHARE`); fresh : (F, 12) from `TrackedLabels`.
+    Returns (joint, twin, first frame, stop frame) of each run to swap, and `fresh` with each such chain joined.
+    """
+    fresh = fresh.copy()
+    with np.errstate(invalid="ignore"):
+        mixed = errors > HANDOVER_ERROR_PX
+    known = np.isfinite(errors)
+    out = []
+    for joints in colour_joints.values():
+        if len(joints) != 2:
+            continue
+        j, k = joints
+        runs = [(start, stop) for _, _, start, stop in fresh_runs(fresh, {0: joints})]
+        share_mixed = [mixed[start:stop, [j, k]].sum() / max(known[start:stop, [j, k]].sum(), 1)
+                       for start, stop in runs]
+        # Per boundary: (True where the names change across it, False where they go on, None where no ball
+        # tells; the names the balls carried across had before it).
+        changes: list[tuple[bool | None, list[int]]] = []
+        for i, ((start, stop), (_, end)) in enumerate(zip(runs, runs[1:], strict=False)):
+            before, after = range(max(start, stop - CARRY_FRAMES), stop), range(stop, min(end, stop + CARRY_FRAMES))
+            across = [(n, m) for n, m in ((j, k), (k, j), (j, j), (k, k))
+                      if _carried(points, n, m, (j, k), before, after)]
+            leaps = [n for n, m in ((j, k), (k, j)) if _leaps(points, n, m, before, after)]
+            if not across and leaps:
+                across = [(leaps[0], k if leaps[0] == j else j)]
+            if not across:
+                changes.append((None, []))
+            elif across[0][0] != across[0][1]:
+                changes.append((True if max(share_mixed[i], share_mixed[i + 1]) <= CARRY_MIXED_SHARE else None,
+                                [n for n, m in across if n != m]))
+            else:
+                changes.append((False, [n for n, m in across if n == m]))
+        swapped = False  # run i+1 named the other way round from the last run of its chain
+        held = 0  # the longest run of the chain from run i+1 on
+        for i in range(len(runs) - 2, -1, -1):
+            change, carried = changes[i]
+            after = runs[i + 1][1] - runs[i + 1][0]
+            held = after if i + 1 == len(changes) or changes[i + 1][0] is None else max(held, after)
+            start, stop = runs[i]
+            since = min(_followed_since(points, n, start, stop) for n in carried) if carried else start
+            if change and (held < CARRY_HELD_FRAMES or stop - since < CARRY_FRAMES):
+                change = None  # a tangle's naming, or a ball only just taken up: the handovers' to judge
+                changes[i] = (None, carried)  # nor is a run before it held up to this one
+            if change is None:
+                swapped = False
+                continue
+            swapped ^= change
+            if not swapped:
+                since = start
+            if since < stop and swapped:
+                out.append((j, k, since, stop))
+            if change:
+                # Joined up to the first run after the change long enough to have been judged on its own.
+                joined = i
+                while (joined + 1 < len(changes) and changes[joined + 1][0] is False
+                       and runs[joined + 1][1] - runs[joined + 1][0] < CARRY_FRAMES):
+                    joined += 1
+                fresh[[stop for _, stop in runs[i:joined + 1]], j] = False
+                fresh[[stop for _, stop in runs[i:joined + 1]], k] = False
+            if since > start:  # the run is named afresh where the ball was taken up, as it was before that
+                fresh[since, [j, k]] = True
+                swapped = False
+    return out, fresh
+
+
 SANDWICH_FRAMES = 8
 """A run this short between two runs its colour's joints were swapped in, in one camera, is swapped there too:
 too short to show it was named wrongly, it most likely went on with the names before and after it."""

@@ -45,6 +45,7 @@ from chromocap.core.tracking import (
     MERGE_MARGIN_PX,
     MERGED,
     LabelTracker,
+    carried_over_runs,
     handed_over_runs,
     inverted_runs,
     renamings,
@@ -220,6 +221,13 @@ def _mend_names(
     def joints_of(solved: Triangulation) -> np.ndarray:
         return solved.points.reshape(frame_count, len(JOINTS), 3)
 
+    # A ball that goes on under its twin's name where the tracker named the colour afresh: the later names stand.
+    carried, fresh = carried_over_runs(joints_of(first), first.errors.reshape(frame_count, len(JOINTS)), fresh,
+                                       colour_joints)
+    carried = [(*run, slice(None)) for run in carried if not corrected[:, run[2]:run[3]][..., list(run[:2])].any()]
+    if carried:
+        _swap_names(per_view, carried)
+        first = solve(flat_pixels)
     # Where one joint of a colour was named afresh beside its followed twin, both keep their names (right or wrong).
     renamed = renamings(joints_of(first), fresh, colour_joints)
     finders = (
