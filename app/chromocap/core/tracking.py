@@ -831,6 +831,9 @@ CARRY_MIXED_SHARE = 0.25
 """... and at most this share of the two joints' points in the runs on either side miss their views by more than
 `HANDOVER_ERROR_PX`: where more do, the cameras named the two balls differently (a seated actor's wrist on the
 knee of its colour, one camera naming each), and no swap of both names mends it."""
+CARRY_HELD_FRAMES = 8
+"""The later naming stands only where it held for a run of this many frames: not a tangle of balls passing,
+named afresh frame by frame."""
 
 
 def _carried(points: np.ndarray, n: int, m: int, joints: tuple[int, int], before: range, after: range) -> bool:
@@ -851,11 +854,6 @@ def _carried(points: np.ndarray, n: int, m: int, joints: tuple[int, int], before
 CARRY_LEAP_MM = 300.0
 """A name that leaps this far across a fresh naming, its colour's other joint unseen on either side, was on the
 other ball before it or after it: a colour has two (see `_leaps`)."""
-
-
-CARRY_HELD_FRAMES = 8
-"""The later naming stands only where it held for a run of this many frames: not a tangle of balls passing,
-named afresh frame by frame."""
 
 
 def _leaps(points: np.ndarray, n: int, m: int, before: range, after: range) -> bool:
@@ -898,14 +896,13 @@ def carried_over_runs(
 ) -> tuple[list[tuple[int, int, int, int]], np.ndarray]:
     """Runs named the other way round from the runs after them, where one ball goes on from one to the next under
     the other name (`_carried`), or a name leaps from one ball to the other, its twin unseen (`_leaps`): a ball
-    cannot change joints, so one of the two is named wrongly. Runs that
-    balls go on across, under the same names or the other, make a chain; in a chain with a change of names,
-    the last run's naming stands (the tracker named it afresh with more seen: a seated actor's elbow followed
-    as the ankle of its colour until the ankle came into view, then the ankle found), back to where the ball
-    carried across was taken up (`_followed_since`, the longer of two balls carried: a name may pass from
-    one ball to the other within a run, as a hip's did onto the elbow swinging past it). The runs on either
-    side of a change become one (with the runs of fewer than `CARRY_FRAMES` after it), judged whole by the
-    mending after.
+    cannot change joints, so one of the two is named wrongly. Runs that balls go on across, under the same
+    names or the other, make a chain; in a chain with a change of names, the last run's naming stands (the
+    tracker named it afresh with more seen: a seated actor's elbow followed as the ankle of its colour until
+    the ankle came into view, then the ankle found), back to where the ball carried across was taken up
+    (`_followed_since`, the longer of two balls carried: a name may pass from one ball to the other within a
+    run, as a hip's did onto the elbow swinging past it). The runs on either side of a change become one (with
+    the runs of fewer than `CARRY_FRAMES` after it), judged whole by the mending after.
 
     points : (F, 12, 3) triangulated joints; errors : (F, 12) their RMS reprojection errors, pixels (see
     `CARRY_MIXED_SHARE`); fresh : (F, 12) from `TrackedLabels`.

@@ -206,8 +206,9 @@ def _mend_names(
     colour_joints: dict[int, tuple[int, ...]], corrected: np.ndarray, solve: Solve,
 ) -> Triangulation:
     """Mend, over the whole take, the names the tracker got wrong frame by frame, and triangulate again
-    where they changed: runs followed under swapped names (in every camera, then in one), views of other
-    balls the triangulation left out, and two-view points the actor's own segment lengths deny.
+    where they changed: runs named the other way round from the run after them, a ball going on across
+    (`carried_over_runs`); runs followed under swapped names (in every camera, then in one); views of other
+    balls the triangulation left out; and two-view points the actor's own segment lengths deny.
 
     per_view : the labelled views' pixels (C, F, 12, 2) first, then their areas, radii, centroids and
     outline moments, each (C, F, 12, ...), changed in place. first : the pixels' triangulation.
