@@ -115,6 +115,7 @@ class _Camera:
         self.queue_drops = 0
         self.written = 0
         self.stopped_s: float | None = None
+        self.until_s: float | None = None  # take time from which frames are no longer kept (a take of set length)
         self.problem = ""
         self.latest: np.ndarray | None = None
         self.lock = threading.Lock()
@@ -142,6 +143,8 @@ class _Camera:
                     break
                 with self.lock:
                     self.latest = frame
+                if self.until_s is not None and stamp >= self.until_s:
+                    continue  # past the take's length: a busy machine may stop the take a frame or two late
                 try:
                     self.queue.put_nowait((frame, stamp))
                 except queue.Full:
@@ -335,6 +338,8 @@ class Recorder:
     def wait(self, seconds: float | None, poll: Callable[[list[CameraStatus]], None] | None = None,
              interval_s: float = 0.5) -> None:
         """Record until `seconds` of take time, a stop, or every camera stopping; `poll` sees the status."""
+        for camera in self.cameras:
+            camera.until_s = seconds
         while not self._stopped.is_set():
             if seconds is not None and self.clock.now() >= seconds:
                 self.stop(f"{seconds:g} s recorded")
