@@ -836,12 +836,19 @@ CARRY_HELD_FRAMES = 8
 named afresh frame by frame."""
 
 
-def _carried(points: np.ndarray, n: int, m: int, joints: tuple[int, int], before: range, after: range) -> bool:
+def _ends(known: np.ndarray, n: int, m: int, before: range, after: range) -> tuple[int | None, int | None]:
+    """The last frame of `before` where joint n is known and the first of `after` where m is (None where none);
+    known : (F, 12) bool."""
+    return (next((f for f in reversed(before) if known[f, n]), None),
+            next((f for f in after if known[f, m]), None))
+
+
+def _carried(points: np.ndarray, known: np.ndarray, n: int, m: int, joints: tuple[int, int], before: range,
+             after: range) -> bool:
     """Whether the ball named n in its last frame of `before` is the one named m in its first of `after`, n and m
-    being of a colour's two `joints` (points : (F, 12, 3); see `CARRY_MM`, `CARRY_CLEAR_MM`)."""
-    known = np.isfinite(points[..., 0])
-    f0 = next((f for f in reversed(before) if known[f, n]), None)
-    f1 = next((f for f in after if known[f, m]), None)
+    being of a colour's two `joints` (points : (F, 12, 3), known : (F, 12) where they are finite; see `CARRY_MM`,
+    `CARRY_CLEAR_MM`)."""
+    f0, f1 = _ends(known, n, m, before, after)
     if f0 is None or f1 is None:
         return False
     velocity = points[f0, n] - points[f0 - 1, n] if f0 - 1 in before and known[f0 - 1, n] else 0.0
@@ -856,14 +863,12 @@ CARRY_LEAP_MM = 300.0
 other ball before it or after it: a colour has two (see `_leaps`)."""
 
 
-def _leaps(points: np.ndarray, n: int, m: int, before: range, after: range) -> bool:
+def _leaps(points: np.ndarray, known: np.ndarray, n: int, m: int, before: range, after: range) -> bool:
     """Whether the name n leaps from its last point in `before` to its first in `after` (`CARRY_LEAP_MM`), its
-    twin m unseen in both (points : (F, 12, 3))."""
-    known = np.isfinite(points[..., 0])
+    twin m unseen in both (points : (F, 12, 3), known : (F, 12) where they are finite)."""
     if known[list(before), m].any() or known[list(after), m].any():
         return False
-    f0 = next((f for f in reversed(before) if known[f, n]), None)
-    f1 = next((f for f in after if known[f, n]), None)
+    f0, f1 = _ends(known, n, n, before, after)
     if f0 is None or f1 is None or np.linalg.norm(points[f1, n] - points[f0, n]) <= CARRY_LEAP_MM:
         return False
     # Two views of two balls can meet by chance far from either: only a name leaping to where it fits the
@@ -912,6 +917,7 @@ def carried_over_runs(
     with np.errstate(invalid="ignore"):
         mixed = errors > HANDOVER_ERROR_PX
     known = np.isfinite(errors)
+    located = np.isfinite(points[..., 0])
     out = []
     for joints in colour_joints.values():
         if len(joints) != 2:
@@ -926,8 +932,8 @@ def carried_over_runs(
         for i, ((start, stop), (_, end)) in enumerate(zip(runs, runs[1:], strict=False)):
             before, after = range(max(start, stop - CARRY_FRAMES), stop), range(stop, min(end, stop + CARRY_FRAMES))
             across = [(n, m) for n, m in ((j, k), (k, j), (j, j), (k, k))
-                      if _carried(points, n, m, (j, k), before, after)]
-            leaps = [n for n, m in ((j, k), (k, j)) if _leaps(points, n, m, before, after)]
+                      if _carried(points, located, n, m, (j, k), before, after)]
+            leaps = [n for n, m in ((j, k), (k, j)) if _leaps(points, located, n, m, before, after)]
             if not across and leaps:
                 across = [(leaps[0], k if leaps[0] == j else j)]
             if not across:
@@ -944,7 +950,9 @@ def carried_over_runs(
             after = runs[i + 1][1] - runs[i + 1][0]
             held = after if i + 1 == len(changes) or changes[i + 1][0] is None else max(held, after)
             start, stop = runs[i]
-            since = min(_followed_since(points, n, start, stop) for n in carried) if carried else start
+            # Where the ball was taken up: wanted where the names change here or the run is swapped.
+            since = (min(_followed_since(points, n, start, stop) for n in carried)
+                     if carried and (change or swapped) else start)
             if change and (held < CARRY_HELD_FRAMES or stop - since < CARRY_FRAMES):
                 change = None  # a tangle's naming, or a ball only just taken up: the handovers' to judge
                 changes[i] = (None, carried)  # nor is a run before it held up to this one

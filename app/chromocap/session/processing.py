@@ -222,10 +222,15 @@ def _mend_names(
     def joints_of(solved: Triangulation) -> np.ndarray:
         return solved.points.reshape(frame_count, len(JOINTS), 3)
 
+    def uncorrected(runs: list[tuple[int, int, int, int, int | slice]]) -> list[tuple[int, int, int, int, int | slice]]:
+        """The runs (joint, twin, start, stop, camera(s)) none of whose views the user named by hand."""
+        return [(j, k, start, stop, c) for j, k, start, stop, c in runs
+                if not corrected[c, start:stop][..., [j, k]].any()]
+
     # A ball that goes on under its twin's name where the tracker named the colour afresh: the later names stand.
     carried, fresh = carried_over_runs(joints_of(first), first.errors.reshape(frame_count, len(JOINTS)), fresh,
                                        colour_joints)
-    carried = [(*run, slice(None)) for run in carried if not corrected[:, run[2]:run[3]][..., list(run[:2])].any()]
+    carried = uncorrected([(*run, slice(None)) for run in carried])
     if carried:
         _swap_names(per_view, carried)
         first = solve(flat_pixels)
@@ -248,16 +253,14 @@ def _mend_names(
     )
     swapped = np.zeros((count_c, frame_count, len(JOINTS)), bool)  # named the other way round from the tracker
     for find in finders:  # each judges the names as the ones before it left them
-        runs = [(j, k, start, stop, c) for j, k, start, stop, c in find()
-                if not corrected[c, start:stop][..., [j, k]].any()]
+        runs = uncorrected(find())
         if runs:
             _swap_names(per_view, runs)
             for j, k, start, stop, c in runs:
                 swapped[c, start:stop, [j, k]] ^= True
             first = solve(flat_pixels)
     # A short run between two swapped runs of its colour in a camera was too short to show it: swapped too.
-    between = [(j, k, start, stop, c) for j, k, start, stop, c in sandwiched_runs(swapped, fresh, colour_joints)
-               if not corrected[c, start:stop][..., [j, k]].any()]
+    between = uncorrected(sandwiched_runs(swapped, fresh, colour_joints))
     if between:
         _swap_names(per_view, between)
         first = solve(flat_pixels)
