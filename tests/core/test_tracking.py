@@ -233,6 +233,29 @@ def test_a_run_is_not_swapped_just_because_the_other_joint_is_hidden():
     assert swapped_runs(seen, fresh, {1: (shoulder, hip)}) == []
 
 
+def test_a_run_whose_twin_is_mostly_hidden_is_judged_on_the_frames_that_see_both():
+    """Found in a held-out pairing sweep (a jog, 95.27 % right): a wrist, followed as the hip beside it from the
+    first frames, the hip ball then named the wrist but hidden from two cameras for most of the run (both seen in
+    7 of its 29 frames): too few to measure the segments over the whole run, too many for a lone ball. Over the
+    frames that see both, the swap shows as plainly as over a whole run (0.55 against 0.09)."""
+    wrist, hip = JOINT_INDEX["LWRI"], JOINT_INDEX["LHIP"]
+    walk = swinging_walk(30)
+    misnamed = walk.copy()
+    misnamed[:, [wrist, hip]] = misnamed[:, [hip, wrist]]
+    hidden = np.ones(30, bool)
+    hidden[::4] = False  # both seen in 8 frames of 30
+    misnamed[hidden, wrist] = np.nan
+    right = walk.copy()
+    right[hidden, hip] = np.nan
+    fresh = np.zeros((30, 12), bool)
+    fresh[0, [wrist, hip]] = True
+    pair = {4: (wrist, hip)}
+    assert swapped_runs(misnamed, fresh, pair) == [(wrist, hip, 0, 30)]
+    assert swapped_runs(right, fresh, pair) == []
+    # Both seen in 5 frames of 20: too few to judge by, too many for a lone ball.
+    assert swapped_runs(misnamed[:20], fresh[:20], pair) == []
+
+
 def assert_named_again_when_misnamed(take: np.ndarray, seen: int, hidden: int) -> None:
     """Over a take (F, 12, 3) in which `hidden` is never seen, the run that names `seen`'s ball `hidden` (and
     leaves `seen` unknown) is swapped back, and the take named right is left alone."""

@@ -93,6 +93,9 @@ the other way round gained 0.09."""
 SWAP_BOTH_SEEN = 0.5
 """... and only when both joints are triangulated in at least this share of the run's frames: swapping a
 followed joint onto one that is hidden leaves fewer segments to measure, which only looks steadier."""
+SWAP_BOTH_MIN_FRAMES = 6
+"""... or else judged on the frames that see both, where there are at least this many (a jogger's wrist
+followed as the hip beside it, the hip ball hidden from two cameras for most of the run: 7 of 29 frames)."""
 
 
 @dataclass(frozen=True)
@@ -1238,7 +1241,14 @@ def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> flo
     their segments, where it is enough to swap (`SWAP_GAIN`, `SWAP_MIN_GAIN`, `SWAP_BOTH_SEEN`); else None."""
     run, swapped = _run_and_swapped(points, j, k, start, stop)
     if not both_seen(run, (j, k)):
-        return _lone_swap_gain(run, swapped, (j, k), lambda: _lengths_outside(points, start, stop))
+        lone = _lone_swap_gain(run, swapped, (j, k), lambda: _lengths_outside(points, start, stop))
+        if lone is not None:
+            return lone
+        # Over the frames that see both, the segments measured are the same either way round.
+        both = np.isfinite(run[:, [j, k]]).all(axis=(1, 2))
+        if both.sum() < SWAP_BOTH_MIN_FRAMES:
+            return None
+        run, swapped = run[both], swapped[both]
     keep, swap = segment_rigidity(run, (j, k)), segment_rigidity(swapped, (j, k))
     return keep - swap if swap < SWAP_GAIN * keep and keep - swap > SWAP_MIN_GAIN else None
 
