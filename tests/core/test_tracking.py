@@ -21,6 +21,7 @@ from chromocap.core.tracking import (
     fresh_runs,
     human_trunk,
     inverted_runs,
+    leading_runs,
     renamings,
     sandwiched_runs,
     segment_rigidity,
@@ -559,6 +560,44 @@ def test_a_short_run_between_two_runs_swapped_in_a_camera_is_swapped_there_too()
     fresh[49, hip] = False
     swapped[0, 51:74] = False  # swapped on one side only
     assert sandwiched_runs(swapped, fresh, colours) == []
+
+
+def test_a_takes_short_first_run_before_a_swapped_run_is_swapped_where_its_ball_goes_on_as_the_twin():
+    """Found in a held-out pairing sweep (a jog): a wrist and the hip beside it were named swapped from the first
+    frame, named afresh (still swapped) at frame 3, and that run swapped back; the first three frames, too few
+    to show it, kept the wrong names, the wrist's ball going on at frame 3 under its own name from the hip's."""
+    wrist, hip = JOINT_INDEX["LWRI"], JOINT_INDEX["LHIP"]
+    frames = np.arange(40)
+    balls = {wrist: np.stack([300 + 2 * frames, 200 + 0 * frames], -1).astype(float),
+             hip: np.stack([315 + 2 * frames, 210 + 0 * frames], -1).astype(float)}  # 18 px apart
+    pixels = np.full((3, 40, 12, 2), np.nan)
+    for joint, other in ((wrist, hip), (hip, wrist)):
+        pixels[:, 3:, joint] = balls[joint][3:]
+        pixels[:, :3, other] = balls[joint][:3]  # named the other way round before the mended run
+    fresh = np.zeros((40, 12), bool)
+    fresh[[0, 3], wrist] = True
+    swapped = np.zeros((3, 40, 12), bool)
+    swapped[:, 3:, [wrist, hip]] = True
+    colours = {2: (wrist, hip)}
+    assert leading_runs(pixels, swapped, fresh, colours) == [(wrist, hip, 0, 3, c) for c in range(3)]
+    pixels[1, 1:3] = np.nan  # a camera that last named either two frames before: still the ball going on
+    pixels[2, 2, [wrist, hip]] = pixels[2, 2, [hip, wrist]]  # a camera whose names go on on their own balls
+    assert leading_runs(pixels, swapped, fresh, colours) == [(wrist, hip, 0, 3, 0), (wrist, hip, 0, 3, 1)]
+    far = pixels.copy()
+    far[0, 3:] += [-60.0, 90.0]  # the run after starts 107 px off in camera 0: no ball going on there
+    assert leading_runs(far, swapped, fresh, colours) == [(wrist, hip, 0, 3, 1)]
+    swapped[0, :3, [wrist, hip]] = True  # already swapped: nothing left to mend there
+    assert leading_runs(pixels, swapped, fresh, colours) == [(wrist, hip, 0, 3, 1)]
+    # A first run too long to be taken on trust, its ball going on as the twin all the same.
+    long_first = np.full_like(pixels, np.nan)
+    for joint, other in ((wrist, hip), (hip, wrist)):
+        long_first[:, 12:, joint] = balls[joint][12:]
+        long_first[:, :12, other] = balls[joint][:12]
+    fresh = np.zeros((40, 12), bool)
+    fresh[[0, 12], wrist] = True
+    swapped = np.zeros((3, 40, 12), bool)
+    swapped[:, 12:, [wrist, hip]] = True
+    assert leading_runs(long_first, swapped, fresh, colours) == []
 
 
 def test_a_lone_ball_of_an_actor_no_typical_adult_fits_is_named_by_the_actors_own_lengths():

@@ -81,6 +81,9 @@ PAIRS_J = {"LSHO": "yellow", "RKNE": "yellow", "LELB": "blue", "LHIP": "blue", "
 PAIRS_K = {"LSHO": "magenta", "RKNE": "magenta", "LELB": "yellow", "LANK": "yellow", "LWRI": "blue", "LKNE": "blue",
            "RSHO": "red", "LHIP": "red", "RELB": "cyan", "RANK": "cyan", "RWRI": "green", "RHIP": "green"}
 """An eleventh: an elbow and the ankle below it, a wrist and the hip beside it."""
+PAIRS_L = {"LSHO": "green", "LKNE": "green", "LELB": "red", "LANK": "red", "LWRI": "magenta", "LHIP": "magenta",
+           "RSHO": "cyan", "RKNE": "cyan", "RELB": "blue", "RHIP": "blue", "RWRI": "yellow", "RANK": "yellow"}
+"""A twelfth: a wrist and the hip beside it, an elbow and the other hip."""
 
 
 def take(name: str, frames: int, markers: dict[str, str], seed: int, facing_deg: float) -> DemoSpec:
@@ -139,6 +142,10 @@ MOTIONS = {
     # named both afresh, right, the elbow's ball going on under its own name: the later names stand.
     "sit to stand, an elbow followed as its ankle until the ankle shows": lambda: take(
         "sit2stand.csm", 90, PAIRS_K, 19, 112.19955041657539),
+    # Jogging, the wrist held above the hip beside it was named the hip from the first frame (95.3 % right, RMS
+    # 27 mm); the hip ball, named the wrist, was hidden from two cameras for most of the run, too often to judge
+    # the run whole and too seldom for a lone ball: judged on the frames that see both, then its first frames.
+    "jog, a wrist held above the hip beside it": lambda: take("jog.csm", 90, PAIRS_L, 57, 261.4821968700818),
 }
 
 

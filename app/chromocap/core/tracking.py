@@ -999,6 +999,44 @@ def sandwiched_runs(
             and not swapped[c, start:stop, j].any()]
 
 
+LEAD_CARRY_PX = 30.0
+"""A colour's first run, short (`SANDWICH_FRAMES`), before a run swapped in a camera, is swapped there too where
+a ball named in its last frames goes on within this many pixels per frame under its twin's name ..."""
+LEAD_GAP_FRAMES = 3
+"""... from a frame at most this many before the run after it (a view may miss the ball for a frame or two)."""
+
+
+def leading_runs(
+    pixels: np.ndarray, swapped: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int, int]]:
+    """(joint, other joint, 0, stop frame, camera) of each colour's first run (`fresh_runs`) of at most
+    `SANDWICH_FRAMES`, left as named in a camera where the run after it was swapped, and whose ball goes on
+    there across the boundary under its twin's name (`LEAD_CARRY_PX`): the take's first frames, too few to
+    show it, were named as the run after them was before it was mended.
+    pixels : (C, F, 12, 2) the views as mended so far; swapped : (C, F, 12) as in `sandwiched_runs`."""
+    count_c, frame_count = swapped.shape[:2]
+    return [(j, k, 0, stop, c) for j, k, start, stop in fresh_runs(fresh, colour_joints)
+            if start == 0 and 0 < stop < frame_count and stop <= SANDWICH_FRAMES
+            for c in range(count_c) if swapped[c, stop, j] and not swapped[c, :stop, j].any()
+            and _goes_on_as_twin(pixels[c], j, k, stop)]
+
+
+def _goes_on_as_twin(pixels: np.ndarray, j: int, k: int, stop: int) -> bool:
+    """Whether, in one camera's views (F, 12, 2), the ball named j or k last before frame `stop` (within
+    `LEAD_GAP_FRAMES`) is named the other at `stop`, nearer than either name goes on on its own ball."""
+    named = np.nonzero(np.isfinite(pixels[:stop, [j, k], 0]).any(axis=1))[0]
+    if not len(named) or stop - named[-1] > LEAD_GAP_FRAMES:
+        return False
+    last = int(named[-1])
+
+    def gap(a: int, b: int) -> float:
+        distance = float(np.linalg.norm(pixels[last, a] - pixels[stop, b]))
+        return distance if np.isfinite(distance) else np.inf
+
+    crossed, kept = min(gap(j, k), gap(k, j)), min(gap(j, j), gap(k, k))
+    return crossed <= LEAD_CARRY_PX * (stop - last) and crossed < kept
+
+
 HANDOVER_FRAMES = 30
 """A joint's ball followed as its twin's for at most this many frames, between two handovers ..."""
 HANDOVER_MIN_FRAMES = 4

@@ -48,6 +48,7 @@ from chromocap.core.tracking import (
     carried_over_runs,
     handed_over_runs,
     inverted_runs,
+    leading_runs,
     renamings,
     sandwiched_runs,
     swapped_runs,
@@ -259,8 +260,10 @@ def _mend_names(
             for j, k, start, stop, c in runs:
                 swapped[c, start:stop, [j, k]] ^= True
             first = solve(flat_pixels)
-    # A short run between two swapped runs of its colour in a camera was too short to show it: swapped too.
-    between = uncorrected(sandwiched_runs(swapped, fresh, colour_joints))
+    # A short run between two swapped runs of its colour in a camera was too short to show it: swapped too; and so
+    # was a take's short first run, before a swapped run, whose ball goes on in it under the twin's name.
+    between = uncorrected(sandwiched_runs(swapped, fresh, colour_joints)
+                          + leading_runs(pixels, swapped, fresh, colour_joints))
     if between:
         _swap_names(per_view, between)
         first = solve(flat_pixels)
