@@ -1276,7 +1276,8 @@ def _swaps_one_at_a_time(points: np.ndarray, runs: list[Run], gain: Callable[...
 
 def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> float | None:
     """How much steadier (summed relative spread) swapping joints j and k over frames start..stop makes
-    their segments, where it is enough to swap (`SWAP_GAIN`, `SWAP_MIN_GAIN`, `SWAP_BOTH_SEEN`); else None."""
+    their segments, where it is enough to swap (`SWAP_GAIN`, `SWAP_MIN_GAIN`, `SWAP_BOTH_SEEN`,
+    `SWAP_BOTH_MIN_FRAMES`); else None."""
     run, swapped = _run_and_swapped(points, j, k, start, stop)
     if not both_seen(run, (j, k)):
         lone = _lone_swap_gain(run, swapped, (j, k), lambda: _lengths_outside(points, start, stop))
