@@ -26,6 +26,7 @@ from chromocap.core.tracking import (
     sandwiched_runs,
     segment_rigidity,
     skeleton_misfit,
+    steadier_runs,
     swapped_runs,
     twisted_runs,
     upright_margin,
@@ -255,6 +256,53 @@ def test_a_run_whose_twin_is_mostly_hidden_is_judged_on_the_frames_that_see_both
     assert swapped_runs(right, fresh, pair) == []
     # Both seen in 5 frames of 20: too few to judge by, too many for a lone ball.
     assert swapped_runs(misnamed[:20], fresh[:20], pair) == []
+
+
+def test_a_seated_elbow_followed_as_the_hip_beside_it_shows_in_its_forearm(rng):
+    """Found in the pairing sweep's sit-to-stands (95.47 % right): an elbow and the hip of its colour, side by side
+    while the actor sits, named the other way round for 34 frames. The hip ball slides over the pelvis as the thigh
+    bends, so the thigh wanders about as much either way round and the summed spreads tell little; the forearm,
+    named from the hip ball, wanders 13 % as named and holds still swapped."""
+    elbow, hip, knee = JOINT_INDEX["RELB"], JOINT_INDEX["RHIP"], JOINT_INDEX["RKNE"]
+    right = swinging_walk(40, swing=0.3) + rng.normal(0.0, 2.0, (40, 12, 3))
+    thigh = right[:, knee] - right[:, hip]
+    slide = 70.0 * np.sin(2 * np.pi * np.arange(40) / 20)
+    right[:, hip] += slide[:, None] * thigh / np.linalg.norm(thigh, axis=1, keepdims=True)
+    misnamed = right.copy()
+    misnamed[:, [elbow, hip]] = misnamed[:, [hip, elbow]]
+    fresh = np.zeros((40, 12), bool)
+    fresh[0, [elbow, hip]] = True
+    pair = {2: (elbow, hip)}
+    assert abs(segment_rigidity(misnamed, (elbow, hip)) - segment_rigidity(right, (elbow, hip))) < 0.05
+    assert swapped_runs(misnamed, fresh, pair) == []
+    assert steadier_runs(misnamed, fresh, pair) == [(elbow, hip, 0, 40)]
+    assert steadier_runs(right, fresh, pair) == []
+
+
+def test_a_run_that_a_segment_would_unsettle_swapped_keeps_its_names():
+    """However much steadier one segment comes swapped, a run keeps its names where another would wander well
+    beyond its natural spread so: something else is named wrongly there (the sweep's sit-to-stand whose elbow
+    would have been swapped with the knee of its colour, the wrist beside it being named as a hip). Nor is a run
+    swapped for a segment that wanders hardly more than it may."""
+    elbow, hip, wrist, knee = (JOINT_INDEX[n] for n in ("RELB", "RHIP", "RWRI", "RKNE"))
+
+    def take(reach_mm: float) -> np.ndarray:
+        """Only these four known: the wrist, hip and knee still, the elbow ball swinging `reach_mm` past the knee,
+        so that the forearm as named wanders and the thigh swapped, named from the elbow ball, wanders too."""
+        out = np.full((40, 12, 3), np.nan)
+        out[:, wrist] = 0.0
+        out[:, hip] = (250.0, 0.0, 0.0)
+        out[:, knee] = (250.0, -400.0, 0.0)
+        swing = reach_mm * np.sin(2 * np.pi * np.arange(40) / 20)
+        out[:, elbow] = out[:, knee] + np.stack([np.zeros(40), swing, np.full(40, 300.0)], axis=1)
+        return out
+
+    fresh = np.zeros((40, 12), bool)
+    fresh[0, [elbow, hip]] = True
+    pair = {2: (elbow, hip)}
+    assert steadier_runs(take(300.0), fresh, pair) == [(elbow, hip, 0, 40)]  # the thigh within its natural spread
+    assert steadier_runs(take(50.0), fresh, pair) == []  # the forearm as named 4.5 %, hardly beyond its 4 %
+    assert steadier_runs(take(500.0), fresh, pair) == []  # the thigh 21 % swapped, beyond its 15 %
 
 
 def assert_named_again_when_misnamed(take: np.ndarray, seen: int, hidden: int) -> None:

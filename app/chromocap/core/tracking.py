@@ -29,6 +29,7 @@ from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import (
     BONE_INDEX,
     BONE_LENGTHS_MM,
+    BONES,
     JOINTS,
     segment_lengths,
     upright_height_mm,
@@ -779,15 +780,21 @@ def both_seen(points: np.ndarray, joints: tuple[int, int]) -> bool:
 
 
 def _rigidity(lengths: np.ndarray) -> float:
-    """Summed relative spread (standard deviation over median) of segment lengths (S, F) over frames,
-    NaN where unmeasured; a segment measured in fewer than 3 frames counts nothing."""
+    """Summed relative spread (`_relative_spreads`) of segment lengths (S, F) over frames, NaN where
+    unmeasured; a segment measured in fewer than 3 frames counts nothing."""
+    return float(np.nan_to_num(_relative_spreads(lengths, 3)).sum())
+
+
+def _relative_spreads(lengths: np.ndarray, min_frames: int) -> np.ndarray:
+    """(S,) each segment's standard deviation over its median length, from lengths (S, F) over frames (NaN
+    where unmeasured); NaN for a segment measured in fewer than `min_frames` frames."""
     finite = np.isfinite(lengths)
     count = finite.sum(axis=1)
     share = 1.0 / np.maximum(count, 1)
     mean = np.where(finite, lengths, 0.0).sum(axis=1) * share
     spread = np.sqrt((np.where(finite, lengths - mean[:, None], 0.0) ** 2).sum(axis=1) * share)
     median = nan_median(lengths, axis=1)
-    return float(np.where(count >= 3, spread / np.maximum(np.nan_to_num(median), 1.0), 0.0).sum())
+    return np.where(count >= min_frames, spread / np.maximum(np.nan_to_num(median), 1.0), np.nan)
 
 
 def fresh_runs(fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]]) -> list[tuple[int, int, int, int]]:
@@ -1257,6 +1264,76 @@ def swapped_runs(
 
 Run = tuple[int, int, int, int]
 """(joint, other joint, first frame, stop frame)."""
+
+
+NATURAL_SPREAD: dict[str, float] = {
+    "SHOSHO": 0.10, "HIPHIP": 0.04, "SHOELB": 0.05, "ELBWRI": 0.04, "SHOHIP": 0.07, "HIPKNE": 0.15, "KNEANK": 0.04,
+}
+"""How much each kind of segment (its two joints' kinds) may change length over a take named right, as relative
+spread (standard deviation over median): the balls ride on skin, and a hip ball slides over the pelvis as the
+thigh bends, while an elbow's and a wrist's keep the forearm's length. Over the pairing sweeps' takes of the
+seven real recordings kept with the tests, the largest, rounded up: a seated actor's thigh 0.136, a jogger's
+shoulders 0.090, a trunk side 0.062, an upper arm 0.042, a shin 0.023 (the recordings hold the forearms and the
+pelvis exactly); and never under 0.04, the scatter the triangulation alone gives a segment of a pose held still
+with its balls half hidden by the body (a forearm 0.034: at 0.02, four such takes were named wrongly)."""
+_NATURAL_SPREADS = np.array([NATURAL_SPREAD[a[1:] + b[1:]] for a, b in BONES])
+STEADY_MIN_FRAMES = 8
+"""A segment is judged by its steadiness over a run only where measured in at least this many frames."""
+STEADY_VOTE = 0.5
+"""A run is swapped where, summed over its segments, the log of how much steadier each comes named the other way
+round (each spread taken as at least its `NATURAL_SPREAD`, so that only a segment wandering more than it may
+counts) reaches this ..."""
+STEADY_WORST = 0.2
+"""... and no segment comes out less steady by more than this (log ratio). Over the pairing sweeps' takes (seeds
+1-12 of every motion, all 64 sit-to-stands, after the other rules), runs named wrongly reach 0.63-1.74 (a seated
+actor's elbow followed as the hip beside it, its forearm wandering 30 mm); runs named right at most 0.47, and
+then with a segment 0.44 less steady swapped; two named right reach 0.69 and 1.03 with a segment 0.31 and 0.38
+less steady, a neighbour itself named wrongly."""
+
+
+def steadier_runs(
+    points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int]]:
+    """Runs of frames where a colour's two joints were followed under each other's names, shown by a segment a
+    body keeps rigid that wanders as named and holds still swapped, none of the others much the worse.
+
+    `swapped_runs` sums the segments' spreads, and a thigh whose hip ball slides as the actor sits wanders as
+    much either way round, drowning a forearm that wanders 30 mm as named; here each segment counts only by
+    how much more than its `NATURAL_SPREAD` it wanders (`STEADY_VOTE`, `STEADY_WORST`). The swaps are taken
+    one at a time, the largest gain first, each judged on the joints as the ones before left them.
+
+    points : (F, 12, 3) triangulated joints, millimetres; fresh : (F, 12) from `TrackedLabels`.
+    Returns (joint, other joint, first frame, stop frame) of each run to swap, in the order found.
+    """
+    runs = [run for run in fresh_runs(fresh, colour_joints) if run[3] - run[2] >= STEADY_MIN_FRAMES]
+    return _swaps_one_at_a_time(points, runs, _steadier_gain)
+
+
+@functools.cache
+def _telling_segments(j: int, k: int) -> np.ndarray:
+    """(S,) indices into `BONE_INDEX` of the segments whose lengths swapping joints j and k changes: those with
+    one end at j or k, but not from a joint beside both (its segments to j and to k only trade lengths)."""
+    others = {joint: {int(a + b - joint) for a, b in BONE_INDEX if joint in (a, b)} for joint in (j, k)}
+    shared = others[j] & others[k]
+    return np.array([s for s, (a, b) in enumerate(BONE_INDEX.tolist())
+                     if (a in (j, k)) != (b in (j, k)) and (b if a in (j, k) else a) not in shared], int)
+
+
+def _steadier_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> float | None:
+    """The summed log ratio of how much steadier swapping joints j and k over frames start..stop of `points`
+    (F, 12, 3) makes their segments, each spread taken as at least its `NATURAL_SPREAD`, where it is enough to
+    swap (`STEADY_VOTE`, `STEADY_WORST`); else None."""
+    segments = _telling_segments(j, k)
+    if not len(segments):
+        return None
+    run, swapped = _run_and_swapped(points, j, k, start, stop)
+    named, other = (_relative_spreads(segment_lengths(x, segments).T, STEADY_MIN_FRAMES) for x in (run, swapped))
+    measured = np.isfinite(named) & np.isfinite(other)
+    if not measured.any():
+        return None
+    natural = _NATURAL_SPREADS[segments[measured]]
+    votes = np.log(np.maximum(named[measured], natural) / np.maximum(other[measured], natural))
+    return float(votes.sum()) if votes.sum() >= STEADY_VOTE and votes.min() >= -STEADY_WORST else None
 
 
 def _swaps_one_at_a_time(points: np.ndarray, runs: list[Run], gain: Callable[..., object | None]) -> list[Run]:

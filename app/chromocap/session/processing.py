@@ -51,6 +51,7 @@ from chromocap.core.tracking import (
     leading_runs,
     renamings,
     sandwiched_runs,
+    steadier_runs,
     swapped_runs,
     twisted_runs,
 )
@@ -251,6 +252,8 @@ def _mend_names(
         lambda: camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints),
         # A run one camera named swapped from its start, fitting its own lengths, shows in wandering segments.
         lambda: steadier_camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints),
+        # A run followed under swapped names shows in a segment a body keeps rigid, wandering as named.
+        lambda: [(*run, slice(None)) for run in steadier_runs(joints_of(first), fresh, colour_joints)],
     )
     swapped = np.zeros((count_c, frame_count, len(JOINTS)), bool)  # named the other way round from the tracker
     for find in finders:  # each judges the names as the ones before it left them
