@@ -431,6 +431,46 @@ def test_a_lone_ball_of_an_actor_unlike_a_typical_adult_is_named_again_by_its_se
     assert_named_again_when_misnamed(take, shoulder, hip)
 
 
+def test_a_lone_ball_that_fits_the_actors_own_lengths_only_as_the_other_joint_is_named_so():
+    """Found in the pairing sweep's sit-to-stands (93.1 % right): a seated actor's elbow ball followed as the hip
+    beside it for 47 frames, the hip hidden. This actor's shoulder lies as far from the elbow as from the hip, so
+    only the thigh tells: named the hip, the ball misses the actor's own lengths by 0.037 (mean squared log
+    ratio), far short of `LONE_OWN_GAIN`; named the elbow, by next to nothing. A ball that fits only a little better the
+    other way round keeps its name."""
+    shoulder, elbow, wrist, hip, knee = (JOINT_INDEX[n] for n in ("RSHO", "RELB", "RWRI", "RHIP", "RKNE"))
+    down, across = np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0])
+
+    def take(forearm_mm: float) -> tuple[np.ndarray, np.ndarray]:
+        """(misnamed, right): the ball beside the hip named the hip, or the elbow, over frames 0-14, the hip
+        hidden; over frames 15-29 all five known with the actor's own lengths (upper arm 403 mm, forearm 242,
+        trunk side 410, thigh 523). Over the first frames the ball is 403 mm below the shoulder, `forearm_mm`
+        from the wrist and 398 mm from the knee."""
+        out = np.full((30, 12, 3), np.nan)
+        out[:, shoulder] = (0.0, 0.0, 1400.0)
+        out[15:, elbow] = out[15:, shoulder] + 403.0 * down
+        out[15:, wrist] = out[15:, elbow] + 242.0 * across
+        out[15:, hip] = out[15:, shoulder] + 410.0 * np.array([0.0, 0.3, -1.0]) / np.hypot(0.3, 1.0)
+        out[15:, knee] = out[15:, hip] + 523.0 * down
+        ball = out[0, shoulder] + 403.0 * down
+        out[:15, wrist] = ball + forearm_mm * across
+        out[:15, knee] = ball + 398.0 * np.array([0.0, 1.0, 0.0])
+        right = out.copy()
+        right[:15, elbow] = ball
+        misnamed = out.copy()
+        misnamed[:15, hip] = ball
+        return misnamed, right
+
+    fresh = np.zeros((30, 12), bool)
+    fresh[[0, 15], elbow] = fresh[[0, 15], hip] = True
+    pair = {4: (elbow, hip)}
+    misnamed, right = take(244.0)
+    assert swapped_runs(misnamed, fresh, pair) == [(elbow, hip, 0, 15)]
+    assert swapped_runs(right, fresh, pair) == []
+    # Named the elbow, its forearm 20 % long: a fit only 2.3 times nearer than as the hip.
+    misnamed, right = take(290.0)
+    assert swapped_runs(misnamed, fresh, pair) == []
+
+
 def test_a_run_the_heights_vouch_for_is_not_swapped_for_steadiness():
     """Found in a sweep of random pairings on a hop: a shoulder ball wobbling on its sleeve, and the ankle
     of its colour, whose knee went unseen, looked far steadier swapped, and the whole take was named with

@@ -1403,6 +1403,13 @@ LONE_OWN_GAIN = 0.08
 lengths (measured over the rest of the take), and to within `LONE_OWN_FIT` of them. Over the pairing sweeps,
 no such run named right gains more than 0.036; runs named wrongly gain up to 0.36 (a seated actor's shoulder
 followed as the hip of its colour for 44 frames: 0.097)."""
+LONE_OWN_RATIO = 5.0
+"""... or, whatever the fit, where it brings them this many times nearer (mean squared log ratio) ..."""
+LONE_OWN_MIN_GAIN = 0.005
+"""... and by at least this. A seated actor's elbow followed as the hip beside it, the hip hidden, fits the
+actor's own lengths to 0.00003 named as the elbow against 0.037 as the hip (the shoulder as far from either
+ball, so only the thigh tells); over the pairing sweeps, the runs named right that fit their own lengths less
+well the other way come no nearer than 1.6 times (a seated elbow, named right, 0.027 against 0.017)."""
 
 
 def _lengths_outside(points: np.ndarray, start: int, stop: int) -> np.ndarray:
@@ -1436,9 +1443,11 @@ def _lone_swap_gain(
         return None
     lengths = own_lengths()
     keep_own, swap_own = _length_misfit(run, joints, lengths), _length_misfit(swapped, joints, lengths)
-    if keep_own is None or swap_own is None or swap_own > LONE_OWN_FIT or keep_own - swap_own < LONE_OWN_GAIN:
+    if keep_own is None or swap_own is None:
         return None
-    return keep_own - swap_own
+    gain = keep_own - swap_own
+    fits = swap_own <= LONE_OWN_FIT and gain >= LONE_OWN_GAIN
+    return gain if fits or (keep_own >= LONE_OWN_RATIO * swap_own and gain >= LONE_OWN_MIN_GAIN) else None
 
 
 def _segment_misses(run: np.ndarray, joints: tuple[int, int], lengths: np.ndarray = BONE_LENGTHS_MM) -> np.ndarray:
