@@ -436,15 +436,15 @@ def test_a_lone_ball_that_fits_the_actors_own_lengths_only_as_the_other_joint_is
     beside it for 47 frames, the hip hidden. This actor's shoulder lies as far from the elbow as from the hip, so
     only the thigh tells: named the hip, the ball misses the actor's own lengths by 0.037 (mean squared log
     ratio), far short of `LONE_OWN_GAIN`; named the elbow, by next to nothing. A ball that fits only a little better the
-    other way round keeps its name."""
+    other way round, or to no more than a poor fit, keeps its name."""
     shoulder, elbow, wrist, hip, knee = (JOINT_INDEX[n] for n in ("RSHO", "RELB", "RWRI", "RHIP", "RKNE"))
     down, across = np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0])
 
-    def take(forearm_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    def take(forearm_mm: float, knee_mm: float = 398.0) -> tuple[np.ndarray, np.ndarray]:
         """(misnamed, right): the ball beside the hip named the hip, or the elbow, over frames 0-14, the hip
         hidden; over frames 15-29 all five known with the actor's own lengths (upper arm 403 mm, forearm 242,
         trunk side 410, thigh 523). Over the first frames the ball is 403 mm below the shoulder, `forearm_mm`
-        from the wrist and 398 mm from the knee."""
+        from the wrist and `knee_mm` from the knee."""
         out = np.full((30, 12, 3), np.nan)
         out[:, shoulder] = (0.0, 0.0, 1400.0)
         out[15:, elbow] = out[15:, shoulder] + 403.0 * down
@@ -453,7 +453,7 @@ def test_a_lone_ball_that_fits_the_actors_own_lengths_only_as_the_other_joint_is
         out[15:, knee] = out[15:, hip] + 523.0 * down
         ball = out[0, shoulder] + 403.0 * down
         out[:15, wrist] = ball + forearm_mm * across
-        out[:15, knee] = ball + 398.0 * np.array([0.0, 1.0, 0.0])
+        out[:15, knee] = ball + knee_mm * np.array([0.0, 1.0, 0.0])
         right = out.copy()
         right[:15, elbow] = ball
         misnamed = out.copy()
@@ -466,8 +466,11 @@ def test_a_lone_ball_that_fits_the_actors_own_lengths_only_as_the_other_joint_is
     misnamed, right = take(244.0)
     assert swapped_runs(misnamed, fresh, pair) == [(elbow, hip, 0, 15)]
     assert swapped_runs(right, fresh, pair) == []
-    # Named the elbow, its forearm 20 % long: a fit only 2.3 times nearer than as the hip.
-    misnamed, right = take(290.0)
+    # Named the elbow, its forearm 14 % long: a fit within LONE_OWN_FIT, but only 4.3 times nearer than as the hip.
+    misnamed, _ = take(276.0)
+    assert swapped_runs(misnamed, fresh, pair) == []
+    # Its forearm 20 % long, the knee 349 mm away: 5 times nearer, but not within LONE_OWN_FIT of the actor.
+    misnamed, _ = take(290.0, 349.0)
     assert swapped_runs(misnamed, fresh, pair) == []
 
 

@@ -1404,12 +1404,13 @@ lengths (measured over the rest of the take), and to within `LONE_OWN_FIT` of th
 no such run named right gains more than 0.036; runs named wrongly gain up to 0.36 (a seated actor's shoulder
 followed as the hip of its colour for 44 frames: 0.097)."""
 LONE_OWN_RATIO = 5.0
-"""... or, whatever the fit, where it brings them this many times nearer (mean squared log ratio) ..."""
+"""... or, gaining less, where it brings them this many times nearer (mean squared log ratio) ..."""
 LONE_OWN_MIN_GAIN = 0.005
 """... and by at least this. A seated actor's elbow followed as the hip beside it, the hip hidden, fits the
 actor's own lengths to 0.00003 named as the elbow against 0.037 as the hip (the shoulder as far from either
 ball, so only the thigh tells); over the pairing sweeps, the runs named right that fit their own lengths less
-well the other way come no nearer than 1.6 times (a seated elbow, named right, 0.027 against 0.017)."""
+well the other way come no nearer than 1.6 times (a seated elbow, named right, 0.027 against 0.017), or, 5.9
+times nearer, to within 0.12 only (a seated elbow named right, 0.71 as the hip of its colour)."""
 
 
 def _lengths_outside(points: np.ndarray, start: int, stop: int) -> np.ndarray:
@@ -1446,8 +1447,8 @@ def _lone_swap_gain(
     if keep_own is None or swap_own is None:
         return None
     gain = keep_own - swap_own
-    fits = swap_own <= LONE_OWN_FIT and gain >= LONE_OWN_GAIN
-    return gain if fits or (keep_own >= LONE_OWN_RATIO * swap_own and gain >= LONE_OWN_MIN_GAIN) else None
+    nearer = gain >= LONE_OWN_GAIN or (keep_own >= LONE_OWN_RATIO * swap_own and gain >= LONE_OWN_MIN_GAIN)
+    return gain if swap_own <= LONE_OWN_FIT and nearer else None
 
 
 def _segment_misses(run: np.ndarray, joints: tuple[int, int], lengths: np.ndarray = BONE_LENGTHS_MM) -> np.ndarray:
