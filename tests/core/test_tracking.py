@@ -18,6 +18,7 @@ from chromocap.core.tracking import (
     _initialise,
     _match_predictions,
     _Naming,
+    _swaps_one_at_a_time,
     fresh_runs,
     human_trunk,
     inverted_runs,
@@ -303,6 +304,24 @@ def test_a_run_that_a_segment_would_unsettle_swapped_keeps_its_names():
     assert steadier_runs(take(300.0), fresh, pair) == [(elbow, hip, 0, 40)]  # the thigh within its natural spread
     assert steadier_runs(take(50.0), fresh, pair) == []  # the forearm as named 4.5 %, hardly beyond its 4 %
     assert steadier_runs(take(500.0), fresh, pair) == []  # the thigh 21 % swapped, beyond its 15 %
+
+
+def test_a_run_swapped_while_its_neighbour_was_named_wrongly_is_swapped_back_once_it_is_mended():
+    """Found in a held-out pairing sweep (a sit-to-stand, 94.37 % right): a seated wrist and the hip of its colour,
+    swapped as the trunk asked, were swapped back for steadiness while the other hip was still named as the
+    elbow beside it, and judged against that; once that hip was mended they were due again. Here run A is due
+    while it and run B are named alike, B while B is as given: A is taken first, then B, then A once more."""
+    take = np.zeros((4, 12, 3))
+    take[:, [0, 2], 0] = 1.0  # joint 0 right of joint 1, joint 2 right of joint 3: both runs as given
+    run_a, run_b = (0, 1, 0, 4), (2, 3, 0, 4)
+
+    def gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> float | None:
+        a_as_given, b_as_given = points[0, 0, 0] > points[0, 1, 0], points[0, 2, 0] > points[0, 3, 0]
+        if (j, k) == (0, 1):
+            return 1.0 if a_as_given == b_as_given else None
+        return 0.5 if b_as_given else None
+
+    assert _swaps_one_at_a_time(take, [run_a, run_b], gain) == [run_a, run_b, run_a]
 
 
 def assert_named_again_when_misnamed(take: np.ndarray, seen: int, hidden: int) -> None:

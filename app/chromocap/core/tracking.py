@@ -1339,11 +1339,14 @@ def _steadier_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) ->
 def _swaps_one_at_a_time(points: np.ndarray, runs: list[Run], gain: Callable[..., object | None]) -> list[Run]:
     """The runs to swap, taken one at a time: the largest `gain(points, j, k, start, stop)` first (None where
     not due; gains compare as numbers or tuples of them), each judged on a copy of `points` (F, 12, 3) with
-    the swaps before it made. In the order taken."""
+    the swaps before it made. A run swapped is judged again after the later swaps, and swapped back once where
+    they leave it due again: a run swapped while a neighbour was named wrongly, judged against it, goes back
+    once the neighbour is mended (a seated wrist and the hip of its colour, the other hip named as the elbow
+    beside it). In the order taken, a run swapped back listed twice."""
     points = points.copy()
     out: list[Run] = []
     while True:
-        gains = [(value, run) for run in runs if run not in out and (value := gain(points, *run)) is not None]
+        gains = [(value, run) for run in runs if out.count(run) < 2 and (value := gain(points, *run)) is not None]
         if not gains:
             return out
         _, (j, k, start, stop) = max(gains)
