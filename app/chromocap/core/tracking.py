@@ -17,6 +17,7 @@ and the other cameras decide.
 from __future__ import annotations
 
 import functools
+from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from itertools import permutations, product
@@ -1345,13 +1346,16 @@ def _swaps_one_at_a_time(points: np.ndarray, runs: list[Run], gain: Callable[...
     beside it). In the order taken, a run swapped back listed twice."""
     points = points.copy()
     out: list[Run] = []
+    times = Counter[Run]()
     while True:
-        gains = [(value, run) for run in runs if out.count(run) < 2 and (value := gain(points, *run)) is not None]
+        gains = [(value, run) for run in runs if times[run] < 2 and (value := gain(points, *run)) is not None]
         if not gains:
             return out
-        _, (j, k, start, stop) = max(gains)
+        _, run = max(gains)
+        j, k, start, stop = run
         points[start:stop, [j, k]] = points[start:stop, [k, j]]
-        out.append((j, k, start, stop))
+        out.append(run)
+        times[run] += 1
 
 
 def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> float | None:
