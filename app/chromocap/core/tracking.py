@@ -777,7 +777,12 @@ def segment_rigidity(points: np.ndarray, joints: tuple[int, int]) -> float:
 
 def both_seen(points: np.ndarray, joints: tuple[int, int]) -> bool:
     """Whether both `joints` are triangulated in `SWAP_BOTH_SEEN` of frames (n, 12, 3)."""
-    return bool(np.isfinite(points[:, list(joints)]).all(axis=(1, 2)).mean() >= SWAP_BOTH_SEEN)
+    return bool(_seen_together(points, joints).mean() >= SWAP_BOTH_SEEN)
+
+
+def _seen_together(points: np.ndarray, joints: tuple[int, int]) -> np.ndarray:
+    """(n,) bool: the frames of `points` (n, 12, 3) in which both `joints` are triangulated."""
+    return np.isfinite(points[:, list(joints)]).all(axis=(1, 2))
 
 
 def _rigidity(lengths: np.ndarray) -> float:
@@ -1368,7 +1373,7 @@ def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> flo
         if lone is not None:
             return lone
         # Over the frames that see both, the segments measured are the same either way round.
-        both = np.isfinite(run[:, [j, k]]).all(axis=(1, 2))
+        both = _seen_together(run, (j, k))
         if both.sum() < SWAP_BOTH_MIN_FRAMES:
             return None
         run, swapped = run[both], swapped[both]
