@@ -90,3 +90,27 @@ def test_render_hides_balls_behind_the_body_and_reports_it():
     pixel = shot.image[y, x].astype(int)
     assert pixel.max() > 60 and pixel.max() - pixel.min() > 40
     assert len(JOINTS) == actor.balls.shape[1]
+
+
+def test_camera_noise_is_independent_gaussian_and_a_seed_gives_the_same_footage():
+    """The sensor noise the renderer adds: its standard deviation, no pattern from pixel to pixel, channel
+    to channel or frame to frame, and the same frames again from the same seed."""
+    actor = actor_from_markers(motion())
+    renderer = Renderer(ring_layout(560, aim_height_mm=950)[0])
+    sigma = renderer.style.noise_sigma
+
+    def noise_of(frames, seed):
+        rng = np.random.default_rng(seed)
+        clean = renderer.render_clean(actor, 5).image
+        return [renderer.with_noise(renderer.render_clean(actor, 5), rng).image.astype(float) - np.round(clean)
+                for _ in range(frames)]
+
+    first, second = noise_of(2, seed=3)
+    dark = (np.abs(first) < 6 * sigma) & (np.abs(second) < 6 * sigma)  # leaves out the specks
+    assert abs(first[dark].std() - sigma) < 0.1 * sigma and abs(first[dark].mean()) < 0.05
+    assert abs(np.corrcoef(first[:, :-1, 0][dark[:, :-1, 0]], first[:, 1:, 0][dark[:, :-1, 0]])[0, 1]) < 0.05
+    assert abs(np.corrcoef(first[..., 0][dark[..., 0]], first[..., 2][dark[..., 0]])[0, 1]) < 0.05
+    assert abs(np.corrcoef(first[dark], second[dark])[0, 1]) < 0.05
+    again, _ = noise_of(2, seed=3)
+    assert np.array_equal(first, again)
+    assert not np.array_equal(first, noise_of(1, seed=4)[0])

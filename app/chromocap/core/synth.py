@@ -335,6 +335,12 @@ class Renderer:
         return d
 
     @cached_property
+    def _background(self) -> np.ndarray:
+        """(H, W, 3) float32 canvas of the background colour alone (each frame starts from a copy)."""
+        width, height = self._canvas_size
+        return np.full((height, width, 3), self.style.background_bgr, np.float32)
+
+    @cached_property
     def _facing_light(self) -> np.ndarray:
         """(H, W) each canvas ray's cosine to the light (the shading below needs only that of each normal)."""
         return self._directions @ self._light_cam
@@ -344,21 +350,26 @@ class Renderer:
         d = self._directions[y0:y1, x0:x1]
         return d, d[..., 2], self._facing_light[y0:y1, x0:x1]
 
-    def _box(self, centres_cam: np.ndarray, radius: float) -> tuple[int, int, int, int] | None:
-        """Canvas box covering spheres of `radius` at camera-frame centres (N, 3)."""
-        z = centres_cam[:, 2]
-        if np.any(z <= radius + 1.0):
-            return None
-        u = centres_cam[:, 0] / z * self._focal[0] + self._centre[0]
-        v = centres_cam[:, 1] / z * self._focal[1] + self._centre[1]
-        pad = self._focal[0] * radius / (z - radius) + 2
-        x0 = int(max(0, np.floor((u - pad).min())))
-        y0 = int(max(0, np.floor((v - pad).min())))
-        x1 = int(min(self._canvas_size[0], np.ceil((u + pad).max()) + 1))
-        y1 = int(min(self._canvas_size[1], np.ceil((v + pad).max()) + 1))
-        if x1 <= x0 or y1 <= y0:
-            return None
-        return x0, y0, x1, y1
+    def _boxes(self, centres_cam: np.ndarray, radii: np.ndarray) -> list[tuple[int, int, int, int] | None]:
+        """Canvas box covering each group of spheres: centres_cam (N, K, 3) camera-frame centres, the K of
+        group n of radius radii[n]; None for a group with a centre behind or too near the camera, or off
+        the canvas. All groups at once (one group at a time took a tenth of a frame's render)."""
+        radii = np.asarray(radii, float)[:, None]
+        z = centres_cam[..., 2]
+        safe_z = np.where(z > radii + 1.0, z, np.inf)
+        u = centres_cam[..., 0] / safe_z * self._focal[0] + self._centre[0]
+        v = centres_cam[..., 1] / safe_z * self._focal[1] + self._centre[1]
+        pad = self._focal[0] * radii / (safe_z - radii) + 2
+        width, height = self._canvas_size
+        with np.errstate(invalid="ignore"):
+            x0 = np.maximum(0, np.floor((u - pad).min(axis=1)))
+            y0 = np.maximum(0, np.floor((v - pad).min(axis=1)))
+            x1 = np.minimum(width, np.ceil((u + pad).max(axis=1)) + 1)
+            y1 = np.minimum(height, np.ceil((v + pad).max(axis=1)) + 1)
+        usable = (z > radii + 1.0).all(axis=1) & (x1 > x0) & (y1 > y0)
+        return [(int(a), int(b), int(c), int(d)) if ok else None
+                for a, b, c, d, ok in zip(x0.tolist(), y0.tolist(), x1.tolist(), y1.tolist(), usable.tolist(),
+                                          strict=True)]
 
     @staticmethod
     def _hit_sphere(d: np.ndarray, d_light: np.ndarray, centre: np.ndarray, radius: float, light: np.ndarray,
@@ -416,8 +427,7 @@ class Renderer:
         style = self.style
         cw, ch = self._canvas_size
         depth = np.full((ch, cw), np.inf)
-        colour = np.empty((ch, cw, 3), np.float32)  # as remapped: each shade rounded as it is drawn
-        colour[:] = style.background_bgr
+        colour = self._background.copy()  # float32, as remapped: each shade rounded as it is drawn
         owner = np.full((ch, cw), -1, np.int16)  # ball index that owns each pixel
         light = self._light_cam
         body_colour = np.asarray(style.body_bgr)
@@ -434,16 +444,16 @@ class Renderer:
 
         # Body capsules and the head: dark, softly lit.
         ends_cam = cam.to_camera(actor.capsules[frame].reshape(-1, 3)).reshape(-1, 2, 3)
-        for (a, b), radius in zip(ends_cam, actor.capsule_radii, strict=True):
-            box = self._box(np.stack([a, b]), radius)
+        boxes = self._boxes(ends_cam, actor.capsule_radii)
+        for (a, b), radius, box in zip(ends_cam, actor.capsule_radii, boxes, strict=True):
             if box is None:
                 continue
             d, dz, d_light = self._rays(*box)
             t, facing = self._hit_capsule(d, d_light, a, b, radius, light)
             composite(box, t * dz, facing, body_colour, -1)
         spheres_cam = cam.to_camera(actor.spheres[frame])
-        for centre, radius in zip(spheres_cam, actor.sphere_radii, strict=True):
-            box = self._box(centre[None], radius)
+        boxes = self._boxes(spheres_cam[:, None], actor.sphere_radii)
+        for centre, radius, box in zip(spheres_cam, actor.sphere_radii, boxes, strict=True):
             if box is None:
                 continue
             d, dz, d_light = self._rays(*box)
@@ -452,8 +462,8 @@ class Renderer:
         # Balls: matte fabric, Lambertian.
         balls_cam = cam.to_camera(actor.balls[frame])
         full_area = np.zeros(len(balls_cam))
-        for j, centre in enumerate(balls_cam):
-            box = self._box(centre[None], BALL_RADIUS_MM)
+        boxes = self._boxes(balls_cam[:, None], np.full(len(balls_cam), BALL_RADIUS_MM))
+        for j, (centre, box) in enumerate(zip(balls_cam, boxes, strict=True)):
             if box is None:
                 continue
             d, dz, d_light = self._rays(*box)
