@@ -1,5 +1,4 @@
-"""Naming mistakes of one camera, found afterwards from the actor's own segment lengths (and from views
-that disagree with the other cameras', `disagreeing_runs`).
+"""Naming mistakes of one camera, found afterwards from the actor's own segment lengths.
 
 Where only two cameras see a colour's two joints, a wrong pairing of their
 blobs can agree just as well as the right one (two rays of two different balls
@@ -460,19 +459,21 @@ def disagreeing_runs(
         for start, stop in _stretches(named.any(axis=0)):
             if stop - start < min_frames:
                 continue
-            candidates = []  # (frames still disagreeing, misfit, camera) for an exchange in each camera
+            best: tuple[int, float, int] | None = None
+            candidates: list[tuple[int, float, int]] = []
             for c in np.nonzero(named[:, start:stop].any(axis=1))[0].tolist():
                 trial = normalized[:, start:stop].copy()
                 trial[c] = trial[c][:, ::-1]
                 left = int(judged(trial)[0].any(axis=0).sum())
+                solved = np.stack([triangulate_normalized(rig, trial[:, :, m]) for m in (0, 1)], axis=1)
                 swapped = points[start:stop].copy()
-                swapped[:, [j, k]] = np.stack([triangulate_normalized(rig, trial[:, :, m]) for m in (0, 1)], axis=1)
-                candidates.append((left, run_misfit(swapped, (j, k), lengths), c))
-            best = min(candidates)
-            if best[0] > (stop - start) // 4:
-                continue  # no one camera's exchange settles most of the stretch
-            rivals = [misfit for left, misfit, cam in candidates if cam != best[2] and left == best[0]]
-            if any(misfit - best[1] < DECIDE_MISFIT for misfit in rivals):
+                swapped[:, [j, k]] = solved
+                candidate = (left, run_misfit(swapped, (j, k), lengths), c)
+                best = candidate if best is None or candidate < best else best
+                candidates.append(candidate)
+            if best is None or best[0] > (stop - start) // 4:
+                continue
+            if any(other[0] == best[0] and other[1] - best[1] < DECIDE_MISFIT for other in candidates if other != best):
                 continue  # the lengths cannot tell which camera followed wrongly (a seated elbow beside its hip)
             c = best[2]
             # Where the two balls were too near to tell, the camera's swap may have begun sooner or end later:
