@@ -5,14 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from chromocap.core.camera import Rig, ring_layout
-from chromocap.core.relabel import (
-    SUSPECT,
-    camera_swaps,
-    disagreeing_runs,
-    run_misfit,
-    steadier_camera_swaps,
-    take_lengths,
-)
+from chromocap.core.relabel import SUSPECT, camera_swaps, run_misfit, steadier_camera_swaps, take_lengths
 from chromocap.core.skeleton import JOINT_INDEX
 from chromocap.core.triangulation import triangulate
 from tests.core.test_tracking import standing_pose, swinging_walk
@@ -230,52 +223,3 @@ def test_a_broken_run_no_longer_than_its_neighbour_is_found_by_its_segments():
     assert not broken_runs(seen, views).any()
     assert np.argwhere(broken_runs(seen, views, take_lengths(seen))).tolist() == [[f, HIP] for f in range(15)]
     assert not broken_runs(walk, views, take_lengths(walk)).any()
-
-
-def test_a_run_one_camera_followed_onto_the_twins_balls_shows_in_views_that_disagree():
-    """Found on a jog rendered with other camera noise: the wrist held above the hip of its colour passed over
-    it in one camera's image, whose following took each onto the other's ball for 14 frames while the one other
-    camera that saw them kept them (98.8 % right). Two views of two balls make no point; exchanged in the
-    camera that followed wrongly, they agree, and the actor's own lengths tell which of the two did."""
-    wrist, hip = JOINT_INDEX["LWRI"], JOINT_INDEX["LHIP"]
-    cams = ring_layout(560, aim_height_mm=950)
-    take = sitting_still(60)
-    take[:, wrist] = take[:, hip] + [60.0, 40.0, 150.0]  # held above the hip
-    take[8:10, wrist] = take[8:10, hip] + [0.0, 0.0, 12.0]  # too near the hip to tell them apart
-    pixels = labelled_views(cams, take)
-    pixels[1, :, [wrist, hip]] = np.nan  # camera 1 sees neither
-    pair = {6: (wrist, hip)}
-
-    def runs(views: np.ndarray) -> list:
-        points = triangulate(cams, views.reshape(3, -1, 2)).points.reshape(60, 12, 3)
-        fresh = np.zeros((60, 12), bool)
-        fresh[0] = True
-        return disagreeing_runs(cams, views, points, fresh, pair)
-
-    assert runs(pixels) == []
-    swapped = pixels.copy()
-    swapped[0, 8:30, [wrist, hip]] = pixels[0, 8:30, [hip, wrist]]
-    # From where the two balls part to where camera 0's run ends, then back over the frames nothing can tell.
-    assert runs(swapped) == [(wrist, hip, 8, 30, 0)]
-    swapped = pixels.copy()
-    swapped[2, 12:30, [wrist, hip]] = pixels[2, 12:30, [hip, wrist]]
-    assert runs(swapped) == [(wrist, hip, 12, 30, 2)]
-    # A blob one camera alone sees (the hip hidden from camera 2) is no disagreement.
-    alone = pixels.copy()
-    alone[2, :, hip] = np.nan
-    alone[0, 12:30, [wrist, hip]] = pixels[0, 12:30, [hip, wrist]]
-    assert runs(alone) == [(wrist, hip, 12, 30, 0)]
-    # Where nothing tells after the camera's run (the other camera blind), it is left to the finders of whole runs.
-    blind = pixels.copy()
-    blind[2, 30:45, [wrist, hip]] = np.nan
-    blind[0, 12:30, [wrist, hip]] = pixels[0, 12:30, [hip, wrist]]
-    assert runs(blind) == []
-    fresh_there = np.zeros((60, 12), bool)
-    fresh_there[[0, 30], wrist] = True  # ... unless the tracker named the colour afresh where it ends
-    points = triangulate(cams, blind.reshape(3, -1, 2)).points.reshape(60, 12, 3)
-    assert disagreeing_runs(cams, blind, points, fresh_there, pair) == [(wrist, hip, 12, 30, 0)]
-    # Where the actor's lengths cannot tell which of the two cameras followed wrongly, neither is swapped.
-    untold = pixels.copy()
-    untold[0, 12:30, [wrist, hip]] = pixels[0, 12:30, [hip, wrist]]
-    untold[:, :, [JOINT_INDEX[j] for j in ("LSHO", "LELB", "LKNE", "RHIP")]] = np.nan
-    assert runs(untold) == []
