@@ -356,7 +356,8 @@ class Renderer:
         the canvas. All groups at once (one group at a time took a tenth of a frame's render)."""
         radii = np.asarray(radii, float)[:, None]
         z = centres_cam[..., 2]
-        safe_z = np.where(z > radii + 1.0, z, np.inf)
+        in_front = z > radii + 1.0
+        safe_z = np.where(in_front, z, np.inf)
         u = centres_cam[..., 0] / safe_z * self._focal[0] + self._centre[0]
         v = centres_cam[..., 1] / safe_z * self._focal[1] + self._centre[1]
         pad = self._focal[0] * radii / (safe_z - radii) + 2
@@ -366,7 +367,7 @@ class Renderer:
             y0 = np.maximum(0, np.floor((v - pad).min(axis=1)))
             x1 = np.minimum(width, np.ceil((u + pad).max(axis=1)) + 1)
             y1 = np.minimum(height, np.ceil((v + pad).max(axis=1)) + 1)
-        usable = (z > radii + 1.0).all(axis=1) & (x1 > x0) & (y1 > y0)
+        usable = in_front.all(axis=1) & (x1 > x0) & (y1 > y0)
         return [(int(a), int(b), int(c), int(d)) if ok else None
                 for a, b, c, d, ok in zip(x0.tolist(), y0.tolist(), x1.tolist(), y1.tolist(), usable.tolist(),
                                           strict=True)]
