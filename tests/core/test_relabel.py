@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 
 from chromocap.core.camera import Rig, ring_layout
-from chromocap.core.relabel import SUSPECT, camera_swaps, run_misfit, steadier_camera_swaps, take_lengths
+from chromocap.core.relabel import (
+    SUSPECT,
+    camera_swaps,
+    disagreeing_runs,
+    run_misfit,
+    steadier_camera_swaps,
+    take_lengths,
+)
 from chromocap.core.skeleton import JOINT_INDEX
 from chromocap.core.triangulation import triangulate
 from tests.core.test_tracking import standing_pose, swinging_walk
@@ -223,3 +230,90 @@ def test_a_broken_run_no_longer_than_its_neighbour_is_found_by_its_segments():
     assert not broken_runs(seen, views).any()
     assert np.argwhere(broken_runs(seen, views, take_lengths(seen))).tolist() == [[f, HIP] for f in range(15)]
     assert not broken_runs(walk, views, take_lengths(walk)).any()
+
+
+def test_a_run_one_camera_followed_onto_the_twins_balls_shows_in_views_that_disagree():
+    """Found on a jog rendered with other camera noise: the wrist held above the hip of its colour passed over
+    it in one camera's image, whose following took each onto the other's ball for 14 frames while the one other
+    camera that saw them kept them (98.8 % right). Two views of two balls make no point; exchanged in the
+    camera that followed wrongly, they agree, and the actor's own lengths tell which of the two did."""
+    wrist, hip = JOINT_INDEX["LWRI"], JOINT_INDEX["LHIP"]
+    cams = ring_layout(560, aim_height_mm=950)
+    take = sitting_still(60)
+    take[:, wrist] = take[:, hip] + [60.0, 40.0, 150.0]  # held above the hip
+    take[8:10, wrist] = take[8:10, hip] + [0.0, 0.0, 12.0]  # too near the hip to tell them apart
+    pixels = labelled_views(cams, take)
+    pixels[1, :, [wrist, hip]] = np.nan  # camera 1 sees neither
+    pair = {6: (wrist, hip)}
+
+    def runs(views: np.ndarray) -> list:
+        points = triangulate(cams, views.reshape(3, -1, 2)).points.reshape(60, 12, 3)
+        fresh = np.zeros((60, 12), bool)
+        fresh[0] = True
+        return disagreeing_runs(cams, views, points, fresh, pair)
+
+    assert runs(pixels) == []
+    swapped = pixels.copy()
+    swapped[0, 8:30, [wrist, hip]] = pixels[0, 8:30, [hip, wrist]]
+    # From where the two balls part to where camera 0's run ends, then back over the frames nothing can tell.
+    assert runs(swapped) == [(wrist, hip, 8, 30, 0)]
+    swapped = pixels.copy()
+    swapped[2, 12:30, [wrist, hip]] = pixels[2, 12:30, [hip, wrist]]
+    assert runs(swapped) == [(wrist, hip, 12, 30, 2)]
+    # A blob one camera alone sees (the hip hidden from camera 2) is no disagreement.
+    alone = pixels.copy()
+    alone[2, :, hip] = np.nan
+    alone[0, 12:30, [wrist, hip]] = pixels[0, 12:30, [hip, wrist]]
+    assert runs(alone) == [(wrist, hip, 12, 30, 0)]
+    # Where nothing tells after the camera's run (the other camera blind), it is left to the finders of whole runs.
+    blind = pixels.copy()
+    blind[2, 30:45, [wrist, hip]] = np.nan
+    blind[0, 12:30, [wrist, hip]] = pixels[0, 12:30, [hip, wrist]]
+    assert runs(blind) == []
+    fresh_there = np.zeros((60, 12), bool)
+    fresh_there[[0, 30], wrist] = True  # ... unless the tracker named the colour afresh where it ends
+    points = triangulate(cams, blind.reshape(3, -1, 2)).points.reshape(60, 12, 3)
+    assert disagreeing_runs(cams, blind, points, fresh_there, pair) == [(wrist, hip, 12, 30, 0)]
+    # Where the actor's lengths cannot tell which of the two cameras followed wrongly, neither is swapped.
+    untold = pixels.copy()
+    untold[0, 12:30, [wrist, hip]] = pixels[0, 12:30, [hip, wrist]]
+    untold[:, :, [JOINT_INDEX[j] for j in ("LSHO", "LELB", "LKNE", "RHIP")]] = np.nan
+    assert runs(untold) == []
+
+
+def test_one_camera_right_where_the_others_followed_onto_the_twins_balls_is_left_alone():
+    """Found on left/right twins of one colour and on a sit-to-stand: the camera whose views disagree with the
+    others' may be the one right. One camera seeing one of the balls names it the twin: that name is exchanged.
+    Two cameras followed the balls onto each other and the third kept them: exchanging in the third agrees as
+    well, but the lengths say the joints would then be each other, so nothing is exchanged there."""
+    wrist, hip = JOINT_INDEX["LWRI"], JOINT_INDEX["LHIP"]
+    cams = ring_layout(560, aim_height_mm=950)
+    take = sitting_still(60)
+    take[:, wrist] = take[:, hip] + [60.0, 40.0, 150.0]
+    pixels = labelled_views(cams, take)
+    pair = {6: (wrist, hip)}
+    fresh = np.zeros((60, 12), bool)
+    fresh[0] = True
+
+    def runs(views: np.ndarray) -> list:
+        points = triangulate(cams, views.reshape(3, -1, 2)).points.reshape(60, 12, 3)
+        return disagreeing_runs(cams, views, points, fresh, pair)
+
+    misnamed = pixels.copy()
+    misnamed[2, :, hip] = np.nan
+    misnamed[2, 12:30, hip] = pixels[2, 12:30, wrist]  # the wrist named the hip, the hip unseen
+    misnamed[2, 12:30, wrist] = np.nan
+    assert runs(misnamed) == [(wrist, hip, 12, 30, 2)]
+    outvoted = pixels.copy()
+    outvoted[[0, 2], 12:30] = outvoted[[0, 2], 12:30][:, :, [hip if j == wrist else wrist if j == hip else j
+                                                                for j in range(12)]]
+    assert runs(outvoted) == []
+    # A camera seeing the hip alone names it right until its following gives that view the wrist's name: what it
+    # named before, where the wrist was too near the hip to tell, is no part of the run (found on a sit-to-stand).
+    near = take.copy()
+    near[20:40, wrist] = near[20:40, hip] + [0.0, 0.0, 12.0]
+    renamed = labelled_views(cams, near)
+    renamed[0, :, wrist] = np.nan
+    renamed[0, 40:60, wrist] = renamed[0, 40:60, hip]
+    renamed[0, 40:60, hip] = np.nan
+    assert runs(renamed) == []  # nothing confirms camera 0's names where its run would begin

@@ -146,6 +146,11 @@ MOTIONS = {
     # 27 mm); the hip ball, named the wrist, was hidden from two cameras for most of the run, too often to judge
     # the run whole and too seldom for a lone ball: judged on the frames that see both, then its first frames.
     "jog, a wrist held above the hip beside it": lambda: take("jog.csm", 90, PAIRS_L, 57, 261.4821968700818),
+    # The same jog under other camera noise (seeds 59 and 63 of 57-63): the wrist passed over the hip in one camera's
+    # image, whose following took each onto the other's ball for the next 14 frames; the one other camera that
+    # saw them kept them, and the whole run was swapped in every camera (98.8 % right, RMS 9.9 mm). The first
+    # camera's views disagree with the other's as named and agree exchanged: swapped there alone.
+    "jog, a wrist passing over the hip in one camera": lambda: take("jog.csm", 90, PAIRS_L, 59, 261.4821968700818),
 }
 
 

@@ -1,4 +1,5 @@
-"""Naming mistakes of one camera, found afterwards from the actor's own segment lengths.
+"""Naming mistakes of one camera, found afterwards from the actor's own segment lengths (and from views
+that disagree with the other cameras', `disagreeing_runs`).
 
 Where only two cameras see a colour's two joints, a wrong pairing of their
 blobs can agree just as well as the right one (two rays of two different balls
@@ -17,6 +18,7 @@ from collections.abc import Iterator, Mapping, Sequence
 import numpy as np
 
 from chromocap.core.camera import Camera, Rig
+from chromocap.core.linalg import solve_symmetric_3x3
 from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import BONE_INDEX, JOINTS, segment_lengths
 from chromocap.core.tracking import (
@@ -363,3 +365,145 @@ def _fits_elsewhere(known: np.ndarray, off: np.ndarray, joint: int, segment: int
     """(F,) whether `joint` has a measured segment other than `segment` that keeps its length."""
     others = [s for s, ends in enumerate(BONE_INDEX) if joint in ends and s != segment]
     return (known[:, others] & ~off[:, others]).any(axis=1)
+
+
+DISAGREE_PX = 4.0
+"""Two cameras' views of one joint disagree when the point they make misses either by more than this ..."""
+AGREE_PX = 2.0
+"""... and agree, exchanged with the twin's view, when it misses neither by more than this."""
+DECIDE_MISFIT = 0.05
+"""Where exchanging in either of two cameras makes the views agree, the one kept must fit the actor's take-long
+lengths by this much better (`run_misfit`): a seated elbow and the hip beside it fit 0.581 and 0.582, a jogger's
+wrist over the hip 0.62 and 0.70. So must it than the same points with the two joints' names the other way round."""
+
+
+def _two_view_errors(rig: Rig, views: np.ndarray) -> np.ndarray:
+    """(P, 4, N) for every pair of cameras (c, d), c < d, in order: the larger reprojection error (pixels) of the
+    point made by c's and d's views of joint 0, of joint 1, of c's joint 0 with d's joint 1, and of c's joint 1
+    with d's joint 0; -inf where a view is missing. views : (C, N, 2, 2) two joints' undistorted views.
+
+    Linear triangulation as `triangulation.triangulate_normalized`, each view's share of its normal equations
+    worked out once and added up for each pairing."""
+    count_c, count = views.shape[:2]
+    poses = rig.poses  # (C, 3, 4)
+    seen = np.isfinite(views[..., 0])  # (C, N, 2)
+    rows = np.where(seen[..., None], views, 0.0)[..., None] * poses[:, None, None, 2:3, :] - poses[:, None, None, :2, :]
+    # (C, N, 2, 3, 4): each view's two rows' outer products summed, the rows of the 3x3 system and its right side.
+    shares = rows[..., 0, :3, None] * rows[..., 0, None, :] + rows[..., 1, :3, None] * rows[..., 1, None, :]
+    pairs = [(c, d) for c in range(count_c) for d in range(c + 1, count_c)]
+    combos = ((0, 0), (1, 1), (0, 1), (1, 0))  # (c's joint, d's joint)
+    firsts = np.array([(c, mine) for c, _ in pairs for mine, _ in combos])
+    seconds = np.array([(d, theirs) for _, d in pairs for _, theirs in combos])
+    gram = shares[firsts[:, 0], :, firsts[:, 1]] + shares[seconds[:, 0], :, seconds[:, 1]]  # (P*4, N, 3, 4)
+    made = seen[firsts[:, 0], :, firsts[:, 1]] & seen[seconds[:, 0], :, seconds[:, 1]]  # (P*4, N)
+    system = gram[..., :3].copy()
+    system[~made] = np.eye(3)
+    points = solve_symmetric_3x3(system.reshape(-1, 3, 3), -gram[..., 3].reshape(-1, 3)).reshape(*made.shape, 3)
+    worst = np.full(made.shape, -np.inf)
+    for cams, joint in ((firsts[:, 0], firsts[:, 1]), (seconds[:, 0], seconds[:, 1])):
+        local = points @ rig.rotations[cams].transpose(0, 2, 1) + rig.translations[cams][:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            offset = local[..., :2] / local[..., 2:3] - views[cams, :, joint]
+        error = np.sqrt((offset * offset).sum(axis=-1)) * rig.matrices[cams, 0, 0][:, None]
+        worst = np.maximum(worst, np.where(made & np.isfinite(error), error, -np.inf))
+    return np.where(made & np.isfinite(points).all(axis=-1), worst, -np.inf).reshape(len(pairs), len(combos), count)
+
+
+def _judged(rig: Rig, views: np.ndarray) -> np.ndarray:
+    """(3, C, N) bool for two joints' undistorted views (C, N, 2, 2): each camera's views disagree with another
+    camera's as named and agree exchanged; the other way round (its names confirmed); and either can be told
+    (some other camera's views make a point with its views both as named and exchanged)."""
+    count_c = views.shape[0]
+    wrong, right, told = np.zeros((3, *views.shape[:2]), bool)
+    errors = _two_view_errors(rig, views)  # -inf where not made
+    pairs = [(c, d) for c in range(count_c) for d in range(c + 1, count_c)]
+    for (c, d), (same, crossed) in zip(pairs, errors.reshape(len(pairs), 2, 2, -1), strict=True):
+        for way, (one, other) in ((wrong, (same, crossed)), (right, (crossed, same))):
+            worst_other = other.max(axis=0)
+            way[[c, d]] |= (one.max(axis=0) > DISAGREE_PX) & (worst_other < AGREE_PX) & (worst_other > -np.inf)
+        told[[c, d]] |= (same.max(axis=0) > -np.inf) & (crossed.max(axis=0) > -np.inf)
+    return np.stack([wrong, right, told])
+
+
+def disagreeing_runs(
+    cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, fresh: np.ndarray,
+    colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
+) -> list[tuple[int, int, int, int, int]]:
+    """Runs of frames where one camera followed a colour's two joints onto each other's balls, found where
+    its views disagree with another camera's as named and agree exchanged.
+
+    Where a colour's two balls pass close in one camera's image its 2D following can take each onto the
+    other's ball while the other cameras keep them; two views of two balls make no point, and where three
+    views see one the wrong one is left out, so the 3D joints may look right while the camera's names are
+    not. Per frame and pair of cameras, the views of each joint are triangulated as named and exchanged in
+    one of them: they disagree as named (`DISAGREE_PX`) and agree exchanged (`AGREE_PX`). A stretch of such
+    frames (at least `min_frames`) is exchanged in the one camera that leaves fewest such frames, then fits the
+    actor's take-long segment lengths best (a camera seeing one of the balls has its name exchanged); not where
+    the lengths fit as well with the joints the other way round, as when that camera alone was right and the
+    others all followed wrongly, which the finders of whole runs judge. Widened over the frames on either side
+    that cannot tell (the balls too near), as far as the tracker's run goes, and taken only where the camera's
+    names are confirmed right on either side or the run ends there.
+
+    cameras, pixels, points, fresh : as in `camera_swaps`.
+    Returns (joint, other joint, first frame, stop frame, camera) for each run to swap.
+    """
+    rig = Rig.of(cameras)
+    count_c = len(cameras)
+    lengths = take_lengths(points)
+    every_view = np.stack([cam.undistort_points(pixels[c].reshape(-1, 2)).reshape(pixels.shape[1:])
+                           for c, cam in enumerate(cameras)])  # (C, F, 12, 2)
+    twins = [tuple(joints) for joints in colour_joints.values() if len(joints) == 2]
+    if not twins:
+        return []
+    # Every colour's frames judged at once: (3, C, colours, F).
+    frame_count = pixels.shape[1]
+    everything_judged = _judged(rig, np.concatenate([every_view[:, :, list(pair)] for pair in twins], axis=1)
+                                ).reshape(3, count_c, len(twins), frame_count)
+    out = []
+    for pair, (j, k) in enumerate(twins):
+        normalized = every_view[:, :, [j, k]]  # (C, F, 2, 2)
+        named, confirmed, told = everything_judged[:, :, pair]
+        seen = np.isfinite(normalized[..., 0])  # (C, F, 2)
+        # A camera seeing one of the balls may have named it the twin, one seeing both followed each onto the other.
+        runs = [(a, b) for jj, kk, a, b in fresh_runs(fresh, colour_joints) if (jj, kk) == (j, k)]
+        run_starts, run_stops = [a for a, _ in runs], [b for _, b in runs]
+        for start, stop in _stretches(named.any(axis=0)):
+            if stop - start < min_frames:
+                continue
+            candidates = []  # (frames still disagreeing, misfit, camera, misfit the other way round) per camera
+            for c in np.nonzero(named[:, start:stop].any(axis=1))[0].tolist():
+                trial = normalized[:, start:stop].copy()
+                trial[c] = trial[c][:, ::-1]
+                left = int(_judged(rig, trial)[0].any(axis=0).sum())
+                swapped = points[start:stop].copy()
+                swapped[:, [j, k]] = np.stack([triangulate_normalized(rig, trial[:, :, m]) for m in (0, 1)], axis=1)
+                # Exchanging in every other camera instead agrees as well, with the joints' names the other way
+                # round: the one camera right where the others all followed wrongly.
+                swapped_back = swapped.copy()
+                swapped_back[:, [j, k]] = swapped[:, [k, j]]
+                candidates.append((left, run_misfit(swapped, (j, k), lengths), c,
+                                   run_misfit(swapped_back, (j, k), lengths)))
+            best = min(candidates)
+            if best[0] > (stop - start) // 4:
+                continue  # no one camera's exchange settles most of the stretch
+            rivals = [misfit for left, misfit, cam, _ in candidates if cam != best[2] and left == best[0]]
+            if any(misfit - best[1] < DECIDE_MISFIT for misfit in [*rivals, best[3]]):
+                continue  # the lengths cannot tell which camera followed wrongly (a seated elbow beside its hip)
+            c = best[2]
+            # Where the two balls were too near to tell, the camera's swap may have begun sooner or end later:
+            # over the frames its views make points both ways and nothing confirms its names, as far as the
+            # tracker's run goes, and as long as the camera names the same of the two joints (where it names the
+            # one ball it sees the other joint instead, its following changed names there).
+            first_frame = max(a for a in run_starts if a <= start)
+            last_frame = min(b for b in run_stops if b >= stop)
+            unsure = told[c] & ~confirmed[c]
+            while start > first_frame and unsure[start - 1] and (seen[c, start - 1] == seen[c, start]).all():
+                start -= 1
+            while stop < last_frame and unsure[stop] and (seen[c, stop] == seen[c, stop - 1]).all():
+                stop += 1
+            # Taken only where the camera's names are confirmed right on either side, or the tracker named the
+            # colour afresh there: a swap that began or ended where nothing tells is left to the finders that
+            # judge whole runs.
+            if (start == first_frame or confirmed[c, start - 1]) and (stop == last_frame or confirmed[c, stop]):
+                out.append((j, k, start, stop, c))
+    return sorted(out)

@@ -32,6 +32,7 @@ from chromocap.core.medians import nan_median
 from chromocap.core.plausibility import check_plausibility
 from chromocap.core.relabel import (
     camera_swaps,
+    disagreeing_runs,
     doubtful_joints,
     expected_position,
     steadier_camera_swaps,
@@ -239,6 +240,8 @@ def _mend_names(
     # Where one joint of a colour was named afresh beside its followed twin, both keep their names (right or wrong).
     renamed = renamings(joints_of(first), fresh, colour_joints)
     finders = (
+        # A run one camera followed onto the twin's balls shows in views that disagree with the other cameras'.
+        lambda: disagreeing_runs(cameras, pixels, joints_of(first), fresh, colour_joints),
         # A run named swapped shows in a trunk no human could have, in any pose.
         lambda: [(*run, slice(None)) for run in twisted_runs(joints_of(first), renamed, colour_joints)],
         # A run named upside down shows once the actor stands.
