@@ -48,7 +48,9 @@ def score(result: ProcessResult, truth: GroundTruth, colour_of_joint: np.ndarray
 
     colour_of_joint : (12,) colour class id of each joint (from the session's markers).
     A labelled detection of joint j is right when j's true ball is the nearest
-    true ball of that colour and lies within `tolerance_px`. With `cameras`, a
+    true ball of that colour seen there (at least `VISIBLE_SHARE` of it; the
+    nearest of all where none seen is near enough) and lies within
+    `tolerance_px`. With `cameras`, a
     ball seen large (near a camera) may be off by up to its own image radius:
     the visible sliver of a mostly hidden ball is centred off the ball's centre,
     and it is still that ball.
@@ -79,7 +81,12 @@ def score(result: ProcessResult, truth: GroundTruth, colour_of_joint: np.ndarray
             mine = c_idx == c
             depth = cam.to_camera(truth.balls[f_idx[mine], j_idx[mine]])[:, 2]
             allowed[mine] = np.maximum(tolerance_px, cam.matrix[0, 0] * BALL_RADIUS_MM / depth)
-    right = (np.argmin(dist, axis=1) == j_idx) & (dist[np.arange(len(j_idx)), j_idx] <= allowed)
+    rows = np.arange(len(j_idx))
+    # A ball hidden behind its twin of one colour (less than `VISIBLE_SHARE` of it seen) makes no blob of its
+    # own: where the two project nearly onto each other, the blob is the one in front, whichever is nearer.
+    nearest_seen = np.argmin(np.where(visible[c_idx, f_idx], dist, np.inf), axis=1)
+    shown = np.where(dist[rows, nearest_seen] <= allowed, nearest_seen, np.argmin(dist, axis=1))
+    right = (shown == j_idx) & (dist[rows, j_idx] <= allowed)
     accuracy = float(right.mean()) if len(right) else float("nan")
     wrong = np.zeros(labelled.shape, bool)
     wrong[c_idx[~right], f_idx[~right], j_idx[~right]] = True
