@@ -89,11 +89,12 @@ def test_capture_with_a_dropping_and_a_dying_camera_then_process(tmp_path, capsy
         counts[name] = decoded
     assert 130 <= counts["cam1"] <= 151 and counts["cam2"] < 0.99 * 151 and 60 <= counts["cam3"] <= 76
     session = tomllib.loads((folder / "session.toml").read_text())
-    # The cameras start together; on a busy machine a reader can miss its camera's first frame (as a
-    # driver drops it), and the offset then says so from the timestamps.
+    # The cameras start together; on a busy machine a reader can miss its camera's first frames (as a
+    # driver drops them: two, with the suite run beside two other processes on two cores), and the offset
+    # then says so from the timestamps.
     times = [recorded(folder, name)[1] for name in ("cam1", "cam2", "cam3")]
     offsets = [c["offset"] for c in session["cameras"]]
-    assert offsets == list(offsets_from_timestamps(times, 30.0)) and all(abs(o) <= 1 for o in offsets)
+    assert offsets == list(offsets_from_timestamps(times, 30.0)) and all(abs(o) <= 2 for o in offsets)
     assert (folder / "calibration.toml").exists() and (folder / "capture.txt").exists()
     assert main(["process", str(folder)]) == 0
     capsys.readouterr()
