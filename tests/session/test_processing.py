@@ -315,8 +315,10 @@ def test_a_ball_hidden_behind_its_twin_leaves_the_one_blob_to_the_ball_in_front(
     images[0, 0, elbow], images[0, 0, hip] = [300.0, 200.0], [302.0, 201.0]
     depth = np.full((count_c, frame_count, 12), 3000.0)
     depth[0, 0, hip] = 3200.0  # behind the elbow
+    guessed = np.zeros((frame_count, 12), bool)
     splitter = _ViewSplitter(None, per_view, flags, np.zeros((frame_count, 12, 3)), images,
-                             np.full((count_c, frame_count, 12), 5.0), 25.0, np.zeros(flags.shape, bool), depth)
+                             np.full((count_c, frame_count, 12), 5.0), 25.0, np.zeros(flags.shape, bool), depth,
+                             guessed)
     one_ball = Blobs(np.array([[300.2, 200.1]]), np.array([[300.0, 200.0]]), np.array([78]), np.array([3], np.uint8),
                      np.zeros((1, 4), np.int32), np.array([5.0]), np.zeros((1, len(OUTLINE_MOMENTS))))
     assert splitter.split(None, 0, 0, one_ball, 3, (elbow, hip)) == 1
@@ -332,6 +334,14 @@ def test_a_ball_hidden_behind_its_twin_leaves_the_one_blob_to_the_ball_in_front(
     depth[0, 0, hip] = 3200.0
     assert splitter.split(None, 0, 0, one_ball, 3, (elbow, hip)) == 1
     assert np.allclose(pixels[0, 0, elbow], [300.2, 200.1]) and np.isnan(pixels[0, 0, hip]).all()
+    # The hip hidden from every camera but this one, placed from the frames around (its twin known): a ball's
+    # size nearer than the elbow is too little to go by; further, the blob the elbow was named on is the hip's.
+    guessed[0, hip] = True
+    depth[0, 0, hip] = 2960.0
+    assert splitter.split(None, 0, 0, one_ball, 3, (elbow, hip)) == 0
+    depth[0, 0, hip] = 2900.0
+    assert splitter.split(None, 0, 0, one_ball, 3, (elbow, hip)) == 1
+    assert np.isfinite(pixels[0, 0, hip]).all() and np.isnan(pixels[0, 0, elbow]).all()
 
 
 def test_a_point_whose_two_views_miss_it_is_dropped_with_their_names():

@@ -349,9 +349,19 @@ def _split_merged_views(
     cameras = opened.cameras
     count_c, frame_count = flags.shape[:2]
     joints = joints.copy()
-    # Where a ball the tracker saw merged is not triangulated, the frames around it tell where it was.
-    for f, j in zip(*np.nonzero((flags & MERGED).any(axis=0) & ~np.isfinite(joints).all(axis=-1)), strict=True):
+    unknown = ~np.isfinite(joints).all(axis=-1)  # (F, 12)
+    # Where a ball the tracker saw merged is not triangulated, the frames around it tell where it was; so
+    # they do for one whose twin is known (hidden from all cameras but one, whose one blob of the colour
+    # may be the twin's name on it), though not well enough to split a blob by.
+    twin_known = np.zeros_like(unknown)
+    for pair in colour_joints.values():
+        if len(pair) == 2:
+            twin_known[:, list(pair)] = ~unknown[:, list(pair[::-1])]
+    merged = (flags & MERGED).any(axis=0) & unknown
+    guessed = twin_known & unknown & ~merged
+    for f, j in zip(*np.nonzero(merged | guessed), strict=True):
         joints[f, j] = expected_position(joints[:, j], np.zeros(frame_count, bool), int(f))
+    guessed &= np.isfinite(joints).all(axis=-1)
     rig = Rig.of(cameras)
     flat = joints.reshape(-1, 3)
     images = rig.project(flat).reshape(count_c, frame_count, len(JOINTS), 2)
@@ -369,7 +379,7 @@ def _split_merged_views(
         touching &= ~(corrected[:, :, j] & corrected[:, :, k])
         candidates += [(int(c), int(f), colour, j, k) for c, f in zip(*np.nonzero(touching), strict=True)]
     splitter = _ViewSplitter(opened, per_view, flags, joints, images, ball_px, radius_mm, corrected,
-                             depth.reshape(count_c, frame_count, len(JOINTS)))
+                             depth.reshape(count_c, frame_count, len(JOINTS)), guessed)
     named = 0
     for c in sorted({c for c, *_ in candidates}):
         with open_recording(opened.session.video_path(c), opened.session.fps) as video:
@@ -384,15 +394,16 @@ class _ViewSplitter:
     per_view, flags, corrected : as `_split_merged_views` has them (the first two changed in place);
     joints : (F, 12, 3) mm, with the frames around a merged ball's standing in for it; images :
     (C, F, 12, 2) their pixels; ball_px : (C, F, 12) the balls' radii there, pixels; depth : (C, F, 12)
-    their depths, millimetres.
+    their depths, millimetres; guessed : (F, 12) joints placed from the frames around only because their
+    twin is known there.
     """
 
     def __init__(self, opened: OpenedSession, per_view: tuple[np.ndarray, ...], flags: np.ndarray,
                  joints: np.ndarray, images: np.ndarray, ball_px: np.ndarray, radius_mm: float,
-                 corrected: np.ndarray, depth: np.ndarray) -> None:
+                 corrected: np.ndarray, depth: np.ndarray, guessed: np.ndarray) -> None:
         self.opened, self.per_view, self.flags, self.corrected = opened, per_view, flags, corrected
         self.joints, self.images, self.ball_px, self.radius_mm = joints, images, ball_px, radius_mm
-        self.depth = depth
+        self.depth, self.guessed = depth, guessed
 
     def split(self, video: Any, c: int, f: int, found: Blobs | None, colour: int, pair: tuple[int, int]) -> int:
         """Split camera `c`'s blob of `colour` at session frame `f` (`video` its recording, `found` its
@@ -407,6 +418,8 @@ class _ViewSplitter:
             big = found.areas >= _MERGED_AREA_SHARE * np.pi * np.nanmax(ball_px[[j, k]]) ** 2
         on_both = (found.colours == colour) & near.all(axis=1)
         merged = np.nonzero(on_both & big)[0]
+        if self.guessed[f, [j, k]].any():
+            merged = merged[:0]
         if not len(merged) and on_both.sum() == 1:
             return self._name_front(c, f, found, int(np.argmax(on_both)), pair)
         frame = video.read(f + self.opened.session.cameras[c].offset) if len(merged) else None
@@ -442,6 +455,8 @@ class _ViewSplitter:
         depth = self.depth[c, f, list(pair)]
         if not np.isfinite(depth).all():
             return 0
+        if self.guessed[f, list(pair)].any() and abs(depth[0] - depth[1]) < 2 * self.radius_mm:
+            return 0  # a joint placed from the frames around tells no nearer order than a ball's size
         front, back = pair if depth[0] < depth[1] else pair[::-1]
         pixels, areas, radii, centroids, moments = self.per_view
         if self.corrected[c, f, front] or self.corrected[c, f, back] or np.isfinite(pixels[c, f, front, 0]):
