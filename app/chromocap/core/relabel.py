@@ -374,7 +374,8 @@ AGREE_PX = 2.0
 DECIDE_MISFIT = 0.05
 """Where exchanging in either of two cameras makes the views agree, the one kept must fit the actor's take-long
 lengths by this much better (`run_misfit`): a seated elbow and the hip beside it fit 0.581 and 0.582, a jogger's
-wrist over the hip 0.62 and 0.70. So must it than the same points with the two joints' names the other way round."""
+wrist over the hip 0.62 and 0.70. It must fit this much better, too, than the same points with the two joints'
+names the other way round."""
 
 
 def _two_view_errors(rig: Rig, views: np.ndarray) -> np.ndarray:
