@@ -378,6 +378,10 @@ wrist over the hip 0.62 and 0.70. It must fit this much better, too, than the sa
 names the other way round."""
 
 
+_JUDGED_FRAMES = 1000
+"""Frames whose views `disagreeing_runs` judges in one pass: some 20 MB of working arrays with three cameras."""
+
+
 def _two_view_errors(rig: Rig, views: np.ndarray) -> np.ndarray:
     """(P, 4, N) for every pair of cameras (c, d), c < d, in order: the larger reprojection error (pixels) of the
     point made by c's and d's views of joint 0, of joint 1, of c's joint 0 with d's joint 1, and of c's joint 1
@@ -454,12 +458,14 @@ def disagreeing_runs(
     every_view = np.stack([cam.undistort_points(pixels[c].reshape(-1, 2)).reshape(pixels.shape[1:])
                            for c, cam in enumerate(cameras)])  # (C, F, 12, 2)
     twins = [tuple(joints) for joints in colour_joints.values() if len(joints) == 2]
-    if not twins:
-        return []
-    # Every colour's frames judged at once: (3, C, colours, F).
     frame_count = pixels.shape[1]
-    everything_judged = _judged(rig, np.concatenate([every_view[:, :, list(pair)] for pair in twins], axis=1)
-                                ).reshape(3, count_c, len(twins), frame_count)
+    if not twins or not frame_count:
+        return []
+    # Every colour's frames judged together, a bounded stretch of frames at a time (memory): (3, C, colours, F).
+    everything_judged = np.concatenate([
+        _judged(rig, np.concatenate([every_view[:, first:first + _JUDGED_FRAMES, list(pair)] for pair in twins],
+                                    axis=1)).reshape(3, count_c, len(twins), -1)
+        for first in range(0, frame_count, _JUDGED_FRAMES)], axis=-1)
     out = []
     for pair, (j, k) in enumerate(twins):
         normalized = every_view[:, :, [j, k]]  # (C, F, 2, 2)
