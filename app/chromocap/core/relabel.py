@@ -382,6 +382,11 @@ _JUDGED_FRAMES = 1000
 """Frames whose views `disagreeing_runs` judges in one pass: some 20 MB of working arrays with three cameras."""
 
 
+def _camera_pairs(count_c: int) -> list[tuple[int, int]]:
+    """Every pair of cameras (c, d), c < d, in the order `_two_view_errors` gives them."""
+    return [(c, d) for c in range(count_c) for d in range(c + 1, count_c)]
+
+
 def _two_view_errors(rig: Rig, views: np.ndarray) -> np.ndarray:
     """(P, 4, N) for every pair of cameras (c, d), c < d, in order: the larger reprojection error (pixels) of the
     point made by c's and d's views of joint 0, of joint 1, of c's joint 0 with d's joint 1, and of c's joint 1
@@ -395,7 +400,7 @@ def _two_view_errors(rig: Rig, views: np.ndarray) -> np.ndarray:
     rows = np.where(seen[..., None], views, 0.0)[..., None] * poses[:, None, None, 2:3, :] - poses[:, None, None, :2, :]
     # (C, N, 2, 3, 4): each view's two rows' outer products summed, the rows of the 3x3 system and its right side.
     shares = rows[..., 0, :3, None] * rows[..., 0, None, :] + rows[..., 1, :3, None] * rows[..., 1, None, :]
-    pairs = [(c, d) for c in range(count_c) for d in range(c + 1, count_c)]
+    pairs = _camera_pairs(count_c)
     combos = ((0, 0), (1, 1), (0, 1), (1, 0))  # (c's joint, d's joint)
     firsts = np.array([(c, mine) for c, _ in pairs for mine, _ in combos])
     seconds = np.array([(d, theirs) for _, d in pairs for _, theirs in combos])
@@ -421,7 +426,7 @@ def _judged(rig: Rig, views: np.ndarray) -> np.ndarray:
     count_c = views.shape[0]
     wrong, right, told = np.zeros((3, *views.shape[:2]), bool)
     errors = _two_view_errors(rig, views)  # -inf where not made
-    pairs = [(c, d) for c in range(count_c) for d in range(c + 1, count_c)]
+    pairs = _camera_pairs(count_c)
     for (c, d), (same, crossed) in zip(pairs, errors.reshape(len(pairs), 2, 2, -1), strict=True):
         for way, (one, other) in ((wrong, (same, crossed)), (right, (crossed, same))):
             worst_other = other.max(axis=0)
@@ -466,13 +471,14 @@ def disagreeing_runs(
         _judged(rig, np.concatenate([every_view[:, first:first + _JUDGED_FRAMES, list(pair)] for pair in twins],
                                     axis=1)).reshape(3, count_c, len(twins), -1)
         for first in range(0, frame_count, _JUDGED_FRAMES)], axis=-1)
+    tracked_runs = fresh_runs(fresh, colour_joints)
     out = []
     for pair, (j, k) in enumerate(twins):
         normalized = every_view[:, :, [j, k]]  # (C, F, 2, 2)
         named, confirmed, told = everything_judged[:, :, pair]
         seen = np.isfinite(normalized[..., 0])  # (C, F, 2)
         # A camera seeing one of the balls may have named it the twin, one seeing both followed each onto the other.
-        runs = [(a, b) for jj, kk, a, b in fresh_runs(fresh, colour_joints) if (jj, kk) == (j, k)]
+        runs = [(a, b) for jj, kk, a, b in tracked_runs if (jj, kk) == (j, k)]
         run_starts, run_stops = [a for a, _ in runs], [b for _, b in runs]
         for start, stop in _stretches(named.any(axis=0)):
             if stop - start < min_frames:
