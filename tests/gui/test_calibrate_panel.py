@@ -85,7 +85,7 @@ def test_the_footage_view_shows_what_the_steps_find(window, footage_session, qtb
     view.frame.setValue(40)
     x, y = view.marks.getData()
     assert len(x) == 2 and "every ball found" in view.found.text()
-    assert view.image.image.shape == (480, 640, 3)
+    assert view.image.rgb().shape == (480, 640, 3)
     view.kind.setCurrentText("floor")
     assert len(view.marks.getData()[0]) == 3
     view.camera.setCurrentText("cam3")

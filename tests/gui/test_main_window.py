@@ -74,7 +74,7 @@ def test_opens_where_every_camera_has_an_image(opened, qtbot):
         x, _ = pane.blobs.getData()
         assert len(x) == len(view.blobs) > 0
         assert sum(t.isVisible() for t in pane.labels) == int((view.labels >= 0).sum()) > 0
-        assert pane.image.image.shape == (480, 640, 3)
+        assert pane.image.rgb().shape == (480, 640, 3)
         assert not pane.no_image.isVisible()
     assert np.isfinite(preview.joints).all(axis=1).sum() >= 8
     front = window.skeleton.projections[0]
@@ -82,6 +82,27 @@ def test_opens_where_every_camera_has_an_image(opened, qtbot):
     qtbot.keyClick(window, Qt.Key.Key_Home)
     preview = wait_for_frame(qtbot, window, 0)
     assert preview.cameras[2].image is None and window.panes[2].no_image.isVisible()
+
+
+def test_panes_draw_the_frame_in_its_own_colours(opened, qtbot):
+    """On screen, each labelled ball's centre shows the colour of the video there (not, say, red and blue
+    exchanged), at the place the view maps that pixel to; the overlays, which cover the centres, turned off."""
+    window = opened
+    preview = current_preview(qtbot, window)
+    for box in (window.detection_panel.show_blobs, window.detection_panel.skeleton):
+        click_box(qtbot, box)
+        assert not box.isChecked()
+    for pane, view in zip(window.panes, preview.cameras, strict=True):
+        picture = pane.graphics.grab().toImage()
+        named = view.labels[view.labels >= 0]
+        assert len(named) >= 6
+        for x, y in np.round(view.blobs.centres[named]).astype(int):
+            at = pane.graphics.mapFromScene(pane.view.mapViewToScene(QPointF(x, y)))
+            shown = picture.pixelColor(at)
+            # The pane is smaller than the video: the pixel shown is one of those around the centre.
+            around = view.image[y - 2:y + 3, x - 2:x + 3, ::-1].reshape(-1, 3).astype(int)
+            misses = np.abs(around - [shown.red(), shown.green(), shown.blue()]).max(axis=1)
+            assert misses.min() <= 12
 
 
 def test_joint_labels_do_not_cover_each_other(opened, qtbot):
@@ -232,7 +253,7 @@ def test_segmentation_view_and_overlay_toggles(opened, qtbot):
     with qtbot.waitSignal(window.frame_shown, timeout=10000):
         click_box(qtbot, panel.segmentation)
     assert panel.segmentation.isChecked()
-    shown = window.panes[0].image.image.reshape(-1, 3)
+    shown = window.panes[0].image.rgb().reshape(-1, 3)
     colours = {tuple(c) for c in np.unique(shown, axis=0)}
     assert colours <= {tuple(c) for c in SEGMENTATION_LUT}
     assert len(colours) >= 4

@@ -54,7 +54,7 @@ def test_the_preview_process_answers_as_the_previewer_does(demo_session):
             for a, b in zip(ours.cameras, theirs.cameras, strict=True):
                 assert (a.image is None) == (b.image is None) and np.array_equal(a.labels, b.labels)
                 if a.image is not None:
-                    assert np.array_equal(a.image, b.image) and np.array_equal(a.rgb, b.rgb)
+                    assert np.array_equal(a.image, b.image) and np.array_equal(a.bgra, b.bgra)
                     assert np.array_equal(a.blobs.centres, b.blobs.centres)
         result = process_session(open_session(demo_session), use_processes=False)
         here.result = result

@@ -17,6 +17,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
+from chromocap.gui.frame_image import FrameImage, bgra_of
+
 STEP_BUTTONS = (
     ("Lenses (board)", ("intrinsics",)),
     ("Poses and scale (wand)", ("extrinsics",)),
@@ -96,7 +98,7 @@ class FootageView(QWidget):
         self.graphics.setMinimumHeight(160)
         self.graphics.setBackground((0, 0, 0))
         self.view = self.graphics.addViewBox(lockAspect=True, invertY=True, enableMenu=False)
-        self.image = pg.ImageItem()
+        self.image = FrameImage()
         self.image.setPos(-0.5, -0.5)
         self.view.addItem(self.image)
         self.marks = pg.ScatterPlotItem(size=9, pen=pg.mkPen(255, 200, 60, width=2), brush=None, symbol="o")
@@ -150,7 +152,7 @@ class FootageView(QWidget):
         self.frame.blockSignals(True)
         self.frame.setRange(0, shown.frame_count - 1)
         self.frame.blockSignals(False)
-        self.image.setImage(np.ascontiguousarray(shown.image[..., ::-1]), autoLevels=False)
+        self.image.set_bgra(bgra_of(shown.image))
         ok = np.all(np.isfinite(shown.points), axis=1)
         self.marks.setData(x=shown.points[ok, 0], y=shown.points[ok, 1])
         if self.kind.currentText() == "board":

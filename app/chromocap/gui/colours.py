@@ -17,3 +17,7 @@ def class_rgb(class_id: int) -> tuple[int, int, int]:
 
 SEGMENTATION_LUT = np.array([(12, 12, 12)] + [class_rgb(k) for k in range(1, len(COLOURS) + 1)], np.uint8)
 """(7, 3) RGB of each class in the segmentation view (0 = near black)."""
+
+SEGMENTATION_BGRA = np.concatenate([SEGMENTATION_LUT[:, ::-1], np.full((len(SEGMENTATION_LUT), 1), 255, np.uint8)],
+                                   axis=1)
+"""(7, 4) the same colours as BGRA, the layout `FrameImage` shows."""

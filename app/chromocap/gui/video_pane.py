@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import Qt, Signal
@@ -11,7 +10,8 @@ from PySide6.QtWidgets import QHBoxLayout, QLabel, QSlider, QSpinBox, QVBoxLayou
 
 from chromocap.core.camera import Camera
 from chromocap.core.skeleton import BONE_INDEX, JOINTS
-from chromocap.gui.colours import SEGMENTATION_LUT, class_rgb
+from chromocap.gui.colours import SEGMENTATION_BGRA, class_rgb
+from chromocap.gui.frame_image import FrameImage, bgra_of
 from chromocap.session.preview import CameraPreview
 
 
@@ -79,7 +79,7 @@ class VideoPane(QWidget):
         self.graphics = pg.GraphicsLayoutWidget()
         self.graphics.setBackground((0, 0, 0))
         self.view = self.graphics.addViewBox(lockAspect=True, invertY=True, enableMenu=False)
-        self.image = pg.ImageItem()
+        self.image = FrameImage()
         self.image.setPos(-0.5, -0.5)  # pixel centres at whole coordinates, as in detections.csv
         self.view.addItem(self.image)
         self.bones = pg.PlotDataItem(connect="pairs", pen=pg.mkPen(255, 255, 255, 170, width=1.5))
@@ -154,12 +154,9 @@ class VideoPane(QWidget):
         else:
             self.no_image.hide()
             if segmentation and preview.segmentation is not None:
-                rgb = SEGMENTATION_LUT[preview.segmentation]
-            elif preview.rgb is not None:
-                rgb = preview.rgb
+                self.image.set_bgra(SEGMENTATION_BGRA[preview.segmentation])
             else:
-                rgb = cv2.cvtColor(preview.image, cv2.COLOR_BGR2RGB)
-            self.image.setImage(rgb, autoLevels=False)  # uint8 RGB, no levels: shown as is, not rescaled
+                self.image.set_bgra(preview.bgra if preview.bgra is not None else bgra_of(preview.image))
         blobs = preview.blobs
         if show_blobs and len(blobs):
             self.blobs.setData(

@@ -44,7 +44,8 @@ class CameraPreview:
     blobs : every blob found.
     labels : (12,) blob index of each joint, -1 where unlabelled.
     segmentation : (H, W) uint8 colour classes when asked for, else None.
-    rgb : the image as (H, W, 3) uint8 RGB, ready to show (converted off the window's thread).
+    bgra : the image as (H, W, 4) uint8 BGRA (alpha 255), the layout the window draws fastest
+        (converted off the window's thread).
     """
 
     image: np.ndarray | None
@@ -52,7 +53,7 @@ class CameraPreview:
     blobs: Blobs
     labels: np.ndarray
     segmentation: np.ndarray | None
-    rgb: np.ndarray | None = None
+    bgra: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -123,7 +124,7 @@ class Previewer:
             self._last_known[c, labelled] = pixels[c, labelled]
             segmentation = coloured_pixels(image, request.detection).label_image() if request.segmentation else None
             views.append(CameraPreview(image, video_frame, blobs, labels, segmentation,
-                                       cv2.cvtColor(image, cv2.COLOR_BGR2RGB)))
+                                       cv2.cvtColor(image, cv2.COLOR_BGR2BGRA)))
         if self.result is not None and 0 <= request.frame < len(self.result.track.frames):
             joints = self.result.track.joints[request.frame]
         else:  # a quick look: the linear solution (processing refines it through the lens model)

@@ -44,9 +44,9 @@ def _for_preview(result: ProcessResult | None) -> ProcessResult | None:
     return replace(result, cameras=cameras)
 
 
-def with_rgb_view(view: CameraPreview) -> CameraPreview:
-    """A camera's preview with its image's RGB copy, ready to show."""
-    return replace(view, rgb=cv2.cvtColor(np.ascontiguousarray(view.image), cv2.COLOR_BGR2RGB))
+def with_bgra_view(view: CameraPreview) -> CameraPreview:
+    """A camera's preview with its image's BGRA copy, ready to show."""
+    return replace(view, bgra=cv2.cvtColor(np.ascontiguousarray(view.image), cv2.COLOR_BGR2BGRA))
 
 
 def _key(request: PreviewRequest) -> tuple:
@@ -63,7 +63,7 @@ def _shows_anything(previewer: Previewer, request: PreviewRequest) -> bool:
 def _hand_over(preview: FramePreview, frames: list[np.ndarray]) -> tuple[FramePreview, list[int]]:
     """The preview to send, its images written into the shared frames (`frames`, one (H, W, 3)
     array per camera) rather than sent: a pipe and pickling cost more than the analysis saves.
-    Returns it without images and RGB copies, and the cameras whose image is in `frames`."""
+    Returns it without images and BGRA copies, and the cameras whose image is in `frames`."""
     shared = []
     views = []
     for c, view in enumerate(preview.cameras):
@@ -71,7 +71,7 @@ def _hand_over(preview: FramePreview, frames: list[np.ndarray]) -> tuple[FramePr
             frames[c][...] = view.image
             shared.append(c)
             view = replace(view, image=None)
-        views.append(replace(view, rgb=None))
+        views.append(replace(view, bgra=None))
     return replace(preview, cameras=tuple(views)), shared
 
 
@@ -202,12 +202,12 @@ class PreviewProcess:
             preview, shared = self._ask(("analyse", request))
             views = list(preview.cameras)
             for c in shared:
-                # Read out before the child can write the next frame there: straight into the RGB copy
-                # the window shows, the BGR image being that copy seen with its channels reversed.
-                rgb = cv2.cvtColor(self._frames[c], cv2.COLOR_BGR2RGB)
-                views[c] = replace(views[c], image=rgb[:, :, ::-1], rgb=rgb)
+                # Read out before the child can write the next frame there: straight into the BGRA copy
+                # the window shows, the BGR image being that copy's first three channels.
+                bgra = cv2.cvtColor(self._frames[c], cv2.COLOR_BGR2BGRA)
+                views[c] = replace(views[c], image=bgra[:, :, :3], bgra=bgra)
         return replace(preview, cameras=tuple(
-            view if view.rgb is not None or view.image is None else with_rgb_view(view) for view in views))
+            view if view.bgra is not None or view.image is None else with_bgra_view(view) for view in views))
 
     def close(self) -> None:
         """Stop the child process."""
