@@ -71,14 +71,14 @@ def test_opens_where_every_camera_has_an_image(opened, qtbot):
     preview = current_preview(qtbot, window)
     assert all(view.image is not None for view in preview.cameras)
     for pane, view in zip(window.panes, preview.cameras, strict=True):
-        x, _ = pane.blobs.getData()
+        x, _ = pane.blobs.points()
         assert len(x) == len(view.blobs) > 0
         assert sum(t.isVisible() for t in pane.labels) == int((view.labels >= 0).sum()) > 0
         assert pane.image.rgb().shape == (480, 640, 3)
         assert not pane.no_image.isVisible()
     assert np.isfinite(preview.joints).all(axis=1).sum() >= 8
     front = window.skeleton.projections[0]
-    assert len(front.bones.getData()[0]) > 0
+    assert len(front.bones.points()[0]) > 0
     qtbot.keyClick(window, Qt.Key.Key_Home)
     preview = wait_for_frame(qtbot, window, 0)
     assert preview.cameras[2].image is None and window.panes[2].no_image.isVisible()
@@ -259,9 +259,9 @@ def test_segmentation_view_and_overlay_toggles(opened, qtbot):
     assert len(colours) >= 4
     click_box(qtbot, panel.show_blobs)
     assert not any(t.isVisible() for t in window.panes[0].labels)
-    assert len(window.panes[0].blobs.getData()[0]) == 0
+    assert len(window.panes[0].blobs.points()[0]) == 0
     click_box(qtbot, panel.skeleton)
-    bones_x, _ = window.panes[0].bones.getData()
+    bones_x, _ = window.panes[0].bones.points()
     assert bones_x is None or len(bones_x) == 0
 
 
@@ -402,7 +402,7 @@ def test_demo_rendered_in_the_background_opens_on_the_gui_thread(window, qtbot, 
 def test_the_skeleton_views_show_the_rig(opened):
     window = opened
     top = window.skeleton.projections[2]
-    x, y = top.cameras.getData()
+    x, y = top.cameras.points()
     assert len(x) == 3 * 16
     spoke_starts = [16 * c + k for c in range(3) for k in (0, 2, 4, 6)]  # each frustum starts with 4 spokes
     centres = {(round(float(x[i])), round(float(y[i]))) for i in spoke_starts}

@@ -9,10 +9,11 @@ import os
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QElapsedTimer, Qt, QTimer, Signal
-from PySide6.QtWidgets import QHBoxLayout, QWidget
+from PySide6.QtWidgets import QGraphicsItem, QHBoxLayout, QWidget
 
 from chromocap.core.skeleton import BONE_INDEX, JOINTS
 from chromocap.gui.colours import class_rgb
+from chromocap.gui.overlay import Circles, Segments
 
 log = logging.getLogger(__name__)
 
@@ -32,12 +33,17 @@ class _Projection:
         axis = "XYZ"
         self.plot.setLabel("bottom", f"{axis[u]} (mm)")
         self.plot.setLabel("left", f"{axis[v]} (mm)")
-        self.bones = pg.PlotDataItem(connect="pairs", pen=pg.mkPen(220, 220, 220, width=2))
-        self.joints = pg.ScatterPlotItem(size=10, pen=pg.mkPen(0, 0, 0))
+        for side in ("left", "bottom"):
+            # Drawn once into a picture the view reuses: repainting the grid under the moving joints
+            # each frame cost more than the joints themselves.
+            self.plot.getAxis(side).setCacheMode(QGraphicsItem.CacheMode.DeviceCoordinateCache)
+        self.bones = Segments(pg.mkPen(220, 220, 220, width=2))
+        self.joints = Circles(pixel_radius=5, pen_pixels=1)
+        self._joint_pen = pg.mkPen(0, 0, 0)
         self.missing = pg.TextItem(color=(255, 120, 120), anchor=(0, 0))
         self._missing_text = ""
         self._missing_at: tuple[float, float] | None = None
-        self.cameras = pg.PlotDataItem(connect="pairs", pen=pg.mkPen(90, 170, 255, width=1))
+        self.cameras = Segments(pg.mkPen(90, 170, 255, width=1))
         self.plot.addItem(self.cameras)
         self.plot.addItem(self.bones)
         self.plot.addItem(self.joints)
@@ -51,7 +57,7 @@ class _Projection:
         lie across the actor."""
         if self.v == 2:
             return
-        self.cameras.setData(x=lines[:, self.u], y=lines[:, self.v])
+        self.cameras.set_data(lines[:, self.u], lines[:, self.v])
         if len(lines):
             reach = float(np.abs(lines[:, [self.u, self.v]]).max()) + 200.0
             self.plot.setXRange(-reach, reach)
@@ -60,9 +66,9 @@ class _Projection:
     def show(self, joints: np.ndarray, brushes: list) -> None:
         ok = np.all(np.isfinite(joints), axis=1)
         pairs = BONE_INDEX[ok[BONE_INDEX].all(axis=1)].ravel()
-        self.bones.setData(x=joints[pairs, self.u], y=joints[pairs, self.v])
-        self.joints.setData(x=joints[ok, self.u], y=joints[ok, self.v],
-                            brush=[b for b, o in zip(brushes, ok, strict=True) if o])
+        self.bones.set_data(joints[pairs, self.u], joints[pairs, self.v])
+        self.joints.set_data(joints[ok, self.u], joints[ok, self.v], pens=[self._joint_pen] * int(ok.sum()),
+                             brushes=[b for b, o in zip(brushes, ok, strict=True) if o])
         lost = [JOINTS[j] for j in np.nonzero(~ok)[0]]
         text = "missing: " + " ".join(lost) if lost else ""
         if text != self._missing_text:  # laying text out costs more than all the rest: only on a change

@@ -12,6 +12,7 @@ from chromocap.core.camera import Camera
 from chromocap.core.skeleton import BONE_INDEX, JOINTS
 from chromocap.gui.colours import SEGMENTATION_BGRA, class_rgb
 from chromocap.gui.frame_image import FrameImage, bgra_of
+from chromocap.gui.overlay import Circles, Segments
 from chromocap.session.preview import CameraPreview
 
 
@@ -82,10 +83,10 @@ class VideoPane(QWidget):
         self.image = FrameImage()
         self.image.setPos(-0.5, -0.5)  # pixel centres at whole coordinates, as in detections.csv
         self.view.addItem(self.image)
-        self.bones = pg.PlotDataItem(connect="pairs", pen=pg.mkPen(255, 255, 255, 170, width=1.5))
+        self.bones = Segments(pg.mkPen(255, 255, 255, 170, width=1.5))
         self.bones.setZValue(5)
         self.view.addItem(self.bones)
-        self.blobs = pg.ScatterPlotItem(pxMode=False, brush=None, symbol="o")
+        self.blobs = Circles()  # hollow, 3 px outside each ball's outline
         self.blobs.setZValue(10)
         self.view.addItem(self.blobs)
         self.labels = []
@@ -159,12 +160,10 @@ class VideoPane(QWidget):
                 self.image.set_bgra(preview.bgra if preview.bgra is not None else bgra_of(preview.image))
         blobs = preview.blobs
         if show_blobs and len(blobs):
-            self.blobs.setData(
-                x=blobs.centres[:, 0], y=blobs.centres[:, 1], size=2 * blobs.radii + 6,
-                pen=[self._pens[int(c)] for c in blobs.colours],
-            )
+            self.blobs.set_data(blobs.centres[:, 0], blobs.centres[:, 1],
+                                pens=[self._pens[c] for c in blobs.colours.tolist()], radii=blobs.radii + 3)
         else:
-            self.blobs.setData(x=[], y=[])
+            self.blobs.set_data([], [], pens=[])
         shown = np.nonzero((preview.labels >= 0) & show_blobs)[0]
         named = preview.labels[shown]
         visible = set(shown.tolist())
@@ -194,9 +193,9 @@ class VideoPane(QWidget):
             ends = pixels[BONE_INDEX]  # (B, 2, 2)
             ok = np.all(np.isfinite(ends), axis=(1, 2))
             xy = ends[ok].reshape(-1, 2)
-            self.bones.setData(x=xy[:, 0], y=xy[:, 1])
+            self.bones.set_data(xy[:, 0], xy[:, 1])
         else:
-            self.bones.setData(x=[], y=[])
+            self.bones.set_data([], [])
 
     def _label_size(self, joint: int) -> tuple[float, float]:
         """(width, height) of a joint's label on screen, in pixels."""
