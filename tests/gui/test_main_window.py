@@ -32,11 +32,12 @@ def wait_for_frame(qtbot, window, frame, timeout=10000):
 
 
 def current_preview(qtbot, window, timeout=10000):
-    """The preview of what the window shows now (its frame and offsets), once it is drawn."""
+    """The preview of what the window shows now (its frame and offsets), once it is drawn: the answer to
+    the latest request (an earlier one for the same frame may lack a take loaded since)."""
     def current():
         p = window._preview
         model = window.model
-        return p is not None and p.frame == model.frame and \
+        return p is not None and p.request_id == window._request_id and p.frame == model.frame and \
             [v.video_frame for v in p.cameras] == [model.frame + o for o in model.offsets]
 
     qtbot.waitUntil(current, timeout=timeout)
@@ -73,7 +74,7 @@ def test_opens_where_every_camera_has_an_image(opened, qtbot):
     for pane, view in zip(window.panes, preview.cameras, strict=True):
         x, _ = pane.blobs.points()
         assert len(x) == len(view.blobs) > 0
-        assert sum(t.isVisible() for t in pane.labels) == int((view.labels >= 0).sum()) > 0
+        assert len(pane.labels.texts()) == int((view.labels >= 0).sum()) > 0
         assert pane.image.rgb().shape == (480, 640, 3)
         assert not pane.no_image.isVisible()
     assert np.isfinite(preview.joints).all(axis=1).sum() >= 8
@@ -109,7 +110,7 @@ def test_joint_labels_do_not_cover_each_other(opened, qtbot):
     window = opened
     current_preview(qtbot, window)
     for pane in window.panes:
-        boxes = [t.sceneBoundingRect() for t in pane.labels if t.isVisible()]
+        boxes = pane.labels.screen_boxes(pane.labels.deviceTransform(pane.graphics.viewportTransform()))
         assert len(boxes) >= 6
         overlaps = [(a, b) for i, a in enumerate(boxes) for b in boxes[i + 1:] if a.intersects(b)]
         assert not overlaps
@@ -258,7 +259,7 @@ def test_segmentation_view_and_overlay_toggles(opened, qtbot):
     assert colours <= {tuple(c) for c in SEGMENTATION_LUT}
     assert len(colours) >= 4
     click_box(qtbot, panel.show_blobs)
-    assert not any(t.isVisible() for t in window.panes[0].labels)
+    assert not window.panes[0].labels.texts()
     assert len(window.panes[0].blobs.points()[0]) == 0
     click_box(qtbot, panel.skeleton)
     bones_x, _ = window.panes[0].bones.points()

@@ -8,7 +8,7 @@ from PySide6.QtCore import QRectF, Qt
 from PySide6.QtGui import QBrush, QColor, QImage, QPainter, QPen
 from PySide6.QtWidgets import QGraphicsScene
 
-from chromocap.gui.overlay import Circles, Segments
+from chromocap.gui.overlay import Circles, Labels, Segments
 
 
 def cosmetic_pen(colour, width=1.0):
@@ -73,3 +73,28 @@ def test_pixel_sized_circles_keep_their_size_on_screen_whatever_the_scale(qapp):
         width = green[:, 1].max() - green[:, 1].min() + 1
         assert 7 <= width <= 10, (scale, width)
         assert rgb[10, 10, 1] > 200  # filled at the centre
+
+
+def test_labels_keep_their_size_on_screen_and_are_drawn_inside_their_boxes(qapp):
+    from PySide6.QtGui import QFont, QTransform
+
+    font = QFont()
+    font.setPointSize(8)
+    for scale in (1.0, 4.0):
+        labels = Labels(font)
+        labels.set_data([20 / scale, 20 / scale], [40 / scale, 80 / scale], ["LWRI", "RANK"],
+                        [cosmetic_pen((0, 255, 0)), cosmetic_pen((255, 0, 255))])
+        assert labels.texts() == ["LWRI", "RANK"]
+        boxes = labels.screen_boxes(QTransform.fromScale(scale, scale))
+        width, height = labels.size("LWRI")
+        assert width > 2 * Labels.MARGIN_PIXELS + 10 and height > 2 * Labels.MARGIN_PIXELS + 5
+        assert (boxes[0].left(), boxes[0].bottom()) == pytest.approx((20, 40))  # the corner is the bottom-left
+        rgb = rendered(labels, QRectF(0, 0, 200 / scale, 200 / scale))
+        green = np.argwhere(rgb[..., 1] > 128)
+        assert len(green) > 10
+        for (row, col) in green:
+            assert boxes[0].contains(col + 0.5, row + 0.5) or boxes[1].contains(col + 0.5, row + 0.5)
+        magenta = np.argwhere((rgb[..., 0] > 128) & (rgb[..., 1] < 80))
+        assert len(magenta) > 10 and all(boxes[1].contains(c + 0.5, r + 0.5) for r, c in magenta)
+    with pytest.raises(ValueError, match="2 labels"):
+        labels.set_data([1], [1], ["A", "B"], [cosmetic_pen((0, 0, 0))] * 2)

@@ -1,4 +1,4 @@
-"""Line segments and circles drawn over a pyqtgraph view: bones, blobs, joints.
+"""Line segments, circles and texts drawn over a pyqtgraph view: bones, blobs, joints, their names.
 
 pyqtgraph's PlotDataItem and ScatterPlotItem do far more than these overlays
 need (downsampling, symbols drawn to an atlas, per-point spot objects); on a
@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 from PySide6.QtCore import QLineF, QPointF, QRectF
-from PySide6.QtGui import QBrush, QPen
+from PySide6.QtGui import QBrush, QFont, QFontMetricsF, QPainter, QPen, QStaticText, QTransform
 from PySide6.QtWidgets import QGraphicsItem
 
 
@@ -31,21 +31,24 @@ class _Overlay(QGraphicsItem):
         """(x, y) of the points drawn, in the view's coordinates."""
         return self._xy[:, 0].copy(), self._xy[:, 1].copy()
 
-    def _set_points(self, x, y, reach: np.ndarray | None = None) -> None:
+    def _set_points(self, x, y, reach: list[float] | None = None) -> None:
         """Keep the points (non-finite ones are not drawn) and bound them, each widened by `reach`
         (view units) and all by the padding."""
-        xy = np.column_stack([np.asarray(x, float).reshape(-1), np.asarray(y, float).reshape(-1)])
-        self._xy = xy
-        finite = np.all(np.isfinite(xy), axis=1)
+        self._xy = np.column_stack([np.asarray(x, float).reshape(-1), np.asarray(y, float).reshape(-1)])
+        # A few dozen points: plain floats cost less here than numpy's calls.
+        reach = reach if reach is not None else [0.0] * len(self._xy)
+        kept = [(px, py, r) for (px, py), r in zip(self._xy.tolist(), reach, strict=True)
+                if math.isfinite(px) and math.isfinite(py)]
         self.prepareGeometryChange()
-        if not finite.any():
+        if not kept:
             self._rect = QRectF()
         else:
-            near = np.zeros(len(xy)) if reach is None else np.asarray(reach, float).reshape(-1)
-            low = (xy[finite] - near[finite, None]).min(axis=0)
-            high = (xy[finite] + near[finite, None]).max(axis=0)
             pad = self._pad_pixels * self._view_units_per_pixel()
-            self._rect = QRectF(low[0] - pad, low[1] - pad, high[0] - low[0] + 2 * pad, high[1] - low[1] + 2 * pad)
+            left = min(px - r for px, _, r in kept) - pad
+            right = max(px + r for px, _, r in kept) + pad
+            top = min(py - r for _, py, r in kept) - pad
+            bottom = max(py + r for _, py, r in kept) + pad
+            self._rect = QRectF(left, top, right - left, bottom - top)
         self.update()
 
     def _view_units_per_pixel(self) -> float:
@@ -81,12 +84,13 @@ class Segments(_Overlay):
     def set_data(self, x, y) -> None:
         """x, y : (2N,) end points in the view's coordinates; a segment with a non-finite end is left out."""
         self._set_points(x, y)
-        pairs = self._xy[: len(self._xy) // 2 * 2].reshape(-1, 4)
-        pairs = pairs[np.all(np.isfinite(pairs), axis=1)]
-        self._lines = [QLineF(*p) for p in pairs.tolist()]
+        ends = self._xy.tolist()
+        self._lines = [QLineF(x0, y0, x1, y1) for (x0, y0), (x1, y1) in zip(ends[0::2], ends[1::2], strict=False)
+                       if math.isfinite(x0 + y0 + x1 + y1)]
 
     def paint(self, painter, option, widget=None) -> None:
         if self._lines:
+            painter.setRenderHint(QPainter.RenderHint.Antialiasing)
             painter.setPen(self._pen)
             painter.drawLines(self._lines)
 
@@ -103,20 +107,21 @@ class Circles(_Overlay):
     def set_data(self, x, y, pens: list[QPen], brushes: list[QBrush] | None = None, radii=None) -> None:
         """x, y : (N,) centres in the view's coordinates; pens : N pens; brushes : N brushes (None: hollow);
         radii : (N,) in the view's units (ignored with `pixel_radius`)."""
-        reach = None if self._pixel_radius is not None or radii is None else np.asarray(radii, float)
-        self._set_points(x, y, reach)
-        count = len(self._xy)
-        radii = [self._pixel_radius] * count if reach is None else reach.reshape(-1).tolist()
+        count = len(np.asarray(x).reshape(-1))
+        sized = self._pixel_radius is None and radii is not None
+        radii = np.asarray(radii, float).reshape(-1).tolist() if sized else [self._pixel_radius or 0.0] * count
         brushes = brushes if brushes is not None else [QBrush()] * count
         if not len(pens) == len(brushes) == len(radii) == count:
             raise ValueError(f"{count} circles need as many pens, brushes and radii")
-        finite = np.all(np.isfinite(self._xy), axis=1).tolist()
-        self._circles = [(QPointF(*xy), r, pen, brush) for xy, r, pen, brush, ok
-                         in zip(self._xy.tolist(), radii, pens, brushes, finite, strict=True) if ok]
+        self._set_points(x, y, radii if sized else None)
+        self._circles = [(QPointF(px, py), r, pen, brush) for (px, py), r, pen, brush
+                         in zip(self._xy.tolist(), radii, pens, brushes, strict=True)
+                         if math.isfinite(px) and math.isfinite(py)]
 
     def paint(self, painter, option, widget=None) -> None:
         if not self._circles:
             return
+        painter.setRenderHint(QPainter.RenderHint.Antialiasing)
         if self._pixel_radius is None:
             for centre, radius, pen, brush in self._circles:
                 painter.setPen(pen)
@@ -129,4 +134,67 @@ class Circles(_Overlay):
             painter.setPen(pen)
             painter.setBrush(brush)
             painter.drawEllipse(to_screen.map(centre), radius, radius)
+        painter.setTransform(to_screen)
+
+
+class Labels(_Overlay):
+    """Texts that keep their size on screen whatever the zoom, each with its bottom-left corner at a
+    point of the view (one item for all of a pane's joint names: a pyqtgraph TextItem each cost more to
+    move than the rest of the pane's overlays together)."""
+
+    MARGIN_PIXELS = 4.0
+    """Air around each text, inside its box (what a pyqtgraph TextItem leaves, which these replace)."""
+
+    def __init__(self, font: QFont) -> None:
+        self._font = font
+        self._metrics = QFontMetricsF(font)
+        self._static: dict[str, QStaticText] = {}
+        super().__init__(pad_pixels=self._metrics.height() + 2)
+        self._texts: list[tuple[QPointF, QStaticText, QPen]] = []
+        self._names: list[str] = []
+        self._sizes: dict[str, tuple[float, float]] = {}
+
+    def size(self, text: str) -> tuple[float, float]:
+        """(width, height) of `text`'s box on screen (the text and its margin), in pixels."""
+        if text not in self._sizes:
+            air = 2 * self.MARGIN_PIXELS
+            self._sizes[text] = (self._metrics.horizontalAdvance(text) + air, self._metrics.height() + air)
+        return self._sizes[text]
+
+    def set_data(self, x, y, texts: list[str], pens: list[QPen]) -> None:
+        """x, y : (N,) bottom-left corners in the view's coordinates; texts : N strings; pens : their colours."""
+        if not len(texts) == len(pens) == len(np.asarray(x).reshape(-1)):
+            raise ValueError(f"{len(texts)} labels need as many corners and pens")
+        self._pad_pixels = max((sum(self.size(t)) for t in texts), default=0.0) + 2
+        self._set_points(x, y)
+        for text in texts:
+            if text not in self._static:
+                self._static[text] = QStaticText(text)
+                self._static[text].prepare(font=self._font)
+        self._names = list(texts)
+        self._texts = [(QPointF(px, py), self._static[text], pen) for (px, py), text, pen
+                       in zip(self._xy.tolist(), texts, pens, strict=True) if math.isfinite(px) and math.isfinite(py)]
+
+    def texts(self) -> list[str]:
+        """The texts shown, in the order given."""
+        return list(self._names)
+
+    def screen_boxes(self, to_screen: QTransform) -> list[QRectF]:
+        """Where each text's box lies on screen, `to_screen` mapping this item's coordinates there."""
+        boxes = []
+        for corner, static, _ in self._texts:
+            at = to_screen.map(corner)
+            width, height = self.size(static.text())
+            boxes.append(QRectF(at.x(), at.y() - height, width, height))
+        return boxes
+
+    def paint(self, painter, option, widget=None) -> None:
+        if not self._texts:
+            return
+        to_screen = painter.transform()
+        painter.resetTransform()
+        painter.setFont(self._font)
+        for box, (_, static, pen) in zip(self.screen_boxes(to_screen), self._texts, strict=True):
+            painter.setPen(pen)
+            painter.drawStaticText(box.topLeft() + QPointF(self.MARGIN_PIXELS, self.MARGIN_PIXELS), static)
         painter.setTransform(to_screen)

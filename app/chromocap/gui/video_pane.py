@@ -12,7 +12,7 @@ from chromocap.core.camera import Camera
 from chromocap.core.skeleton import BONE_INDEX, JOINTS
 from chromocap.gui.colours import SEGMENTATION_BGRA, class_rgb
 from chromocap.gui.frame_image import FrameImage, bgra_of
-from chromocap.gui.overlay import Circles, Segments
+from chromocap.gui.overlay import Circles, Labels, Segments
 from chromocap.session.preview import CameraPreview
 
 
@@ -89,18 +89,12 @@ class VideoPane(QWidget):
         self.blobs = Circles()  # hollow, 3 px outside each ball's outline
         self.blobs.setZValue(10)
         self.view.addItem(self.blobs)
-        self.labels = []
-        self._label_colours = [-1] * len(JOINTS)  # the colour class each label was last set in
-        self._label_sizes: dict[int, tuple[float, float]] = {}
         font = QFont()
         font.setPointSize(8)
-        for _ in JOINTS:
-            text = pg.TextItem(anchor=(0, 1))
-            text.setFont(font)
-            text.setZValue(20)
-            text.hide()
-            self.view.addItem(text)
-            self.labels.append(text)
+        self.labels = Labels(font)
+        self.labels.setZValue(20)
+        self.view.addItem(self.labels)
+        self._label_pens = {k: pg.mkPen(class_rgb(k)) for k in range(7)}
         self.no_image = pg.TextItem("no image at this session frame", color=(200, 200, 200), anchor=(0.5, 0.5))
         self.no_image.hide()
         self.view.addItem(self.no_image)
@@ -166,25 +160,14 @@ class VideoPane(QWidget):
             self.blobs.set_data([], [], pens=[])
         shown = np.nonzero((preview.labels >= 0) & show_blobs)[0]
         named = preview.labels[shown]
-        visible = set(shown.tolist())
-        for j, text in enumerate(self.labels):
-            if j not in visible and text.isVisible():
-                text.hide()
-        for j, b in zip(shown.tolist(), named.tolist(), strict=True):
-            colour = int(blobs.colours[b])
-            if self._label_colours[j] != colour:  # setText lays the text out again: only on a change
-                self.labels[j].setText(JOINTS[j], color=class_rgb(colour))
-                self._label_colours[j] = colour
-        # Labels keep their size on screen whatever the zoom: measure them in screen
-        # pixels (once: the font and the texts do not change), then in image units at the view's scale.
-        sizes = np.array([self._label_size(j) for j in shown.tolist()]).reshape(-1, 2)
+        texts = [JOINTS[j] for j in shown.tolist()]
+        # Labels keep their size on screen whatever the zoom: their size in image units at the view's scale.
+        sizes = np.array([self.labels.size(t) for t in texts]).reshape(-1, 2)
         pixel_w, pixel_h = self.view.viewPixelSize()
         width, height = sizes.max(axis=0) + 2 if len(sizes) else (0.0, 0.0)  # 2 px of air
         placed = place_labels(blobs.centres[named], blobs.radii[named], width * pixel_w, height * pixel_h)
-        for j, (x, y) in zip(shown.tolist(), placed.tolist(), strict=True):
-            self.labels[j].setPos(x, y)
-            if not self.labels[j].isVisible():
-                self.labels[j].show()
+        self.labels.set_data(placed[:, 0], placed[:, 1], texts,
+                             [self._label_pens[c] for c in blobs.colours[named].tolist()])
         if skeleton and preview.image is not None:
             known = np.all(np.isfinite(joints), axis=1)
             pixels = np.full((len(joints), 2), np.nan)
@@ -196,13 +179,6 @@ class VideoPane(QWidget):
             self.bones.set_data(xy[:, 0], xy[:, 1])
         else:
             self.bones.set_data([], [])
-
-    def _label_size(self, joint: int) -> tuple[float, float]:
-        """(width, height) of a joint's label on screen, in pixels."""
-        if joint not in self._label_sizes:
-            box = self.labels[joint].boundingRect()
-            self._label_sizes[joint] = (box.width(), box.height())
-        return self._label_sizes[joint]
 
     def _on_offset_box(self, value: int) -> None:
         self.offset_edited.emit(self.index, value)
