@@ -18,7 +18,7 @@ from PySide6.QtWidgets import QGraphicsItem
 
 
 class _Overlay(QGraphicsItem):
-    """What both share: the points, their bounds for the view's auto-range, and a bounding
+    """What the three share: the points, their bounds for the view's auto-range, and a bounding
     rectangle padded by `pad_pixels` screen pixels (pens and pixel-sized circles reach past the points)."""
 
     def __init__(self, pad_pixels: float) -> None:
@@ -146,10 +146,10 @@ class Labels(_Overlay):
     """Air around each text, inside its box (what a pyqtgraph TextItem leaves, which these replace)."""
 
     def __init__(self, font: QFont) -> None:
+        super().__init__(pad_pixels=0.0)  # set with the texts, which reach past their corners
         self._font = font
         self._metrics = QFontMetricsF(font)
         self._static: dict[str, QStaticText] = {}
-        super().__init__(pad_pixels=self._metrics.height() + 2)
         self._texts: list[tuple[QPointF, QStaticText, QPen]] = []
         self._names: list[str] = []
         self._sizes: dict[str, tuple[float, float]] = {}
