@@ -17,7 +17,8 @@ from PySide6.QtWidgets import (
     QWidget,
 )
 
-from chromocap.gui.frame_image import FrameImage, bgra_of
+from chromocap.gui.frame_image import FrameImage
+from chromocap.session.preview import bgra_of
 
 STEP_BUTTONS = (
     ("Lenses (board)", ("intrinsics",)),

@@ -2,16 +2,10 @@
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 from PySide6.QtCore import QRectF
 from PySide6.QtGui import QImage
 from PySide6.QtWidgets import QGraphicsItem
-
-
-def bgra_of(bgr: np.ndarray) -> np.ndarray:
-    """(H, W, 4) uint8 BGRA (alpha 255) of an (H, W, 3) uint8 BGR image, as `FrameImage` shows it."""
-    return cv2.cvtColor(np.ascontiguousarray(bgr), cv2.COLOR_BGR2BGRA)
 
 
 class FrameImage(QGraphicsItem):

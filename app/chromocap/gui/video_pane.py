@@ -11,9 +11,9 @@ from PySide6.QtWidgets import QHBoxLayout, QLabel, QSlider, QSpinBox, QVBoxLayou
 from chromocap.core.camera import Camera
 from chromocap.core.skeleton import BONE_INDEX, JOINTS
 from chromocap.gui.colours import SEGMENTATION_BGRA, class_rgb
-from chromocap.gui.frame_image import FrameImage, bgra_of
+from chromocap.gui.frame_image import FrameImage
 from chromocap.gui.overlay import Circles, Labels, Segments
-from chromocap.session.preview import CameraPreview
+from chromocap.session.preview import CameraPreview, bgra_of
 
 
 def place_labels(centres: np.ndarray, radii: np.ndarray, width: float, height: float) -> np.ndarray:
@@ -94,7 +94,6 @@ class VideoPane(QWidget):
         self.labels = Labels(font)
         self.labels.setZValue(20)
         self.view.addItem(self.labels)
-        self._label_pens = {k: pg.mkPen(class_rgb(k)) for k in range(7)}
         self.no_image = pg.TextItem("no image at this session frame", color=(200, 200, 200), anchor=(0.5, 0.5))
         self.no_image.hide()
         self.view.addItem(self.no_image)
@@ -167,7 +166,7 @@ class VideoPane(QWidget):
         width, height = sizes.max(axis=0) + 2 if len(sizes) else (0.0, 0.0)  # 2 px of air
         placed = place_labels(blobs.centres[named], blobs.radii[named], width * pixel_w, height * pixel_h)
         self.labels.set_data(placed[:, 0], placed[:, 1], texts,
-                             [self._label_pens[c] for c in blobs.colours[named].tolist()])
+                             [self._pens[c] for c in blobs.colours[named].tolist()])  # a text takes its pen's colour
         if skeleton and preview.image is not None:
             known = np.all(np.isfinite(joints), axis=1)
             pixels = np.full((len(joints), 2), np.nan)

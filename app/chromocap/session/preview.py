@@ -70,6 +70,12 @@ class FramePreview:
     joints: np.ndarray
 
 
+def bgra_of(bgr: np.ndarray) -> np.ndarray:
+    """(H, W, 4) uint8 BGRA (alpha 255) of an (H, W, 3) uint8 BGR image: the layout the window draws
+    fastest (a Qt RGB32 image as it lies in memory)."""
+    return cv2.cvtColor(np.ascontiguousarray(bgr), cv2.COLOR_BGR2BGRA)
+
+
 def _detect_each(images: list[np.ndarray | None], detection: DetectionSettings) -> list[Blobs]:
     """The blobs of each image (empty where None), images of one size detected together."""
     found = [Blobs.empty() for _ in images]
@@ -124,7 +130,7 @@ class Previewer:
             self._last_known[c, labelled] = pixels[c, labelled]
             segmentation = coloured_pixels(image, request.detection).label_image() if request.segmentation else None
             views.append(CameraPreview(image, video_frame, blobs, labels, segmentation,
-                                       cv2.cvtColor(image, cv2.COLOR_BGR2BGRA)))
+                                       bgra_of(image)))
         if self.result is not None and 0 <= request.frame < len(self.result.track.frames):
             joints = self.result.track.joints[request.frame]
         else:  # a quick look: the linear solution (processing refines it through the lens model)

@@ -19,12 +19,11 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
 from chromocap.core.camera import Camera
 from chromocap.errors import ChromocapError
-from chromocap.session.preview import CameraPreview, FramePreview, Previewer, PreviewRequest
+from chromocap.session.preview import CameraPreview, FramePreview, Previewer, PreviewRequest, bgra_of
 from chromocap.session.processing import ProcessResult
 from chromocap.session.session import Session
 
@@ -46,7 +45,7 @@ def _for_preview(result: ProcessResult | None) -> ProcessResult | None:
 
 def with_bgra_view(view: CameraPreview) -> CameraPreview:
     """A camera's preview with its image's BGRA copy, ready to show."""
-    return replace(view, bgra=cv2.cvtColor(np.ascontiguousarray(view.image), cv2.COLOR_BGR2BGRA))
+    return replace(view, bgra=bgra_of(view.image))
 
 
 def _key(request: PreviewRequest) -> tuple:
@@ -204,7 +203,7 @@ class PreviewProcess:
             for c in shared:
                 # Read out before the child can write the next frame there: straight into the BGRA copy
                 # the window shows, the BGR image being that copy's first three channels.
-                bgra = cv2.cvtColor(self._frames[c], cv2.COLOR_BGR2BGRA)
+                bgra = bgra_of(self._frames[c])
                 views[c] = replace(views[c], image=bgra[:, :, :3], bgra=bgra)
         return replace(preview, cameras=tuple(
             view if view.bgra is not None or view.image is None else with_bgra_view(view) for view in views))

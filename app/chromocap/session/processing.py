@@ -417,9 +417,8 @@ class _ViewSplitter:
             near = np.linalg.norm(found.centres[:, None] - self.images[c, f][[j, k]][None], axis=-1) <= reach
             big = found.areas >= _MERGED_AREA_SHARE * np.pi * np.nanmax(ball_px[[j, k]]) ** 2
         on_both = (found.colours == colour) & near.all(axis=1)
-        merged = np.nonzero(on_both & big)[0]
-        if self.guessed[f, [j, k]].any():
-            merged = merged[:0]
+        # A joint placed from the frames around only because its twin is known is not good enough to split by.
+        merged = np.nonzero(on_both & big & ~self.guessed[f, [j, k]].any())[0]
         if not len(merged) and on_both.sum() == 1:
             return self._name_front(c, f, found, int(np.argmax(on_both)), pair)
         frame = video.read(f + self.opened.session.cameras[c].offset) if len(merged) else None
