@@ -171,6 +171,35 @@ def test_a_view_of_another_ball_loses_its_name_but_a_partly_hidden_one_keeps_it(
     assert other.tolist() == [[False, False], [True, False], [False, False]]
 
 
+def test_a_whole_ball_left_out_beyond_its_radius_is_another_ball():
+    """A hidden wrist behind the hip of its colour: the camera's blob is the hip's whole ball, a little farther
+    from the wrist's image than a ball's radius (under `OTHER_BALL_PX` and two radii), and left out."""
+    from chromocap.core.camera import Rig, ring_layout
+    from chromocap.core.triangulation import triangulate
+    from chromocap.session.processing import OTHER_BALL_PX, _depths, _views_of_other_balls
+
+    cams = ring_layout(560, aim_height_mm=950)
+    points = np.array([[0.0, 0.0, 1000.0], [100.0, 50.0, 1200.0], [-80.0, 40.0, 900.0], [50.0, -60.0, 1100.0]])
+    pixels = Rig.of(cams).project(points)  # (3, 4, 2)
+    radius_mm = 50.0
+    depth, focal = _depths(cams, points)
+    assert (focal * radius_mm / depth).max() < 10.0 < 2 * (focal * radius_mm / depth).min()
+    pixels[1, 0] += [0.0, 10.5]  # the other ball, whole: farther than its radius, nearer than its diameter
+    pixels[1, 1] += [0.0, 10.5]  # as far off, but only a third of a ball shows: a partly hidden one
+    pixels[1, 2] += [0.0, 10.5]  # as far off, and twice a ball's area: two balls merged
+    pixels[2, 3] += [0.0, 7.0]  # a whole ball off by less than its radius (a bad centre)
+    assert OTHER_BALL_PX > 10.5
+    share = np.ones((3, 4))
+    share[1, 1], share[1, 2] = 0.35, 2.0
+    areas = np.pi * (focal * radius_mm / depth) ** 2 * share  # the blobs' pixel counts
+    solved = triangulate(cams, pixels)
+    assert not solved.views[:3, 1].any() and not solved.views[3, 2]  # all four left out
+    radii = np.sqrt(areas / np.pi)  # the blobs' own
+    whole = _views_of_other_balls(cams, solved, pixels, radii, (areas, share))
+    assert whole.tolist() == [[False] * 4, [True, False, False, False], [False] * 4]
+    assert not _views_of_other_balls(cams, solved, pixels, radii).any()  # without the shares: too near
+
+
 def test_forked_workers_finish_and_the_parent_keeps_its_opencv_threads(demo_session):
     """OpenCV's threads spin in every camera worker unless each runs one; a forked worker cannot set it
     itself (it would wait forever on threads that did not come with it), even after the parent used them."""

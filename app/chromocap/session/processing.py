@@ -178,15 +178,31 @@ shows another ball: a partly hidden ball's centre errs by its radius at most."""
 
 
 def _views_of_other_balls(cameras: list[Camera], solved: Triangulation, pixels: np.ndarray, radii: np.ndarray,
-                          ) -> np.ndarray:
+                          whole: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """(C, N) bool: the named views that triangulation left out of a solved point and that lie too far
-    from its image to be that ball (`OTHER_BALL_PX`). pixels : (C, N, 2) raw; radii : (C, N) pixels."""
+    from its image to be that ball (`OTHER_BALL_PX`); with `whole`, (C, N) the blobs' areas and the share of
+    its ball's disk each shows (`visible_share`), also a blob showing a whole ball (`WHOLE_BALL_SHARE`) that
+    lies farther from the image than that ball's radius (and `OUTLIER_PX`): another ball of the colour, in
+    front of the joint's own, hidden one, or beside it. pixels : (C, N, 2) raw; radii : (C, N) pixels."""
     left_out = np.isfinite(pixels[..., 0]) & ~solved.views.T & np.isfinite(solved.points).all(axis=1)
     if not left_out.any():
         return left_out
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"):
         error = np.linalg.norm(Rig.of(cameras).project(solved.points) - pixels, axis=-1)
-        return left_out & (error > np.maximum(OTHER_BALL_PX, 2 * radii))
+        other = error > np.maximum(OTHER_BALL_PX, 2 * radii)
+        if whole is not None:
+            areas, share = whole
+            # The disk's radius in the image, from the blob's area and the share of the disk it shows.
+            beyond = error > np.maximum(np.sqrt(areas / (np.pi * share)), OUTLIER_PX)
+            other |= (share >= WHOLE_BALL_SHARE) & (share <= MERGED_SHARE) & beyond
+        return left_out & other
+
+
+WHOLE_BALL_SHARE = 0.75
+"""A blob showing this much of its ball's disk or more is that whole ball (up to `MERGED_SHARE`): its centre
+errs by far less than the ball's radius, which a partly hidden ball's may."""
+MERGED_SHARE = 1.3
+"""A blob larger than its ball's disk by this much may be two balls merged: its centre lies between them."""
 
 
 _UNNAMED = (np.nan, 0, 0.0, np.nan, np.nan)
@@ -694,6 +710,10 @@ def _finish(
     result = solve(flat_pixels, np.clip(share, 0.05, 1.0) ** 2)
     if labelling != "paper":
         result = _drop_late_strays((pixels, blob_areas, blob_radii, centroids, moments), result, corrected)
+        # The triangulation left these out, and they cannot be its ball: their names go (the points stay).
+        elsewhere = _views_of_other_balls(opened.cameras, result, flat_pixels, blob_radii.reshape(count_c, -1),
+                                          (blob_areas.reshape(count_c, -1), share))
+        _unname((pixels, blob_areas, blob_radii, centroids, moments), elsewhere & ~corrected.reshape(count_c, -1))
     cleaned = clean(result.points.reshape(frame_count, len(JOINTS), 3), session.fps, cleanup)
     track = JointTrack(np.arange(frame_count), cleaned.joints, session.fps)
     errors = result.errors.reshape(frame_count, len(JOINTS))
