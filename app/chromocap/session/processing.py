@@ -177,6 +177,13 @@ OTHER_BALL_PX = 12.0
 shows another ball: a partly hidden ball's centre errs by its radius at most."""
 
 
+WHOLE_BALL_SHARE = 0.75
+"""A blob showing this much of its ball's disk or more is that whole ball (up to `MERGED_SHARE`): its centre
+errs by far less than the ball's radius, which a partly hidden ball's may."""
+MERGED_SHARE = 1.3
+"""A blob larger than its ball's disk by this much may be two balls merged: its centre lies between them."""
+
+
 def _views_of_other_balls(cameras: list[Camera], solved: Triangulation, pixels: np.ndarray, radii: np.ndarray,
                           whole: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """(C, N) bool: the named views that triangulation left out of a solved point and that lie too far
@@ -196,13 +203,6 @@ def _views_of_other_balls(cameras: list[Camera], solved: Triangulation, pixels: 
             beyond = error > np.maximum(np.sqrt(areas / (np.pi * share)), OUTLIER_PX)
             other |= (share >= WHOLE_BALL_SHARE) & (share <= MERGED_SHARE) & beyond
         return left_out & other
-
-
-WHOLE_BALL_SHARE = 0.75
-"""A blob showing this much of its ball's disk or more is that whole ball (up to `MERGED_SHARE`): its centre
-errs by far less than the ball's radius, which a partly hidden ball's may."""
-MERGED_SHARE = 1.3
-"""A blob larger than its ball's disk by this much may be two balls merged: its centre lies between them."""
 
 
 _UNNAMED = (np.nan, 0, 0.0, np.nan, np.nan)
