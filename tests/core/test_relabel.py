@@ -9,6 +9,7 @@ from chromocap.core.relabel import (
     SUSPECT,
     camera_swaps,
     disagreeing_runs,
+    passed_stretches,
     run_misfit,
     steadier_camera_swaps,
     take_lengths,
@@ -317,3 +318,18 @@ def test_one_camera_right_where_the_others_followed_onto_the_twins_balls_is_left
     renamed[0, 40:60, wrist] = renamed[0, 40:60, hip]
     renamed[0, 40:60, hip] = np.nan
     assert runs(renamed) == []  # nothing confirms camera 0's names where its run would begin
+
+
+def test_a_stretch_every_camera_followed_onto_the_other_ball_is_found_midway_through_a_run():
+    """Found in a sweep of random pairings on a hop: an elbow and the hip of its colour passed, and every camera
+    followed each onto the other's ball for 20 frames (96.96 % right, RMS 17 mm); no fresh naming starts the
+    stretch, and no one camera's exchange mends it."""
+    elbow, hip = JOINT_INDEX["RELB"], JOINT_INDEX["RHIP"]
+    points = swinging_walk(90)
+    points[30:50, [elbow, hip]] = points[30:50, [hip, elbow]]
+    assert passed_stretches(points, {4: (elbow, hip)}) == [(elbow, hip, 30, 50)]
+    # The same take named right, and a stretch too short to tell, are left alone.
+    assert passed_stretches(swinging_walk(90), {4: (elbow, hip)}) == []
+    short = swinging_walk(90)
+    short[30:32, [elbow, hip]] = short[30:32, [hip, elbow]]
+    assert passed_stretches(short, {4: (elbow, hip)}) == []

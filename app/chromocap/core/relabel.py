@@ -168,6 +168,42 @@ def steadier_camera_swaps(
     return out
 
 
+PASSED_SHARE = 0.6
+"""A stretch is exchanged in every camera where that leaves at most this share of its misfit (and lowers it by
+`FIX_GAIN`): an elbow and the hip of its colour passing in a hop, followed onto each other for 20 frames, 1.06
+as named against 0.56 exchanged; the stretches named right that miss their lengths in the sweeps' takes
+come out worse exchanged."""
+
+
+def passed_stretches(
+    points: np.ndarray, colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
+) -> list[tuple[int, int, int, int]]:
+    """Stretches of frames where every camera followed a colour's two joints onto each other's balls as they
+    passed, midway through a run: frames whose segments miss their take-long lengths (`SUSPECT`) that fit far
+    better with the two joints' points exchanged (`PASSED_SHARE`, `FIX_GAIN`). The finders of whole runs cannot
+    see such a stretch, nor `camera_swaps`, which exchanges one camera's views at a time.
+
+    points : (F, 12, 3) triangulated joints, millimetres.
+    Returns (joint, other joint, first frame, stop frame) for each stretch to swap.
+    """
+    lengths = take_lengths(points)
+    out = []
+    for joints in colour_joints.values():
+        if len(joints) != 2:
+            continue
+        j, k = joints
+        for start, stop in _stretches(frame_misfits(points, (j, k), lengths) >= SUSPECT):
+            if stop - start < min_frames:
+                continue
+            named = run_misfit(points[start:stop], (j, k), lengths)
+            exchanged = points[start:stop].copy()
+            exchanged[:, [j, k]] = points[start:stop, [k, j]]
+            misfit = run_misfit(exchanged, (j, k), lengths)
+            if misfit <= PASSED_SHARE * named and named - misfit >= FIX_GAIN:
+                out.append((j, k, start, stop))
+    return out
+
+
 def _exchanged_in_each_camera(views: np.ndarray) -> Iterator[tuple[int, np.ndarray]]:
     """(camera, a copy of `views` (C, n, 2, 2), two joints' views of n frames, with the two exchanged in that
     camera) for each camera with a view of either."""

@@ -35,6 +35,7 @@ from chromocap.core.relabel import (
     disagreeing_runs,
     doubtful_joints,
     expected_position,
+    passed_stretches,
     steadier_camera_swaps,
     strays,
     take_lengths,
@@ -273,6 +274,8 @@ def _mend_names(
         lambda: steadier_camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints),
         # A run followed under swapped names shows in a segment a body keeps rigid, wandering as named.
         lambda: [(*run, slice(None)) for run in steadier_runs(joints_of(first), fresh, colour_joints)],
+        # Two balls of a colour passing, followed onto each other in every camera midway through a run.
+        lambda: [(*run, slice(None)) for run in passed_stretches(joints_of(first), colour_joints)],
     )
     swapped = np.zeros((count_c, frame_count, len(JOINTS)), bool)  # named the other way round from the tracker
     for find in finders:  # each judges the names as the ones before it left them
