@@ -27,6 +27,7 @@ from chromocap.core.tracking import (
     SWAP_MIN_GAIN,
     both_seen,
     fresh_runs,
+    run_and_swapped,
     segment_rigidity,
 )
 from chromocap.core.triangulation import triangulate, triangulate_normalized
@@ -195,10 +196,8 @@ def passed_stretches(
         for start, stop in _stretches(frame_misfits(points, (j, k), lengths) >= SUSPECT):
             if stop - start < min_frames:
                 continue
-            named = run_misfit(points[start:stop], (j, k), lengths)
-            exchanged = points[start:stop].copy()
-            exchanged[:, [j, k]] = points[start:stop, [k, j]]
-            misfit = run_misfit(exchanged, (j, k), lengths)
+            run, exchanged = run_and_swapped(points, j, k, start, stop)
+            named, misfit = run_misfit(run, (j, k), lengths), run_misfit(exchanged, (j, k), lengths)
             if misfit <= PASSED_SHARE * named and named - misfit >= FIX_GAIN:
                 out.append((j, k, start, stop))
     return out

@@ -1067,7 +1067,7 @@ where its views named both balls at once; a sprinter's elbow past the hip), or w
 taken up a frame before the twin's ends (there on the twin's ball)."""
 
 
-def _run_and_swapped(points: np.ndarray, j: int, k: int, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+def run_and_swapped(points: np.ndarray, j: int, k: int, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
     """Frames start..stop of `points` (F, 12, 3), and a copy of them with joints j and k exchanged."""
     run = points[start:stop]
     swapped = run.copy()
@@ -1101,7 +1101,7 @@ def _held_for_good(points: np.ndarray, known: np.ndarray, j: int, k: int, start:
     held = start + int(np.argmin(np.append(known[start:, k], False)))
     if held - start < HANDOVER_MIN_FRAMES:
         return None
-    run, swapped = _run_and_swapped(points, j, k, start, held)
+    run, swapped = run_and_swapped(points, j, k, start, held)
     gain = _lone_swap_gain(run, swapped, (j, k), functools.partial(_lengths_outside, points, start, held))
     return held if gain is not None else None
 
@@ -1332,7 +1332,7 @@ def _steadier_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) ->
     segments = _telling_segments(j, k)
     if not len(segments):
         return None
-    run, swapped = _run_and_swapped(points, j, k, start, stop)
+    run, swapped = run_and_swapped(points, j, k, start, stop)
     named, other = (_relative_spreads(segment_lengths(x, segments).T, STEADY_MIN_FRAMES) for x in (run, swapped))
     measured = np.isfinite(named) & np.isfinite(other)
     if not measured.any():
@@ -1367,7 +1367,7 @@ def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> flo
     """How much steadier (summed relative spread) swapping joints j and k over frames start..stop makes
     their segments, where it is enough to swap (`SWAP_GAIN`, `SWAP_MIN_GAIN`, `SWAP_BOTH_SEEN`,
     `SWAP_BOTH_MIN_FRAMES`); else None."""
-    run, swapped = _run_and_swapped(points, j, k, start, stop)
+    run, swapped = run_and_swapped(points, j, k, start, stop)
     if not both_seen(run, (j, k)):
         lone = _lone_swap_gain(run, swapped, (j, k), lambda: _lengths_outside(points, start, stop))
         if lone is not None:
@@ -1551,7 +1551,7 @@ def _untwist_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> 
     """(gain in share of human trunks, minus the swapped segments' length misfit) of swapping joints j and k
     over frames start..stop of `points` (F, 12, 3), where the swap is due (`TWISTED_SHARE`,
     `UNTWISTED_SHARE`, `TWIST_MIN_FRAMES`, `UNTWISTED_LENGTH_FIT`); else None."""
-    run, swapped = _run_and_swapped(points, j, k, start, stop)
+    run, swapped = run_and_swapped(points, j, k, start, stop)
     human, known = human_trunk(run)
     human_swapped, known_swapped = human_trunk(swapped)
     both = known & known_swapped
