@@ -6,6 +6,7 @@ import numpy as np
 
 from chromocap.core.blobs import Blobs
 from chromocap.core.camera import ring_layout
+from chromocap.core.csm import joints_from_markers, read_csm
 from chromocap.core.skeleton import JOINT_INDEX
 from chromocap.core.tracking import (
     AMBIGUOUS,
@@ -18,11 +19,13 @@ from chromocap.core.tracking import (
     _initialise,
     _match_predictions,
     _Naming,
+    _proportioned_swaps,
     _swaps_one_at_a_time,
     fresh_runs,
     human_trunk,
     inverted_runs,
     leading_runs,
+    misproportioned_colours,
     renamings,
     sandwiched_runs,
     segment_rigidity,
@@ -32,6 +35,7 @@ from chromocap.core.tracking import (
     twisted_runs,
     upright_margin,
 )
+from tests.conftest import csm_sample
 
 
 def blobs_at(points, radii, areas):
@@ -861,3 +865,45 @@ def test_a_name_that_leaps_to_its_own_ball_was_on_its_twins_before():
     chance = misnamed.copy()
     chance[20:, knee] = take[20:, knee] + [900.0, 0.0, 0.0]
     assert carried_over_runs(chance, errors, fresh, colours)[0] == []
+
+
+def test_several_colours_named_the_other_way_round_from_a_seated_start_fit_a_human_swapped():
+    """Found in the pairing sweep's sit-to-stands (67.7 % right, 219 mm RMS): seated from the first frame, an elbow
+    named as the hip of its colour and a wrist as the other hip, followed so to the end. Each colour swapped alone
+    still has segments to a joint named wrongly; the two swapped together make the real actor."""
+    take = joints_from_markers(read_csm(csm_sample("sit2stand.csm")))[:90]
+    j = JOINT_INDEX
+    pairs = {1: (j["LSHO"], j["RKNE"]), 2: (j["LELB"], j["RHIP"]), 3: (j["LWRI"], j["LHIP"]),
+             4: (j["RSHO"], j["LANK"]), 5: (j["RELB"], j["LKNE"]), 6: (j["RWRI"], j["RANK"])}
+    misnamed = take.copy()
+    for a, b in (pairs[2], pairs[3]):
+        misnamed[:, [a, b]] = take[:, [b, a]]
+    fresh = np.zeros((90, 12), bool)
+    fresh[0] = True
+    assert misproportioned_colours(misnamed, fresh, pairs) == [(*pairs[2], 0, 90), (*pairs[3], 0, 90)]
+    assert misproportioned_colours(take, fresh, pairs) == []
+    # Named afresh, and right, from frame 80: only the run before is swapped.
+    late = misnamed.copy()
+    late[80:] = take[80:]
+    fresh[80] = True
+    assert misproportioned_colours(late, fresh, pairs) == [(*pairs[2], 0, 80), (*pairs[3], 0, 80)]
+    assert misproportioned_colours(misnamed[:7], fresh[:7], pairs) == []  # too short to judge
+    assert misproportioned_colours(misnamed, fresh, {c: (joint,) for c, joint in enumerate(range(12))}) == []
+
+
+def test_a_body_that_fits_a_human_only_upside_down_keeps_the_names_its_heights_vouch_for():
+    """An actor whose arms are as long as a typical adult's legs, and legs as short as its arms, walking: named
+    right, its proportions fit a human better with every colour of an arm and a leg joint turned round. The
+    heights, upright, vouch for those names, so only the other colours could be swapped, and are not."""
+    j = JOINT_INDEX
+    pairs = {1: (j["LSHO"], j["LANK"]), 2: (j["RSHO"], j["RANK"]), 3: (j["LELB"], j["LKNE"]),
+             4: (j["RELB"], j["RKNE"]), 5: (j["LWRI"], j["LHIP"]), 6: (j["RWRI"], j["RHIP"])}
+    upside_down = swinging_walk(40)
+    upside_down[..., 2] = 1600.0 - upside_down[..., 2]
+    actor = upside_down.copy()
+    for a, b in pairs.values():
+        actor[:, [a, b]] = upside_down[:, [b, a]]
+    fresh = np.zeros((40, 12), bool)
+    fresh[0] = True
+    assert _proportioned_swaps(actor, list(pairs.values())) == (1,) * 6
+    assert misproportioned_colours(actor, fresh, pairs) == []

@@ -1244,6 +1244,101 @@ def inverted_runs(
             if (share := heights.inverted_share(*run)) is not None and share >= INVERTED_SHARE]
 
 
+PROPORTION_SHARE = 0.5
+"""A take named with several colours the other way round at once fits a typical adult's proportions, swapped,
+with at most this share of its misfit as named (`_mean_misfit`: every segment of every frame). Over the pairing
+sweeps' 504 takes, as the mending starts: 0.26-0.50 where taken (every run it then swaps named wrongly in every
+frame; a seated actor named from the first frame with the elbow for the hip of its colour and the wrist for the
+other hip: 0.42), and the wrong sets at 0.50-0.74 are all mended by the finders after it. Named right, as
+processing leaves them: 0.80 at the least, but for a pose held with the arms raised that fits, upside down,
+better (0.23): its heights vouch for its names."""
+PROPORTION_MIN_FRAMES = 8
+"""... judged only on a take of at least this many frames."""
+
+
+def _mean_misfit(points: np.ndarray, lengths: np.ndarray = BONE_LENGTHS_MM) -> float:
+    """Mean squared log ratio of every measured segment of poses (..., 12, 3) to `lengths` (S,); inf where none."""
+    length = segment_lengths(points)
+    known = np.isfinite(length) & (length > 1.0) & np.isfinite(lengths)
+    misses = np.log(length[known] / np.broadcast_to(lengths, length.shape)[known])
+    return float(np.mean(misses**2)) if len(misses) else np.inf
+
+
+def _proportioned_swaps(points: np.ndarray, pairs: list[tuple[int, int]]) -> tuple[int, ...]:
+    """(P,) 1 for each of `pairs` (joint, other joint) to swap over the whole take `points` (F, 12, 3): the set
+    of swaps whose segments come closest to a typical adult's (`_mean_misfit`), where that is `PROPORTION_SHARE`
+    of the misfit as named or less; all 0 otherwise."""
+    # A segment's squared log ratios depend only on whether each end's colour is swapped: summed, and counted,
+    # over the take for each of the four, every set of swaps then costs twelve look-ups.
+    colour_of = np.full(len(JOINTS), -1)
+    twin = np.arange(len(JOINTS))
+    for p, (j, k) in enumerate(pairs):
+        colour_of[[j, k]] = p
+        twin[[j, k]] = k, j
+    sums = np.zeros((len(BONE_INDEX), 2, 2))
+    counts = np.zeros((len(BONE_INDEX), 2, 2))
+    for s, (a, b) in enumerate(BONE_INDEX.tolist()):
+        for swap_a, swap_b in product((0, 1), repeat=2):
+            length = np.linalg.norm(points[:, twin[a] if swap_a else a] - points[:, twin[b] if swap_b else b], axis=-1)
+            known = np.isfinite(length) & (length > 1.0)
+            sums[s, swap_a, swap_b] = np.sum(np.log(length[known] / BONE_LENGTHS_MM[s]) ** 2)
+            counts[s, swap_a, swap_b] = known.sum()
+    segments = np.arange(len(BONE_INDEX))
+
+    def misfit(swaps: tuple[int, ...]) -> float:
+        swapped = np.append(np.array(swaps, int), 0)[colour_of]  # (12,) 1 where the joint's colour is swapped
+        ends_a, ends_b = swapped[BONE_INDEX[:, 0]], swapped[BONE_INDEX[:, 1]]
+        count = counts[segments, ends_a, ends_b].sum()
+        return float(sums[segments, ends_a, ends_b].sum() / count) if count else np.inf
+
+    none = (0,) * len(pairs)
+    best = min(product((0, 1), repeat=len(pairs)), key=misfit)
+    return best if misfit(best) <= PROPORTION_SHARE * misfit(none) else none
+
+
+def misproportioned_colours(
+    points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int]]:
+    """Runs of frames where several colours' two joints were followed under each other's names at once: a seated
+    actor named from the first frame with an elbow for the hip of its colour and a wrist for the other hip. Each
+    such colour alone leaves the body as far from a human's as before (its segments run to joints themselves
+    named wrongly), so the finders of one colour at a time miss it. Here every set of the colours swapped over
+    the whole take is tried (`_proportioned_swaps`); of a set taken, the colours' runs (`fresh_runs`) are then
+    named back one at a time (`_swaps_one_at_a_time`) where that fits the actor's own lengths (the take's, so
+    swapped) better: a run the tracker named right keeps its names. A colour the heights vouch for (`_Heights`:
+    an arm and a leg joint in their order while the actor is upright) keeps its names throughout.
+
+    points : (F, 12, 3) triangulated joints, millimetres, z up; fresh : (F, 12) from `TrackedLabels`.
+    Returns (joint, other joint, first frame, stop frame) of each run to swap.
+    """
+    frame_count = len(points)
+    if frame_count < PROPORTION_MIN_FRAMES:
+        return []
+    heights = _Heights(points, colour_joints)
+    pairs = [(int(j), int(k)) for j, k in (joints for joints in colour_joints.values() if len(joints) == 2)
+             if not ((share := heights.inverted_share(j, k, 0, frame_count)) is not None
+                     and share <= 1 - INVERTED_SHARE)]
+    if not pairs:
+        return []
+    chosen = [pair for pair, swap in zip(pairs, _proportioned_swaps(points, pairs), strict=True) if swap]
+    if not chosen:
+        return []
+    swapped = points.copy()
+    for j, k in chosen:
+        swapped[:, [j, k]] = swapped[:, [k, j]]
+    lengths = nan_median(segment_lengths(swapped), axis=0)
+
+    def named_back_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> float | None:
+        run, named_back = run_and_swapped(points, j, k, start, stop)
+        gain = _mean_misfit(run, lengths) - _mean_misfit(named_back, lengths)
+        return gain if gain > 0 else None
+
+    # One run named back can make another's names fit (two colours named right again from a fresh naming on).
+    runs = [run for run in fresh_runs(fresh, colour_joints) if run[:2] in chosen]
+    named_back = Counter(_swaps_one_at_a_time(swapped, runs, named_back_gain))
+    return [run for run in runs if named_back[run] % 2 == 0]
+
+
 def swapped_runs(
     points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
 ) -> list[tuple[int, int, int, int]]:

@@ -51,6 +51,7 @@ from chromocap.core.tracking import (
     handed_over_runs,
     inverted_runs,
     leading_runs,
+    misproportioned_colours,
     renamings,
     sandwiched_runs,
     steadier_runs,
@@ -257,6 +258,8 @@ def _mend_names(
     # Where one joint of a colour was named afresh beside its followed twin, both keep their names (right or wrong).
     renamed = renamings(joints_of(first), fresh, colour_joints)
     finders = (
+        # Several colours named the other way round from the first frame to the last show in the body's proportions.
+        lambda: [(*run, slice(None)) for run in misproportioned_colours(joints_of(first), fresh, colour_joints)],
         # A run one camera followed onto the twin's balls shows in views that disagree with the other cameras'.
         lambda: disagreeing_runs(cameras, pixels, joints_of(first), fresh, colour_joints),
         # A run named swapped shows in a trunk no human could have, in any pose.
