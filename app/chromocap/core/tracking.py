@@ -1328,8 +1328,8 @@ def misproportioned_colours(
         swapped[:, [j, k]] = swapped[:, [k, j]]
     lengths = nan_median(segment_lengths(swapped), axis=0)
 
-    def named_back_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> float | None:
-        run, named_back = run_and_swapped(points, j, k, start, stop)
+    def named_back_gain(current: np.ndarray, j: int, k: int, start: int, stop: int) -> float | None:
+        run, named_back = run_and_swapped(current, j, k, start, stop)
         gain = _mean_misfit(run, lengths) - _mean_misfit(named_back, lengths)
         return gain if gain > 0 else None
 
