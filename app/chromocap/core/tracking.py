@@ -20,7 +20,7 @@ import functools
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from itertools import permutations, product
+from itertools import accumulate, permutations, product
 
 import numpy as np
 
@@ -447,9 +447,9 @@ def _view_pixels(assignment: np.ndarray, normalized: Sequence[np.ndarray | None]
     """(C, 12, 2) the named blobs' normalised coordinates of one frame (or whatever (B, 2) points of
     each camera's blobs are given), NaN where a camera names none."""
     parts = [_NO_POINTS if points is None else points for points in normalized]
-    starts = np.cumsum([0] + [len(points) for points in parts])
+    starts = list(accumulate((len(points) for points in parts), initial=0))  # a few numbers: cheaper than numpy's
     # Every camera's points in one table, a NaN row last for the joints a camera does not name.
-    index = np.where(assignment >= 0, assignment + starts[:-1, None], starts[-1])
+    index = np.where(assignment >= 0, assignment + np.array(starts[:-1])[:, None], starts[-1])
     return np.concatenate([*parts, _NO_POINT])[index]
 
 
