@@ -1247,11 +1247,11 @@ def inverted_runs(
 PROPORTION_SHARE = 0.5
 """A take named with several colours the other way round at once fits a typical adult's proportions, swapped,
 with at most this share of its misfit as named (`_mean_misfit`: every segment of every frame). Over the pairing
-sweeps' 504 takes, as the mending starts: 0.26-0.50 where taken (every run it then swaps named wrongly in every
-frame; a seated actor named from the first frame with the elbow for the hip of its colour and the wrist for the
-other hip: 0.42), and the wrong sets at 0.50-0.74 are all mended by the finders after it. Named right, as
-processing leaves them: 0.80 at the least, but for a pose held with the arms raised that fits, upside down,
-better (0.23): its heights vouch for its names."""
+sweeps' 504 takes, as the mending starts: 0.26-0.50 where taken (every run it then swaps named wrongly wherever
+both its joints are triangulated; a seated actor named from the first frame with the elbow for the hip of its
+colour and the wrist for the other hip: 0.42), and the wrong sets at 0.50-0.74 are all mended by the finders
+after it. Named right, as processing leaves them: 0.80 at the least, but for a pose held with the arms raised
+that fits, upside down, better (0.23): its heights vouch for its names."""
 PROPORTION_MIN_FRAMES = 8
 """... judged only on a take of at least this many frames."""
 
