@@ -1219,6 +1219,12 @@ class _Heights:
             return None
         return float(self._inverted[start:stop, p][frames].mean())
 
+    def vouch_for(self, j: int, k: int, start: int, stop: int) -> bool:
+        """Whether joints j and k stand the way up their names say in all but `1 - INVERTED_SHARE` of frames
+        start..stop (as `inverted_share` counts them): the heights vouch for their names there."""
+        share = self.inverted_share(j, k, start, stop)
+        return share is not None and share <= 1 - INVERTED_SHARE
+
 
 def _body_misfit(points: np.ndarray) -> float | None:
     """Mean squared log ratio of each segment's median length over frames (n, 12, 3) to a typical adult's,
@@ -1316,8 +1322,7 @@ def misproportioned_colours(
         return []
     heights = _Heights(points, colour_joints)
     pairs = [(int(j), int(k)) for j, k in (joints for joints in colour_joints.values() if len(joints) == 2)
-             if not ((share := heights.inverted_share(j, k, 0, frame_count)) is not None
-                     and share <= 1 - INVERTED_SHARE)]
+             if not heights.vouch_for(j, k, 0, frame_count)]
     if not pairs:
         return []
     chosen = [pair for pair, swap in zip(pairs, _proportioned_swaps(points, pairs), strict=True) if swap]
@@ -1359,7 +1364,7 @@ def swapped_runs(
     heights = _Heights(points, colour_joints)  # which names are which changes nothing of what is upright
     # A run the heights vouch for, upright, keeps its names however steady the swap would look.
     runs = [run for run in fresh_runs(fresh, colour_joints) if run[3] - run[2] >= min_frames
-            and not ((share := heights.inverted_share(*run)) is not None and share <= 1 - INVERTED_SHARE)]
+            and not heights.vouch_for(*run)]
     return _swaps_one_at_a_time(points, runs, _swap_gain)
 
 
