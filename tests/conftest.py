@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import re
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -46,3 +48,32 @@ def demo_session(tmp_path_factory: pytest.TempPathFactory):
 def rng() -> np.random.Generator:
     return np.random.default_rng(1234)
 
+
+_FIGURES = "figures"
+
+
+@pytest.fixture
+def report(request: pytest.FixtureRequest) -> Callable[[str], None]:
+    """Call with what a test measured (one or more lines of figures): printed at the end of the run under
+    "figures measured", in the tests' order, whichever process ran the test (the suite runs one process per
+    core, whose own output is not shown)."""
+    def add(text: str) -> None:
+        request.node.user_properties.append((_FIGURES, text))
+
+    return add
+
+
+def _in_order(nodeid: str) -> list[str | int]:
+    """A test id's sort key with its numbers as numbers (r=5px before r=12px)."""
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", nodeid)]
+
+
+def pytest_terminal_summary(terminalreporter: pytest.TerminalReporter) -> None:
+    measured = sorted(((report.nodeid, text) for outcome in ("passed", "failed")
+                       for report in terminalreporter.stats.get(outcome, ()) if report.when == "call"
+                       for key, text in report.user_properties if key == _FIGURES), key=lambda m: _in_order(m[0]))
+    if measured:
+        terminalreporter.section("figures measured")
+        for _, text in measured:
+            for line in text.splitlines():
+                terminalreporter.write_line(f"  {line}")

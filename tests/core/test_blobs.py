@@ -83,7 +83,7 @@ def shaded_balls(centres, radius, bgr, light, ambient, blur, rng, size=(480, 640
 
 @pytest.mark.parametrize("radius", [5, 8, 12])
 @pytest.mark.parametrize("ambient", [0.1, 0.3])
-def test_shading_bias_of_ball_centres(radius, ambient, rng, capsys):
+def test_shading_bias_of_ball_centres(radius, ambient, rng, report):
     """Lit from above, the plain centroid rises towards the light; the fitted centre must not."""
     grid = [(40 + (k % 8) * 75 + rng.uniform(0, 1), 40 + (k // 8) * 100 + rng.uniform(0, 1)) for k in range(32)]
     image = shaded_balls(grid, radius, np.array([40.0, 40.0, 230.0]), (0.2, -1.0, 0.4), ambient, 0.6, rng)
@@ -94,9 +94,8 @@ def test_shading_bias_of_ball_centres(radius, ambient, rng, capsys):
     centroid_bias = np.linalg.norm((blobs.centroids - truth[nearest]).mean(0))
     centre_bias = np.linalg.norm((blobs.centres - truth[nearest]).mean(0))
     centre_rms = np.sqrt(np.mean(np.sum((blobs.centres - truth[nearest]) ** 2, -1)))
-    with capsys.disabled():
-        print(f"\n  r={radius}px ambient={ambient}: centroid bias {centroid_bias:.2f} px -> "
-              f"fitted centre bias {centre_bias:.2f} px (rms {centre_rms:.2f})")
+    report(f"r={radius}px ambient={ambient}: centroid bias {centroid_bias:.2f} px -> "
+           f"fitted centre bias {centre_bias:.2f} px (rms {centre_rms:.2f})")
     if ambient < 0.2:  # the shadowed half fails the gates: the centroid is pulled far up
         assert centre_bias < 0.6
         assert centre_bias < centroid_bias / 3

@@ -35,7 +35,7 @@ def board_poses(camera: Camera, spec: BoardSpec, count: int, rng: np.random.Gene
 
 
 @pytest.mark.parametrize("kind", ["charuco", "checkerboard"])
-def test_a_lens_from_board_footage(kind, rng, capsys):
+def test_a_lens_from_board_footage(kind, rng, report):
     spec = BoardSpec(type=kind, squares=(7, 5) if kind == "charuco" else (8, 6), square_mm=60.0, marker_mm=45.0)
     truth = webcam()
     renderer = BoardRenderer(truth, spec.image(2.0), 2.0)
@@ -48,9 +48,8 @@ def test_a_lens_from_board_footage(kind, rng, capsys):
     lens = calibrate_lens(views, spec, truth.size)
     fx_error = abs(lens.matrix[0, 0] / truth.matrix[0, 0] - 1)
     pp_error = np.linalg.norm(lens.matrix[:2, 2] - truth.matrix[:2, 2])
-    with capsys.disabled():
-        print(f"\n  {kind}: {len(views)} views found, {len(lens.views)} used, RMS {lens.rms_px:.2f} px, "
-              f"fx off {fx_error:.2%}, principal point off {pp_error:.1f} px, coverage {lens.coverage:.0%}")
+    report(f"{kind}: {len(views)} views found, {len(lens.views)} used, RMS {lens.rms_px:.2f} px, "
+           f"fx off {fx_error:.2%}, principal point off {pp_error:.1f} px, coverage {lens.coverage:.0%}")
     assert fx_error < 0.01 and pp_error < 4.0
     assert lens.rms_px < 0.5 and lens.coverage > 0.6
 

@@ -76,10 +76,9 @@ def test_points_behind_the_camera_do_not_project():
     assert np.all(np.isnan(cam.project(np.array([[4000.0, 0, 1200]]))))
 
 
-def test_paper_focal_length_reproduces_the_thesis_tables(capsys):
+def test_paper_focal_length_reproduces_the_thesis_tables(report):
     focal = fit_paper_focal_length()
-    with capsys.disabled():
-        print(f"\n  fitted thesis focal length: {focal:.1f} px")
+    report(f"fitted thesis focal length: {focal:.1f} px")
     use = PAPER_DISTANCES_MM >= 1200
     width = focal * PAPER_OBJECT_WIDTH_MM / PAPER_DISTANCES_MM[use]
     height = focal * PAPER_OBJECT_HEIGHT_MM / PAPER_DISTANCES_MM[use]

@@ -44,7 +44,7 @@ def take(rng, frames=90):
     return truth, walk, pixels
 
 
-def test_a_bumped_rig_is_refined_from_the_take(rng, capsys):
+def test_a_bumped_rig_is_refined_from_the_take(rng, report):
     truth, walk, pixels = take(rng)
     start = bumped(truth, rng)
     result = refine_rig(start, pixels)
@@ -52,9 +52,8 @@ def test_a_bumped_rig_is_refined_from_the_take(rng, capsys):
     exact = aligned_rms(triangulate(truth, flat).points, walk.reshape(-1, 3))
     before = aligned_rms(triangulate(start, flat).points, walk.reshape(-1, 3))
     after = aligned_rms(triangulate(list(result.cameras), flat).points, walk.reshape(-1, 3))
-    with capsys.disabled():
-        print(f"\n  refine: take RMS {before:.1f} mm before, {after:.2f} mm after, {exact:.2f} mm with the true rig; "
-              f"reprojection {np.round(result.rms_before_px, 1)} -> {np.round(result.rms_after_px, 2)} px")
+    report(f"refine: take RMS {before:.1f} mm before, {after:.2f} mm after, {exact:.2f} mm with the true rig; "
+           f"reprojection {np.round(result.rms_before_px, 1)} -> {np.round(result.rms_after_px, 2)} px")
     assert after <= 1.5 * exact + 1.0
     assert np.all(result.rms_after_px < 1.0) and np.all(result.rms_before_px > 5.0)
     # The world stays where the starting rig put it: centres move by the bump at most, not by metres.

@@ -60,7 +60,7 @@ def bias_and_spread(centres, truth):
 
 @pytest.mark.parametrize("radius", [5, 8, 12])
 @pytest.mark.parametrize("light", list(LIGHTS))
-def test_known_outlines_do_not_slide_towards_the_light(light, radius, rng, capsys):
+def test_known_outlines_do_not_slide_towards_the_light(light, radius, rng, report):
     direction, ambient = LIGHTS[light]
     grid = np.array([(40 + (k % 8) * 75 + rng.uniform(0, 1), 40 + (k // 8) * 100 + rng.uniform(0, 1))
                      for k in range(32)])
@@ -74,9 +74,8 @@ def test_known_outlines_do_not_slide_towards_the_light(light, radius, rng, capsy
     free_bias, free_spread = bias_and_spread(blobs.centres, truth)
     bias, spread = bias_and_spread(known, truth)
     centroid_bias, _ = bias_and_spread(blobs.centroids, truth)
-    with capsys.disabled():
-        print(f"\n  {light}, r={radius}px: mean error centroid {centroid_bias:.2f}, free circle {free_bias:.3f} "
-              f"(spread {free_spread:.3f}), known outline {bias:.3f} (spread {spread:.3f}) px")
+    report(f"{light}, r={radius}px: mean error centroid {centroid_bias:.2f}, free circle {free_bias:.3f} "
+           f"(spread {free_spread:.3f}), known outline {bias:.3f} (spread {spread:.3f}) px")
     assert bias < (0.12 if radius == 5 else 0.1)
     assert spread < 0.2
 

@@ -54,7 +54,7 @@ def unposed(cameras):
     return [replace(cam, rotation=np.zeros(3), translation=np.zeros(3)) for cam in cameras]
 
 
-def test_poses_and_scale_from_the_wand_alone(rng, capsys):
+def test_poses_and_scale_from_the_wand_alone(rng, report):
     truth = tilted_rig()
     pixels = film(truth, wand_path(450, rng), rng)
     fit = calibrate_wand(unposed(truth), pixels, WAND_MM)
@@ -63,9 +63,8 @@ def test_poses_and_scale_from_the_wand_alone(rng, capsys):
                                                                                       strict=True)]
     centre_errors = [float(np.linalg.norm(a.position - b.position)) for a, b in zip(fit.cameras, expected,
                                                                                       strict=True)]
-    with capsys.disabled():
-        print(f"\n  wand: rotations off {max(rotation_errors):.3f} deg, centres off {max(centre_errors):.1f} mm, "
-              f"RMS {np.round(fit.rms_px, 2)} px, length {fit.length_mean_mm:.1f} +- {fit.length_spread_mm:.1f} mm")
+    report(f"wand: rotations off {max(rotation_errors):.3f} deg, centres off {max(centre_errors):.1f} mm, "
+           f"RMS {np.round(fit.rms_px, 2)} px, length {fit.length_mean_mm:.1f} +- {fit.length_spread_mm:.1f} mm")
     assert max(rotation_errors) < 0.1 and max(centre_errors) < 5.0
     assert np.all(fit.rms_px < 0.6) and np.all(fit.views > 500)
     assert abs(fit.length_mean_mm - WAND_MM) < 1.0 and fit.length_spread_mm < 2.0

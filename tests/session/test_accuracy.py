@@ -27,17 +27,16 @@ def evaluate(session) -> Score:
     return score(result, truth, colours)
 
 
-def check(result: Score, capsys, label: str) -> None:
-    with capsys.disabled():
-        print(f"\n  {label}: {result.summary()}")
+def check(result: Score, report, label: str) -> None:
+    report(f"{label}: {result.summary()}")
     assert result.rms_mm <= 5.0
     assert result.completeness >= 0.98
     assert result.label_accuracy >= 0.995
     assert result.recall >= 0.95
 
 
-def test_demo_session_accuracy(demo_session, capsys):
-    check(evaluate(demo_session), capsys, "demo")
+def test_demo_session_accuracy(demo_session, report):
+    check(evaluate(demo_session), report, "demo")
 
 
 SHUFFLED_MARKERS = {
@@ -68,8 +67,8 @@ def varied_session(tmp_path_factory):
     return write_demo_session(tmp_path_factory.mktemp("varied"), spec)
 
 
-def test_other_rig_lens_and_colours(varied_session, capsys):
-    check(evaluate(varied_session), capsys, "tilted rig, shuffled colours")
+def test_other_rig_lens_and_colours(varied_session, report):
+    check(evaluate(varied_session), report, "tilted rig, shuffled colours")
 
 
 @pytest.fixture(scope="module")
@@ -80,8 +79,8 @@ def four_camera_session(tmp_path_factory):
     return write_demo_session(tmp_path_factory.mktemp("four"), spec)
 
 
-def test_four_cameras(four_camera_session, capsys):
-    check(evaluate(four_camera_session), capsys, "four cameras")
+def test_four_cameras(four_camera_session, report):
+    check(evaluate(four_camera_session), report, "four cameras")
 
 
 MIXED_MARKERS = {
@@ -96,13 +95,12 @@ def mixed_session(tmp_path_factory):
     return write_demo_session(tmp_path_factory.mktemp("mixed"), DemoSpec(frames=90, markers=MIXED_MARKERS, seed=31))
 
 
-def test_colour_pairs_whose_heights_cross(mixed_session, capsys):
+def test_colour_pairs_whose_heights_cross(mixed_session, report):
     tracked = evaluate(mixed_session)
     result = process_session(open_session(mixed_session), labelling="paper")
     colours = np.array([COLOURS.index(mixed_session.markers[j]) + 1 for j in JOINTS])
     paper = score(result, GroundTruth.load(mixed_session.folder), colours)
-    with capsys.disabled():
-        print(f"\n  crossing pairs, tracking: {tracked.summary()}\n  crossing pairs, thesis rule: {paper.summary()}")
+    report(f"crossing pairs, tracking: {tracked.summary()}\ncrossing pairs, thesis rule: {paper.summary()}")
     assert tracked.label_accuracy >= 0.995 and tracked.completeness >= 0.99
     assert paper.label_accuracy < 0.95  # the height rule cannot tell a raised wrist from a hip
 
@@ -120,10 +118,10 @@ def twin_session(tmp_path_factory):
     return write_demo_session(tmp_path_factory.mktemp("twins"), DemoSpec(frames=120, markers=TWIN_MARKERS, seed=5))
 
 
-def test_left_and_right_twins_of_one_colour(twin_session, capsys):
+def test_left_and_right_twins_of_one_colour(twin_session, report):
     """A followed joint given the blob of its hidden twin in one camera is caught by its other views, and the
     twin, which that blob shows, is found again (before: 96.6 % right, 87.9 % triangulated); a twin hidden behind
     the other is not given its blob by elimination (before: 99.2 % right)."""
     result = evaluate(twin_session)
-    check(result, capsys, "left and right twins")
+    check(result, report, "left and right twins")
     assert result.completeness >= 0.99 and result.recall >= 0.99

@@ -45,7 +45,7 @@ def calibrated(filmed):
     return folder, truth, out.getvalue()
 
 
-def test_calibrate_from_nothing(calibrated, capsys):
+def test_calibrate_from_nothing(calibrated, report):
     folder, truth, out = calibrated
     assert out.count("intrinsics cam") == 3 and out.count("extrinsics cam") == 3 and "wand length" in out
     assert "floor:" in out
@@ -54,10 +54,8 @@ def test_calibrate_from_nothing(calibrated, capsys):
     pp = [float(np.linalg.norm(c.matrix[:2, 2] - t.matrix[:2, 2])) for c, t in zip(cams, truth, strict=True)]
     rot = [rotation_between_deg(c.rotation, t.rotation) for c, t in zip(cams, truth, strict=True)]
     centre = [float(np.linalg.norm(c.position - t.position)) for c, t in zip(cams, truth, strict=True)]
-    with capsys.disabled():
-        print(f"\n  calibrate from nothing: fx off {max(fx):.2%}, principal point off {max(pp):.1f} px, "
-              f"rotations off {max(rot):.2f} deg, centres off {max(centre):.1f} mm")
-        print("  " + out.replace("\n", "\n  "))
+    report(f"calibrate from nothing: fx off {max(fx):.2%}, principal point off {max(pp):.1f} px, "
+           f"rotations off {max(rot):.2f} deg, centres off {max(centre):.1f} mm\n{out}")
     assert max(fx) < 0.01 and max(pp) < 4.0 and max(rot) < 0.5 and max(centre) < 25.0
     assert (folder / "calibration" / "report.txt").exists() and (folder / "calibration" / "report.png").exists()
     metadata = __import__("tomllib").loads((folder / "calibration.toml").read_text())["metadata"]
@@ -73,7 +71,7 @@ def test_calibrate_from_nothing(calibrated, capsys):
         assert len(table["rotation"]) == 3 and len(table["translation"]) == 3 and table["size"] == [640, 480]
 
 
-def test_a_take_processed_with_the_calibration_is_as_accurate_as_with_the_truth(calibrated, capsys):
+def test_a_take_processed_with_the_calibration_is_as_accurate_as_with_the_truth(calibrated, report):
     from chromocap.core.skeleton import COLOURS, JOINTS
     from chromocap.session.demo import GroundTruth
     from chromocap.session.processing import open_session, process_session
@@ -91,8 +89,7 @@ def test_a_take_processed_with_the_calibration_is_as_accurate_as_with_the_truth(
     finally:
         (folder / "calibration.toml").rename(folder / "true-calibration.toml")
         (folder / "ours.toml").rename(folder / "calibration.toml")
-    with capsys.disabled():
-        print(f"\n  take with our calibration: {ours.summary()}\n  take with the true one: {exact.summary()}")
+    report(f"take with our calibration: {ours.summary()}\ntake with the true one: {exact.summary()}")
     assert ours.rms_mm <= 1.5 * exact.rms_mm + 1.0
     assert ours.completeness >= exact.completeness - 0.01
 
@@ -164,7 +161,7 @@ def test_extrinsics_alone_keep_the_world_of_the_previous_calibration(filmed, tmp
         assert np.linalg.norm(ours.position - real.position) < 25.0
 
 
-def test_refine_a_bumped_rig_from_the_take(demo_session, tmp_path, capsys):
+def test_refine_a_bumped_rig_from_the_take(demo_session, tmp_path, capsys, report):
     import shutil
 
     from chromocap.core.refine import _similarity
@@ -193,9 +190,8 @@ def test_refine_a_bumped_rig_from_the_take(demo_session, tmp_path, capsys):
     out, err = capsys.readouterr()
     assert code == 0, err
     after = aligned_rms()
-    with capsys.disabled():
-        print(f"\n  calibrate refine: take RMS {before:.1f} mm bumped, {after:.2f} mm refined, {exact:.2f} mm true")
-        print("  " + out.strip().replace("\n", "\n  "))
+    report(f"calibrate refine: take RMS {before:.1f} mm bumped, {after:.2f} mm refined, {exact:.2f} mm true\n"
+           f"{out.strip()}")
     assert out.count("refine cam") == 3 and (copy / "calibration.toml.bak").exists()
     assert after <= 1.5 * exact + 1.0 and before > 3 * after
     metadata = __import__("tomllib").loads((copy / "calibration.toml").read_text())["metadata"]

@@ -73,7 +73,7 @@ def test_frame_slots_leave_dropped_periods_empty(tmp_path):
         assert [s for s, _ in timed.frames(3)] == [4, 5, 8]
 
 
-def test_capture_with_a_dropping_and_a_dying_camera_then_process(tmp_path, capsys):
+def test_capture_with_a_dropping_and_a_dying_camera_then_process(tmp_path, capsys, report):
     folder = tmp_path / "D"
     code = main(["capture", str(folder), "--camera", "sim:1", "--camera", "sim:2?drop=0.05",
                  "--camera", "sim:3?die=2.5", "--seconds", "5"])
@@ -100,8 +100,7 @@ def test_capture_with_a_dropping_and_a_dying_camera_then_process(tmp_path, capsy
     capsys.readouterr()
     median, measured = median_reprojection(folder)
     assert median <= 1.0 and measured > 600
-    with capsys.disabled():
-        print(f"\n  capture: frames {counts}; median reprojection {median:.3f} px over {measured} joint-frames")
+    report(f"capture: frames {counts}; median reprojection {median:.3f} px over {measured} joint-frames")
 
 
 def test_offsets_come_from_the_timestamps_of_late_starters(tmp_path, capsys):

@@ -179,7 +179,7 @@ def bvh_errors_mm(positions, joints_mm, scale_to_mm):
     return np.concatenate(errors)
 
 
-def test_bvh_of_a_take_reproduces_the_joints(processed, tmp_path, capsys):
+def test_bvh_of_a_take_reproduces_the_joints(processed, tmp_path, report):
     assert main(["export", str(processed / "joints.csv"), str(tmp_path / "take.bvh"), "--bvh-unit", "cm"]) == 0
     positions, parsed = bvh_forward_kinematics(tmp_path / "take.bvh")
     track = read_joints_csv(processed / "joints.csv")
@@ -187,8 +187,7 @@ def test_bvh_of_a_take_reproduces_the_joints(processed, tmp_path, capsys):
     assert {"Hips", "Spine", "Neck", "Head", "LeftArm", "RightUpLeg"} <= set(parsed.get_joints_names())
     errors = bvh_errors_mm(positions, track.joints, 10.0)
     assert np.median(errors) <= 10.0
-    with capsys.disabled():
-        print(f"\n  BVH of the demo take: median {np.median(errors):.1f} mm, 95 % {np.percentile(errors, 95):.1f} mm")
+    report(f"BVH of the demo take: median {np.median(errors):.1f} mm, 95 % {np.percentile(errors, 95):.1f} mm")
 
 
 @pytest.mark.parametrize("take", [p for p in REAL_TAKES if p.stem != "meshpose"], ids=lambda p: p.stem)

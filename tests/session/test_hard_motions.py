@@ -186,11 +186,10 @@ def evaluate(session, labelling: str) -> Score:
     return score(result, GroundTruth.load(session.folder), colours, cameras=opened.cameras)
 
 
-def test_tracking_keeps_identity_through_hard_motions(hard_session, capsys):
+def test_tracking_keeps_identity_through_hard_motions(hard_session, report):
     name, session = hard_session
     result = evaluate(session, "tracking")
-    with capsys.disabled():
-        print(f"\n  {name}: {result.summary()}")
+    report(f"{name}: {result.summary()}")
     assert result.label_accuracy >= 0.995
     assert result.longest_swap <= LONGEST_SWAP.get(name, 1)
     assert result.recall >= 0.95  # balls seen by one camera alone are followed in its image
@@ -199,12 +198,11 @@ def test_tracking_keeps_identity_through_hard_motions(hard_session, capsys):
 
 
 @pytest.mark.parametrize("hard_session", ["fall and lie", "lying from the start"], indirect=True)
-def test_thesis_rule_is_still_available_and_fails_lying_down(hard_session, capsys):
+def test_thesis_rule_is_still_available_and_fails_lying_down(hard_session, report):
     """The thesis rule against tracking on every take: `python bench/bench_hard_motions.py`."""
     name, session = hard_session
     result = evaluate(session, "paper")
-    with capsys.disabled():
-        print(f"\n  {name} (thesis rule): {result.summary()}")
+    report(f"{name} (thesis rule): {result.summary()}")
     assert result.label_accuracy < 0.9 and result.longest_swap > 10
 
 
@@ -219,7 +217,7 @@ def side_pairs_session(tmp_path_factory):
     return write_demo_session(tmp_path_factory.mktemp("side-pairs"), spec)
 
 
-def test_two_touching_balls_of_one_colour_are_split_and_both_named(side_pairs_session, capsys):
+def test_two_touching_balls_of_one_colour_are_split_and_both_named(side_pairs_session, report):
     """Where a wrist and the hip beside it make one blob in a camera, the blob is split into the two balls
     and each is named from its own part: both views are kept, near where the balls are."""
     from chromocap.core.split import SPLIT
@@ -230,8 +228,7 @@ def test_two_touching_balls_of_one_colour_are_split_and_both_named(side_pairs_se
     truth = GroundTruth.load(side_pairs_session.folder)
     colours = np.array([COLOURS.index(side_pairs_session.markers[j]) + 1 for j in JOINTS])
     scored = score(result, truth, colours, cameras=opened.cameras)
-    with capsys.disabled():
-        print(f"\n  sitting, wrists paired with the hips beside them: {scored.summary()}")
+    report(f"sitting, wrists paired with the hips beside them: {scored.summary()}")
     flags = np.stack([t.flags for t in result.cameras])
     split = (flags & SPLIT) > 0
     assert split.sum() >= 2

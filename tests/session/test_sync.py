@@ -22,7 +22,7 @@ def far_apart(tmp_path_factory):
     return folder
 
 
-def test_sync_finds_the_offsets(far_apart, tmp_path, capsys):
+def test_sync_finds_the_offsets(far_apart, tmp_path, capsys, report):
     import shutil
 
     copy = tmp_path / "s"
@@ -34,8 +34,7 @@ def test_sync_finds_the_offsets(far_apart, tmp_path, capsys):
     assert [c["offset"] for c in saved["cameras"]] == [0, 61, -47]
     assert (copy / "session.toml.bak").exists()
     assert out.count("confidence") == 2 and "(low)" not in out
-    with capsys.disabled():
-        print("\n  " + out.strip().replace("\n", "\n  "))
+    report(out.strip())
 
 
 def test_an_unsure_answer_changes_nothing_unless_forced(far_apart, tmp_path, capsys):
