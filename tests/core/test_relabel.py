@@ -5,10 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 from chromocap.core.camera import Rig, ring_layout
+from chromocap.core.csm import joints_from_markers, read_csm
 from chromocap.core.relabel import (
     SUSPECT,
     camera_swaps,
     disagreeing_runs,
+    odd_camera_runs,
     passed_stretches,
     run_misfit,
     steadier_camera_swaps,
@@ -16,6 +18,7 @@ from chromocap.core.relabel import (
 )
 from chromocap.core.skeleton import JOINT_INDEX
 from chromocap.core.triangulation import triangulate
+from tests.conftest import csm_sample
 from tests.core.test_tracking import standing_pose, swinging_walk
 
 WRIST, HIP = JOINT_INDEX["RWRI"], JOINT_INDEX["LHIP"]
@@ -333,3 +336,41 @@ def test_a_stretch_every_camera_followed_onto_the_other_ball_is_found_midway_thr
     short = swinging_walk(90)
     short[30:32, [elbow, hip]] = short[30:32, [hip, elbow]]
     assert passed_stretches(short, {4: (elbow, hip)}) == []
+
+
+def test_a_camera_that_followed_the_twins_ball_under_the_one_name_misses_the_others_point():
+    """Found on two sit-to-stands of the pairing sweep (95.5 % and 88.3 % right): the tracker named one joint of a
+    colour only, and one camera had followed the twin's ball under that name. The seated actor's knee, hidden
+    from camera 1, was named there on the wrist's ball, and on the knee's in camera 0: two views of two balls
+    that met within 4 pixels, a point the finders of swapped names judged. Against the point the other
+    cameras' views make, the odd camera's view misses by tens of pixels; the lengths tell which it is."""
+    wrist, knee = JOINT_INDEX["LWRI"], JOINT_INDEX["LKNE"]
+    cams = ring_layout(560, aim_height_mm=950)
+    take = joints_from_markers(read_csm(csm_sample("sit2stand.csm")))[5:65]  # seated, the hands on the thighs
+    pixels = labelled_views(cams, take)
+    pair = {3: (wrist, knee)}
+    fresh = np.zeros((60, 12), bool)
+    fresh[0] = True
+
+    def runs(views: np.ndarray) -> list:
+        points = triangulate(cams, views.reshape(3, -1, 2)).points.reshape(60, 12, 3)
+        return odd_camera_runs(cams, views, points, fresh, pair)
+
+    knee_alone = pixels.copy()
+    knee_alone[:, :, wrist] = np.nan  # the wrist named by no camera
+    assert runs(knee_alone) == []
+    odd = knee_alone.copy()
+    odd[0, :, knee] = pixels[0, :, wrist]  # camera 0 follows the wrist's ball as the knee
+    assert runs(odd) == [(wrist, knee, 0, 60, 0)]  # the others' point fits the knee: camera 0's view is the wrist
+    outvoted = knee_alone.copy()
+    outvoted[[1, 2], :, knee] = pixels[[1, 2], :, wrist]  # two cameras follow the wrist's ball as the knee
+    # Camera 0 alone sees the knee, and the others' point fits a body as the wrist: theirs are the wrist's views.
+    assert runs(outvoted) == [(wrist, knee, 0, 60, 1), (wrist, knee, 0, 60, 2)]
+    # Where the twin is named in some camera, the views of both are there to disagree (`disagreeing_runs`).
+    both = odd.copy()
+    both[1, :, wrist] = pixels[1, :, wrist]
+    assert runs(both) == []
+    # A view a few pixels off (a ball half hidden) is no other ball.
+    shifted = knee_alone.copy()
+    shifted[0, :, knee] += [4.0, 3.0]
+    assert runs(shifted) == []

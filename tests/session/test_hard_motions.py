@@ -169,14 +169,11 @@ frames (99.9 % right). The twisting trunk: rising, the second camera sees the hi
 off the hip's ball and nearer the elbow's (99.7 % right)."""
 
 
-COMPLETENESS = {"sitting, hands in the lap": 0.98, "sit to stand, a knee on its shoulder's ball": 0.97,
-                "sit to stand, a shoulder followed as its hip": 0.96}
-"""Takes allowed fewer than 99 % of the joint-frames two cameras see triangulated. Hands in the lap: each wrist
-and the hip beside it are seen by two cameras only, and where their blobs could pair either way the views
-are left out rather than named wrongly (98.1 %, every label right). The knee on its shoulder's ball: its
-wrong run dropped, the seated knee is unknown for those frames (97.2 %, every label right). The shoulder
-followed as its hip: named again as the shoulder, the seated hip it was taken for stays unknown where one
-camera alone sees it (96.7 %, every label right)."""
+COMPLETENESS = {"sit to stand, a shoulder followed as its hip": 0.96}
+"""Takes allowed fewer than 99 % of the joint-frames two cameras see triangulated. The shoulder followed as its
+hip: named again as the shoulder, the seated hip it was taken for stays unknown where one camera alone sees it
+(96.7 %, every label right). (Hands in the lap, 98.1 % before `relabel.odd_camera_runs`, is now 99.9 %; the knee
+on its shoulder's ball, 97.2 % at first, now 100 %.)"""
 
 
 def evaluate(session, labelling: str) -> Score:

@@ -14,6 +14,7 @@ Swapping the two names in that camera, and only there, brings them back.
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
+from functools import partial
 
 import numpy as np
 
@@ -27,10 +28,12 @@ from chromocap.core.tracking import (
     SWAP_MIN_GAIN,
     both_seen,
     fresh_runs,
+    lengths_outside,
+    lone_swap_gain,
     run_and_swapped,
     segment_rigidity,
 )
-from chromocap.core.triangulation import triangulate, triangulate_normalized
+from chromocap.core.triangulation import normalized_errors, triangulate, triangulate_normalized
 
 UNMEASURED = 0.15
 """Misfit of a segment not measured in a frame (an end unseen): hiding a joint is no way to fit."""
@@ -553,5 +556,82 @@ def disagreeing_runs(
             # colour afresh there: a swap that began or ended where nothing tells is left to the finders that
             # judge whole runs.
             if (start == first_frame or confirmed[c, start - 1]) and (stop == last_frame or confirmed[c, stop]):
+                out.append((j, k, start, stop, c))
+    return sorted(out)
+
+
+ODD_PX = 8.0
+"""Where a colour's other joint is named by no camera, a camera's view of the one joint is of the other ball in a
+frame where it misses by more than this the point the other cameras' views make, those agreeing to within
+`AGREE_PX`, and better than any other camera's views but its own do ..."""
+ODD_SHARE = 0.8
+"""... in at least this share of a run's frames that can tell (three views or more) ..."""
+ODD_MIN_FRAMES = 3
+"""... and in at least this many of them. A ball half hidden by the body moves its view's centre by a few pixels;
+the two balls of a colour are tens of pixels apart (a seated actor's wrist on the thigh, 44 pixels from the
+knee whose name one camera followed it under)."""
+
+
+def odd_camera_runs(
+    cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, fresh: np.ndarray,
+    colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int, int]]:
+    """Runs where one camera followed a colour's other ball under the name the other cameras give the one ball
+    they see, the colour's other joint named by no camera.
+
+    Where the tracker names one joint of a colour only (the other's ball hidden in a camera, say), one camera may
+    follow the twin's ball under that name, or two may where the joint's own ball is hidden from them. The
+    views joined make a point a few pixels off, which the triangulation keeps; two views of the two balls may
+    even meet by chance. The finders of swapped names judge that point, and a colour's two joints would need
+    naming in two cameras to show the disagreement `disagreeing_runs` finds. Here, per frame of a tracker's
+    run with three views or more, each camera's view is set against the point the other cameras' views make:
+    the odd one out is the camera whose others agree best, where they agree and its view misses (`ODD_PX`,
+    `ODD_SHARE`, `ODD_MIN_FRAMES`). Where the others' point fits a body better as the twin (`tracking.lone_swap_gain`,
+    over the frames that tell), the others' views are the twin's and that camera keeps its name; where it fits
+    better as named, that camera's views are the twin's; where the lengths cannot tell, nothing is swapped.
+
+    cameras, pixels, points, fresh : as in `camera_swaps`.
+    Returns (joint, other joint, first frame, stop frame, camera) for each run of a camera to swap.
+    """
+    rig = Rig.of(cameras)
+    count_c = len(cameras)
+    out: list[tuple[int, int, int, int, int]] = []
+    if count_c < 3:
+        return out
+    for j, k, start, stop in fresh_runs(fresh, colour_joints):
+        for one, other in ((j, k), (k, j)):
+            seen = np.isfinite(pixels[:, start:stop, one, 0])  # (C, n)
+            told = seen.sum(axis=0) >= 3
+            if np.isfinite(pixels[:, start:stop, other, 0]).any() or told.sum() < ODD_MIN_FRAMES:
+                continue
+            views = np.stack([cam.undistort_points(pixels[c, start:stop, one]) for c, cam in enumerate(cameras)])
+            made, agreement, miss = [], [], []  # per camera left out: the others' point, their worst error, its miss
+            for c in range(count_c):
+                rest = views.copy()
+                rest[c] = np.nan
+                point = triangulate_normalized(rig, rest)  # (n, 3)
+                misses = normalized_errors(rig, views, point)  # (C, n)
+                others = np.delete(misses, c, axis=0)
+                made.append(point)
+                agreement.append(np.where(told & seen[c], np.where(np.isfinite(others), others, 0.0).max(axis=0),
+                                          np.inf))
+                miss.append(misses[c])
+            agreement_c, miss_c = np.array(agreement), np.array(miss)  # (C, n)
+            odd_one = np.argmin(agreement_c, axis=0)
+            frames = np.arange(stop - start)
+            odd = (agreement_c[odd_one, frames] < AGREE_PX) & (miss_c[odd_one, frames] > ODD_PX)
+            votes = np.bincount(odd_one[odd], minlength=count_c)
+            c = int(np.argmax(votes))
+            if votes[c] < max(ODD_MIN_FRAMES, ODD_SHARE * told.sum()):
+                continue
+            tells = told & seen[c]
+            run = points[start:stop][tells]
+            run[:, one] = made[c][tells]
+            swapped = run.copy()
+            swapped[:, [one, other]] = run[:, [other, one]]
+            own_lengths = partial(lengths_outside, points, start, stop)
+            if lone_swap_gain(run, swapped, (one, other), own_lengths) is not None:
+                out.extend((j, k, start, stop, d) for d in range(count_c) if d != c and seen[d].any())
+            elif lone_swap_gain(swapped, run, (one, other), own_lengths) is not None:
                 out.append((j, k, start, stop, c))
     return sorted(out)

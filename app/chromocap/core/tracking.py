@@ -1095,14 +1095,14 @@ def _handover_end(points: np.ndarray, known: np.ndarray, sure: np.ndarray, j: in
 
 def _held_for_good(points: np.ndarray, known: np.ndarray, j: int, k: int, start: int) -> int | None:
     """Where the twin k's track, taken up at `start` from joint j, which is never sure again, ends (the frame
-    after its last point), when its segments fit j's (`_lone_swap_gain`, against the actor's own lengths over
+    after its last point), when its segments fit j's (`lone_swap_gain`, against the actor's own lengths over
     the rest of the take); else None. A jogger's elbow past the hip in the take's last frames, followed as
     the hip to the end."""
     held = start + int(np.argmin(np.append(known[start:, k], False)))
     if held - start < HANDOVER_MIN_FRAMES:
         return None
     run, swapped = run_and_swapped(points, j, k, start, held)
-    gain = _lone_swap_gain(run, swapped, (j, k), functools.partial(_lengths_outside, points, start, held))
+    gain = lone_swap_gain(run, swapped, (j, k), functools.partial(lengths_outside, points, start, held))
     return held if gain is not None else None
 
 
@@ -1469,7 +1469,7 @@ def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> flo
     `SWAP_BOTH_MIN_FRAMES`); else None."""
     run, swapped = run_and_swapped(points, j, k, start, stop)
     if not both_seen(run, (j, k)):
-        lone = _lone_swap_gain(run, swapped, (j, k), lambda: _lengths_outside(points, start, stop))
+        lone = lone_swap_gain(run, swapped, (j, k), lambda: lengths_outside(points, start, stop))
         if lone is not None:
             return lone
         # Over the frames that see both, the segments measured are the same either way round.
@@ -1525,13 +1525,13 @@ well the other way come no nearer than 1.6 times (a seated elbow, named right, 0
 times nearer, to within 0.12 only (a seated elbow named right, 0.71 as the hip of its colour)."""
 
 
-def _lengths_outside(points: np.ndarray, start: int, stop: int) -> np.ndarray:
+def lengths_outside(points: np.ndarray, start: int, stop: int) -> np.ndarray:
     """(12,) each segment's median length over frames (F, 12, 3) before `start` and from `stop` on, NaN where
     never measured there."""
     return nan_median(np.concatenate([segment_lengths(points[:start]), segment_lengths(points[stop:])]), axis=0)
 
 
-def _lone_swap_gain(
+def lone_swap_gain(
     run: np.ndarray, swapped: np.ndarray, joints: tuple[int, int], own_lengths: Callable[[], np.ndarray],
 ) -> float | None:
     """For frames (n, 12, 3) where one of `joints` is seen and the other hardly ever (`LONE_SEEN`), how much

@@ -35,6 +35,7 @@ from chromocap.core.relabel import (
     disagreeing_runs,
     doubtful_joints,
     expected_position,
+    odd_camera_runs,
     passed_stretches,
     steadier_camera_swaps,
     strays,
@@ -262,6 +263,8 @@ def _mend_names(
         lambda: [(*run, slice(None)) for run in misproportioned_colours(joints_of(first), fresh, colour_joints)],
         # A run one camera followed onto the twin's balls shows in views that disagree with the other cameras'.
         lambda: disagreeing_runs(cameras, pixels, joints_of(first), fresh, colour_joints),
+        # A camera following the twin's ball under the name the others give the one they see misses their point.
+        lambda: odd_camera_runs(cameras, pixels, joints_of(first), fresh, colour_joints),
         # A run named swapped shows in a trunk no human could have, in any pose.
         lambda: [(*run, slice(None)) for run in twisted_runs(joints_of(first), renamed, colour_joints)],
         # A run named upside down shows once the actor stands.
