@@ -38,6 +38,19 @@ def labelled_views(cams, points: np.ndarray) -> np.ndarray:
     return Rig.of(cams).project(points.reshape(-1, 3)).reshape(len(cams), frames, 12, 2)
 
 
+def finder_on_views(finder, cams, pair: dict, frames: int):
+    """A function of views (C, F, 12, 2) giving finder(cams, views, points, fresh, pair), with the views' points
+    triangulated and one tracker's run from the first frame."""
+    fresh = np.zeros((frames, 12), bool)
+    fresh[0] = True
+
+    def runs(views: np.ndarray) -> list:
+        points = triangulate(cams, views.reshape(len(cams), -1, 2)).points.reshape(frames, 12, 3)
+        return finder(cams, views, points, fresh, pair)
+
+    return runs
+
+
 def test_a_run_one_camera_named_swapped_is_found_even_when_the_actor_sits_still():
     cams = ring_layout(560, aim_height_mm=950)
     truth = sitting_still(40)
@@ -295,14 +308,7 @@ def test_one_camera_right_where_the_others_followed_onto_the_twins_balls_is_left
     take = sitting_still(60)
     take[:, wrist] = take[:, hip] + [60.0, 40.0, 150.0]
     pixels = labelled_views(cams, take)
-    pair = {6: (wrist, hip)}
-    fresh = np.zeros((60, 12), bool)
-    fresh[0] = True
-
-    def runs(views: np.ndarray) -> list:
-        points = triangulate(cams, views.reshape(3, -1, 2)).points.reshape(60, 12, 3)
-        return disagreeing_runs(cams, views, points, fresh, pair)
-
+    runs = finder_on_views(disagreeing_runs, cams, {6: (wrist, hip)}, 60)
     misnamed = pixels.copy()
     misnamed[2, :, hip] = np.nan
     misnamed[2, 12:30, hip] = pixels[2, 12:30, wrist]  # the wrist named the hip, the hip unseen
@@ -348,14 +354,7 @@ def test_a_camera_that_followed_the_twins_ball_under_the_one_name_misses_the_oth
     cams = ring_layout(560, aim_height_mm=950)
     take = joints_from_markers(read_csm(csm_sample("sit2stand.csm")))[5:65]  # seated, the hands on the thighs
     pixels = labelled_views(cams, take)
-    pair = {3: (wrist, knee)}
-    fresh = np.zeros((60, 12), bool)
-    fresh[0] = True
-
-    def runs(views: np.ndarray) -> list:
-        points = triangulate(cams, views.reshape(3, -1, 2)).points.reshape(60, 12, 3)
-        return odd_camera_runs(cams, views, points, fresh, pair)
-
+    runs = finder_on_views(odd_camera_runs, cams, {3: (wrist, knee)}, 60)
     knee_alone = pixels.copy()
     knee_alone[:, :, wrist] = np.nan  # the wrist named by no camera
     assert runs(knee_alone) == []
