@@ -562,8 +562,8 @@ def disagreeing_runs(
 
 ODD_PX = 8.0
 """Where a colour's other joint is named by no camera, a camera's view of the one joint is of the other ball in a
-frame where it misses by more than this the point the other cameras' views make, those agreeing to within
-`AGREE_PX`, and better than any other camera's views but its own do ..."""
+frame where it misses by more than this the point the other cameras' views make, those views agreeing to within
+`AGREE_PX`, and better than the views left when any other camera is left out instead ..."""
 ODD_SHARE = 0.8
 """... in at least this share of a run's frames that can tell (three views or more) ..."""
 ODD_MIN_FRAMES = 3
