@@ -32,6 +32,7 @@ from chromocap.core.tracking import (
     lone_swap_gain,
     run_and_swapped,
     segment_rigidity,
+    worst_errors,
 )
 from chromocap.core.triangulation import normalized_errors, triangulate, triangulate_normalized
 
@@ -610,12 +611,9 @@ def odd_camera_runs(
                 rest = views.copy()
                 rest[c] = np.nan
                 point = triangulate_normalized(rig, rest)  # (n, 3)
-                misses = normalized_errors(rig, views, point)  # (C, n)
-                others = np.delete(misses, c, axis=0)
                 made.append(point)
-                agreement.append(np.where(told & seen[c], np.where(np.isfinite(others), others, 0.0).max(axis=0),
-                                          np.inf))
-                miss.append(misses[c])
+                agreement.append(np.where(told & seen[c], worst_errors(rig, rest, point), np.inf))
+                miss.append(normalized_errors(rig, views, point)[c])
             agreement_c, miss_c = np.array(agreement), np.array(miss)  # (C, n)
             odd_one = np.argmin(agreement_c, axis=0)
             frames = np.arange(stop - start)

@@ -301,7 +301,7 @@ def _initialise(
                 if b >= 0:
                     pixels[c, h * len(joints) + slot] = frame_normalized[c][b]
     points = triangulate_normalized(cameras, pixels)
-    worst = _worst_errors(cameras, pixels, points).reshape(len(hypotheses), len(joints))
+    worst = worst_errors(cameras, pixels, points).reshape(len(hypotheses), len(joints))
     views = np.isfinite(pixels[..., 0]).sum(0).reshape(len(hypotheses), len(joints))
     # Two views of two different balls can meet by chance; such a meeting point
     # usually lies outside the space the cameras look into.
@@ -429,11 +429,11 @@ def _frame_points(
     pixels = _view_pixels(assignment, normalized)
     points = triangulate_normalized(cameras, pixels)
     if np.isfinite(points).any():
-        points[_worst_errors(cameras, pixels, points) > DISAGREEMENT_PX] = np.nan
+        points[worst_errors(cameras, pixels, points) > DISAGREEMENT_PX] = np.nan
     return points
 
 
-def _worst_errors(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, points: np.ndarray) -> np.ndarray:
+def worst_errors(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(N,) the largest distance in pixels of any view (C, N, 2) from its point (N, 3); -1 where none."""
     errors = normalized_errors(cameras, normalized, points)
     return np.where(np.isfinite(errors), errors, -1.0).max(axis=0)
@@ -485,7 +485,7 @@ def _drop_contradicted_views(
     if not several.any():
         return
     pixels = _view_pixels(assignment, normalized)
-    worst = _worst_errors(cameras, pixels, triangulate_normalized(cameras, pixels))
+    worst = worst_errors(cameras, pixels, triangulate_normalized(cameras, pixels))
     suspects = np.nonzero(several & (worst > AGREEMENT_PX))[0]
     if not len(suspects):
         return
@@ -494,7 +494,7 @@ def _drop_contradicted_views(
     trials[np.arange(count_c), np.arange(count_c)] = np.nan
     flat = trials.reshape(count_c, -1, 2)
     points = triangulate_normalized(cameras, flat)
-    without = _worst_errors(cameras, flat, points).reshape(count_c, len(suspects))
+    without = worst_errors(cameras, flat, points).reshape(count_c, len(suspects))
     solved = np.isfinite(points).all(axis=1).reshape(count_c, len(suspects))
     agree = solved & (without <= AGREEMENT_PX) & (assignment[:, suspects] >= 0)  # (C left out, S)
     with np.errstate(invalid="ignore"):
@@ -530,7 +530,7 @@ def _another_ball_there(
         return False
     views = np.stack(pixels, axis=1)  # (C, pairs, 2)
     points = triangulate_normalized(cameras, views)
-    worst = _worst_errors(cameras, views, points)
+    worst = worst_errors(cameras, views, points)
     return bool(((worst <= AGREEMENT_PX) & np.isfinite(points).all(axis=1) & _in_volume(cameras, points)).any())
 
 
