@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import atexit
 import os
 import re
+import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -17,6 +19,7 @@ os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 # every process it starts (Qt's QSettings and QStandardPaths, subprocesses, the
 # frozen build's smoke test) sees a home of its own, made fresh for this run.
 _HOME = Path(tempfile.mkdtemp(prefix="chromocap-test-home-"))
+atexit.register(shutil.rmtree, _HOME, ignore_errors=True)  # each test process (xdist: each worker) its own
 for _name, _sub in (("HOME", "home"), ("XDG_CONFIG_HOME", "config"), ("XDG_DATA_HOME", "data"),
                     ("XDG_CACHE_HOME", "cache")):
     os.environ[_name] = str(_HOME / _sub)
