@@ -234,3 +234,62 @@ def test_a_blob_the_twin_holds_where_the_joints_other_views_point_is_traded():
     points[2, 0, elbow] = np.nan
     points[0, 0, hip] = seen[0, elbow] + [0.0, -40.0]
     assert trade_with_twins(cams, (points, areas, radii), spares, {5: (elbow, hip)}) == 0
+
+
+def test_a_twins_ball_in_front_of_a_joints_is_given_to_the_twin():
+    """A seated actor's wrist 500 mm in front of the knee of its colour as one camera sees it: that camera's blob is
+    the wrist's ball, the knee's own hidden behind it, yet it was named as the knee. The knee's other two views put
+    its ball 4 px off the blob's centre, the wrist's other view and the blob make a point: the wrist takes the blob
+    and the knee is left unnamed there. Not where the wrist's ball would lie behind the knee's, nor where the user
+    named the knee, nor where no other camera names the wrist, nor where the wrist's point leaves its forearm
+    longer than the actor's."""
+    from chromocap.core.camera import ring_layout
+    from chromocap.core.labelling import give_to_front_twins
+
+    cams = ring_layout(560, aim_height_mm=950)
+    wrist, knee = J["RWRI"], J["LKNE"]
+    front = 1  # the camera that sees the wrist in front of the knee
+
+    def take(wrist_from_knee_mm: float) -> tuple[np.ndarray, ...]:
+        balls = np.zeros((12, 3))
+        balls[knee] = [0.0, 0.0, 500.0]
+        towards = cams[front].position - balls[knee]
+        towards /= np.linalg.norm(towards)
+        aside = np.cross(towards, [0.0, 0.0, 1.0])
+        balls[wrist] = balls[knee] + wrist_from_knee_mm * towards + 20.0 * aside
+        seen = np.stack([cam.project(balls) for cam in cams])  # (3, 12, 2)
+        points = np.full((3, 1, 12, 2), np.nan)
+        points[:, 0, knee] = seen[:, knee]
+        points[front, 0, knee] = seen[front, wrist]  # the wrist's blob, named as the knee
+        points[2, 0, wrist] = seen[2, wrist]  # the one other camera that names the wrist
+        miss = np.linalg.norm(seen[front, knee] - seen[front, wrist])
+        return points, np.full((3, 1, 12), 60), np.full((3, 1, 12), 5.0), points.copy(), miss, balls
+
+    points, areas, radii, centroids, miss, balls = take(500.0)
+    assert 3.0 < miss < 6.0  # the knee's ball behind the wrist's, within a ball's radius of its centre
+    per_view = (points, areas, radii, centroids)
+    named_by_hand = np.zeros((3, 1, 12), bool)
+    named_by_hand[front, 0, knee] = True
+    poses = np.full((1, 12, 3), np.nan)  # no neighbour placed: the lengths tell nothing
+    assert give_to_front_twins(cams, per_view, {3: (wrist, knee)}, poses, named_by_hand) == 0
+    blob = points[front, 0, knee].copy()
+    assert give_to_front_twins(cams, per_view, {3: (wrist, knee)}, poses) == 1
+    assert np.allclose(points[front, 0, wrist], blob) and np.allclose(centroids[front, 0, wrist], blob)
+    assert np.isnan(points[front, 0, knee]).all() and areas[front, 0, knee] == 0 and radii[front, 0, knee] == 0
+    assert give_to_front_twins(cams, per_view, {3: (wrist, knee)}, poses) == 0  # once is enough
+
+    points, areas, radii, centroids, miss, _ = take(-500.0)  # the wrist behind the knee: the blob is the knee's
+    assert 2.0 < miss < 6.0
+    assert give_to_front_twins(cams, (points, areas, radii, centroids), {3: (wrist, knee)}, poses) == 0
+
+    points, areas, radii, centroids, *_ = take(500.0)
+    points[2, 0, wrist] = np.nan  # the wrist named nowhere else: nothing tells where it is
+    assert give_to_front_twins(cams, (points, areas, radii, centroids), {3: (wrist, knee)}, poses) == 0
+
+    points, areas, radii, centroids, *_ = take(500.0)
+    elbow_placed = poses.copy()
+    elbow_placed[0, J["RELB"]] = balls[wrist] + [0.0, 0.0, 255.0]  # a forearm of a typical adult's 260 mm
+    assert give_to_front_twins(cams, (points, areas, radii, centroids), {3: (wrist, knee)}, elbow_placed) == 1
+    points, areas, radii, centroids, *_ = take(500.0)
+    elbow_placed[0, J["RELB"]] = balls[wrist] + [0.0, 0.0, 600.0]  # no forearm is that long
+    assert give_to_front_twins(cams, (points, areas, radii, centroids), {3: (wrist, knee)}, elbow_placed) == 0

@@ -19,7 +19,8 @@ import numpy as np
 
 from chromocap.core.blobs import Blobs
 from chromocap.core.camera import Camera
-from chromocap.core.skeleton import BONE_INDEX, JOINTS, upright_rank
+from chromocap.core.medians import nan_median
+from chromocap.core.skeleton import BONE_INDEX, BONE_LENGTHS_MM, JOINTS, segment_lengths, upright_rank
 from chromocap.core.triangulation import triangulate
 
 MULTIVIEW_MAX_ERROR_PX = 3.0
@@ -393,6 +394,112 @@ def label_lone_pairs(
 def _views_disagree(cameras: Sequence[Camera], pair: np.ndarray) -> bool:
     """Whether the two views (C, 1, 2) cannot be one ball: their point reprojects `MULTIVIEW_MAX_ERROR_PX` off."""
     return bool(_worst_reprojection(cameras, pair)[0] > MULTIVIEW_MAX_ERROR_PX)
+
+
+FRONT_MIN_MISS_PX = 2.0
+"""A blob one joint holds in a camera goes to its twin in front (`give_to_front_twins`) only where the joint's other
+views put its ball at least this far from the blob's centre (a ball seen there would be within a pixel or so) ..."""
+FRONT_MISS_RATIO = 3.0
+"""... and this many times farther than the twin's views, the blob among them, leave it ..."""
+FRONT_LENGTH_RATIO = 1.25
+"""... and where every segment from the twin's point so made to a neighbour placed in 3D is within this ratio of
+the actor's own length (its median over the take; a typical adult's where never measured)."""
+
+
+def give_to_front_twins(
+    cameras: Sequence[Camera], per_view: Sequence[np.ndarray], colour_joints: Mapping[int, Sequence[int]],
+    poses: np.ndarray, fixed: np.ndarray | None = None, max_error_px: float = MULTIVIEW_MAX_ERROR_PX,
+) -> int:
+    """In a camera where a colour's joint k holds a blob that is its twin j's ball in front of k's, j takes it and
+    k is left hidden there.
+
+    A seated actor's wrist in front of the knee of its colour, say: one camera sees the wrist's ball where the knee
+    would be, the knee's own ball behind it. The tracker names the blob as the knee, and the wrist, which one other
+    camera alone names, is left untriangulated. The blob is the twin's where all of this holds:
+    - k has two views or more in the other cameras, which make a point within `max_error_px`;
+    - j has a view in another camera, and that view and the blob make a point within `TRADE_FIT_PX`;
+    - k's point projects off the blob's centre (`FRONT_MIN_MISS_PX`, `FRONT_MISS_RATIO`), yet within the blob's
+      radius and its own ball's of it: behind the twin's ball, at least partly covered;
+    - j's point is nearer the camera than k's by a ball's diameter or more;
+    - j's point keeps the actor's segment lengths to its neighbours (`FRONT_LENGTH_RATIO`; two views of two balls
+      can meet by chance, a partly hidden joint's ball in the camera its own).
+
+    per_view : as in `trade_with_twins` (pixels (C, F, 12, 2), then areas and radii (C, F, 12), then any
+    others), changed in place; poses : (F, 12, 3) millimetres, the joints' points as triangulated so far (NaN where
+    none); fixed : (C, F, 12) views not to change (named by hand).
+    Returns the number of blobs given.
+    """
+    points, radii = per_view[0], per_view[2]
+    named = np.isfinite(points[..., 0])  # (C, F, 12)
+    count_c = len(cameras)
+    found = []  # (camera, frames, j, k) of each candidate
+    for c in range(count_c):
+        for joints in colour_joints.values():
+            if len(joints) != 2:
+                continue
+            for j, k in (joints, joints[::-1]):
+                here = named[c, :, k] & ~named[c, :, j]
+                here &= (named[:, :, k].sum(axis=0) >= 3) & (named[:, :, j].sum(axis=0) >= 1)
+                if fixed is not None:
+                    here &= ~fixed[c, :, j] & ~fixed[c, :, k]
+                frames = np.flatnonzero(here)
+                found.append((np.full(len(frames), c), frames, np.full(len(frames), j), np.full(len(frames), k)))
+    if not found:
+        return 0
+    cams, frames, js, ks = (np.concatenate(column).astype(int) for column in zip(*found, strict=True))
+    if not len(cams):
+        return 0
+    index = np.arange(len(cams))
+    blob = points[cams, frames, ks]  # (N, 2)
+    k_views = points[:, frames, ks].copy()
+    k_views[cams, index] = np.nan
+    k_solved = triangulate(cameras, k_views, outlier_px=np.inf)
+    j_views = points[:, frames, js].copy()
+    j_views[cams, index] = blob
+    j_solved = triangulate(cameras, j_views, outlier_px=np.inf)
+    k_fit, j_fit = _worst_reprojection(cameras, k_views), _worst_reprojection(cameras, j_views)
+    k_image = np.full((len(cams), 2), np.nan)
+    k_depth, j_depth = np.full(len(cams), np.nan), np.full(len(cams), np.nan)
+    for c, cam in enumerate(cameras):
+        mine = cams == c
+        k_image[mine] = cam.project(k_solved.points[mine])
+        k_depth[mine] = cam.to_camera(k_solved.points[mine])[:, 2]
+        j_depth[mine] = cam.to_camera(j_solved.points[mine])[:, 2]
+    miss = np.linalg.norm(k_image - blob, axis=-1)
+    blob_radius = radii[cams, frames, ks]
+    with np.errstate(invalid="ignore"):
+        behind_radius = blob_radius * j_depth / k_depth  # k's ball, the same size as j's, farther off
+        ball_mm = 2 * blob_radius * j_depth / np.array([cameras[c].matrix[0, 0] for c in cams.tolist()])
+        give = ((k_fit <= max_error_px) & (j_fit <= TRADE_FIT_PX) & (miss >= FRONT_MIN_MISS_PX)
+                & (miss >= FRONT_MISS_RATIO * j_fit) & (miss <= blob_radius + behind_radius)
+                & (k_depth - j_depth >= ball_mm)
+                & _keeps_lengths(j_solved.points, js, poses[frames], _own_lengths(poses)))
+    for m in np.flatnonzero(give).tolist():
+        c, f, j, k = int(cams[m]), int(frames[m]), int(js[m]), int(ks[m])
+        for n, array in enumerate(per_view):
+            array[c, f, j] = array[c, f, k]
+            array[c, f, k] = 0 if n in (1, 2) else np.nan  # an unnamed view's area and radius are 0
+    return int(give.sum())
+
+
+def _own_lengths(poses: np.ndarray) -> np.ndarray:
+    """(12,) each segment's median length (mm) over poses (F, 12, 3), a typical adult's where never measured."""
+    own = nan_median(segment_lengths(poses), axis=0) if len(poses) else np.full(len(BONE_LENGTHS_MM), np.nan)
+    return np.where(np.isfinite(own), own, BONE_LENGTHS_MM)
+
+
+def _keeps_lengths(points: np.ndarray, joints: np.ndarray, poses: np.ndarray, own: np.ndarray) -> np.ndarray:
+    """(N,) bool: whether each point (N, 3) mm, placed as joint `joints` (N,) in pose (N, 12, 3), keeps every segment
+    to a neighbour placed there within `FRONT_LENGTH_RATIO` of the actor's own length `own` (12,) mm. A segment
+    whose other end is not placed tells nothing."""
+    keeps = np.ones(len(points), bool)
+    for segment, ends in enumerate(BONE_INDEX):
+        for end, other in (ends, ends[::-1]):
+            mine = joints == end
+            with np.errstate(invalid="ignore"):
+                ratio = np.linalg.norm(points[mine] - poses[mine, other], axis=-1) / own[segment]
+                keeps[mine] &= ~(np.abs(np.log(ratio)) > np.log(FRONT_LENGTH_RATIO))
+    return keeps
 
 
 def _named_since(points: np.ndarray, spare: SpareBlobs) -> np.ndarray:

@@ -22,6 +22,7 @@ from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
 from chromocap.core.corrections import CORRECTED, apply_corrections
 from chromocap.core.labelling import (
     SpareBlobs,
+    give_to_front_twins,
     label_blobs,
     label_by_other_views,
     label_lone_balls,
@@ -699,6 +700,9 @@ def _finish(
         # Views of joints named only now (the tracker refused them beside a joint it had named wrongly).
         label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
                              fixed=corrected)
+        # A twin's ball in front of a joint's, named as that joint in the one camera: the twin's.
+        give_to_front_twins(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments), colour_joints,
+                            first.points.reshape(frame_count, len(JOINTS), 3), corrected)
         moments[~(pixels == lone).all(axis=-1)] = np.nan
     radius_mm, note = _ball_radius(opened, first.points, blob_areas.reshape(count_c, -1),
                                    blob_radii.reshape(count_c, -1))
