@@ -293,3 +293,74 @@ def test_a_twins_ball_in_front_of_a_joints_is_given_to_the_twin():
     points, areas, radii, centroids, *_ = take(500.0)
     elbow_placed[0, J["RELB"]] = balls[wrist] + [0.0, 0.0, 600.0]  # no forearm is that long
     assert give_to_front_twins(cams, (points, areas, radii, centroids), {3: (wrist, knee)}, elbow_placed) == 0
+
+
+def test_a_colours_other_ball_unnamed_everywhere_is_named_as_the_joint_that_does_not_leap():
+    """A seated actor's elbow 300 mm from the hip of its colour. From frame 3 the tracker follows the elbow's name
+    onto the hip's ball in every camera and names the hip nowhere; the elbow's own ball is a spare blob in all
+    three. The spares make a point: named as the hip, both joints would leap 300 mm where the run begins; named as
+    the elbow (the elbow's views then the hip's), neither does. Where the names were right and only the hip's ball
+    left unnamed, the spares are the hip's. Not where the spares lie beside the named joint's ball, nor where the
+    user named the views."""
+    from chromocap.core.camera import ring_layout
+    from chromocap.core.labelling import SpareBlobs, name_twins_from_spares
+
+    cams = ring_layout(560, aim_height_mm=950)
+    elbow, hip = J["RELB"], J["RHIP"]
+    frames = 10
+    balls = np.full((frames, 12, 3), np.nan)
+    balls[:, elbow] = [[5.0 * f, 0.0, 700.0] for f in range(frames)]
+
+    def take(followed: int, apart_mm: float = 300.0, since: int = 3) -> tuple:
+        """Frames `since` on: `followed` named on the ball of `elbow` or `hip` in every camera, the other ball
+        spare."""
+        near = balls.copy()
+        near[:, hip] = near[:, elbow] + [0.0, apart_mm, 0.0]
+        image = np.stack([np.stack([cam.project(near[f]) for f in range(frames)]) for cam in cams])  # (3, F, 12, 2)
+        points = np.full((3, frames, 12, 2), np.nan)
+        points[:, :since, [elbow, hip]] = image[:, :since, [elbow, hip]]
+        points[:, since:, elbow] = image[:, since:, followed]
+        left = hip if followed == elbow else elbow
+        n = frames - since
+        spares = [SpareBlobs(np.arange(since, frames), np.full(n, 5, np.uint8), image[c, since:, left],
+                             np.full(n, 70.0), np.full(n, 5.0)) for c in range(3)]
+        poses = near.copy()
+        poses[since:, elbow] = near[since:, followed]
+        poses[since:, hip] = np.nan
+        per_view = (points, np.where(np.isfinite(points[..., 0]), 60, 0), np.full((3, frames, 12), 5.0),
+                    points.copy())
+        return per_view, spares, poses, image
+
+    per_view, spares, poses, image = take(followed=hip)
+    named_by_hand = np.zeros((3, frames, 12), bool)
+    named_by_hand[1, 3:, elbow] = True
+    assert name_twins_from_spares(cams, per_view, spares, {5: (elbow, hip)}, poses, named_by_hand) == 0
+    per_view, spares, poses, image = take(followed=hip)
+    assert name_twins_from_spares(cams, per_view, spares, {5: (elbow, hip)}, poses) == 3 * 7
+    points, areas, radii, centroids = per_view
+    assert np.allclose(points[:, 3:, elbow], image[:, 3:, elbow]) and np.allclose(points[:, 3:, hip], image[:, 3:, hip])
+    assert np.isnan(centroids[:, 3:, elbow]).all() and areas[0, 3, hip] == 60 and areas[0, 3, elbow] == 70.0
+
+    per_view, spares, poses, image = take(followed=elbow)  # named right, the hip's ball left unnamed
+    assert name_twins_from_spares(cams, per_view, spares, {5: (elbow, hip)}, poses) == 3 * 7
+    assert np.allclose(per_view[0][:, 3:, elbow], image[:, 3:, elbow])
+    assert np.allclose(per_view[0][:, 3:, hip], image[:, 3:, hip])
+
+    per_view, spares, poses, _ = take(followed=elbow, apart_mm=60.0)  # beside the elbow's: not another ball
+    assert name_twins_from_spares(cams, per_view, spares, {5: (elbow, hip)}, poses) == 0
+    per_view, spares, poses, _ = take(followed=hip)
+    spares = spares[:1] + [SpareBlobs(*(np.zeros((0, *a.shape[1:]), a.dtype) for a in (
+        spares[1].frames, spares[1].colours, spares[1].centres, spares[1].areas, spares[1].radii)))] * 2
+    assert name_twins_from_spares(cams, per_view, spares, {5: (elbow, hip)}, poses) == 0  # one camera: no point
+
+    # Named so from the first frame to the last, nothing beside to leap from: a typical adult's forearm, thigh and
+    # hips tell (the elbow's ball 560 mm from the wrist's as the hip's).
+    per_view, spares, poses, image = take(followed=hip, since=0)
+    assert name_twins_from_spares(cams, per_view, spares, {5: (elbow, hip)}, poses) == 0
+    per_view, spares, poses, image = take(followed=hip, since=0)
+    poses[:, J["RWRI"]] = balls[:, elbow] + [0.0, -260.0, 0.0]
+    poses[:, J["RKNE"]] = balls[:, hip] + [430.0, 0.0, 0.0]
+    poses[:, J["LHIP"]] = balls[:, hip] + [0.0, 0.0, -250.0]
+    assert name_twins_from_spares(cams, per_view, spares, {5: (elbow, hip)}, poses) == 3 * frames
+    assert np.allclose(per_view[0][:, :, elbow], image[:, :, elbow])
+    assert np.allclose(per_view[0][:, :, hip], image[:, :, hip])

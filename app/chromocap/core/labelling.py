@@ -482,6 +482,138 @@ def give_to_front_twins(
     return int(give.sum())
 
 
+TWIN_APART_MM = 100.0
+"""Spare blobs of a colour in two cameras or more that make a point this far from its one named joint's are the
+colour's other ball (`name_twins_from_spares`) ..."""
+TWIN_LEAP_MM = 60.0
+"""... which joint's, the joints' leaps where the run of such frames begins and ends tell: the naming whose
+joints leap this far or more (summed), against at most `TWIN_LEAP_SHARE` of it named the other way, is wrong ..."""
+TWIN_LEAP_SHARE = 0.3
+TWIN_LENGTH_GAIN = 0.04
+"""... and where no leap tells (neither joint placed beside the run), the naming whose segments come this much
+nearer a typical adult's (mean squared log ratio) and within `TWIN_LENGTH_FIT` of it."""
+TWIN_LENGTH_FIT = 0.12
+
+
+def _runs_of(flags: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) of each run of True in a (F,) bool array."""
+    edges = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True))
+
+
+def _leap_mm(poses: np.ndarray, run: np.ndarray, start: int, joints: tuple[int, int]) -> tuple[float, bool]:
+    """(summed leap in mm of `joints` into and out of the frames (n, 12, 3) put in place of `poses` (F, 12, 3) from
+    `start`, whether any was measured: the distance from the frame before to the run's first, and from its last
+    to the frame after, where both are known)."""
+    stop = start + len(run)
+    leaps, told = 0.0, False
+    for inside, outside in ((run[0], start - 1), (run[-1], stop)):
+        if 0 <= outside < len(poses):
+            for j in joints:
+                leap = float(np.linalg.norm(inside[j] - poses[outside, j]))
+                if np.isfinite(leap):
+                    leaps, told = leaps + leap, True
+    return leaps, told
+
+
+def _typical_misfit(run: np.ndarray, joints: tuple[int, int]) -> float:
+    """Mean squared log ratio to a typical adult's of the segments touching `joints` over frames (n, 12, 3)
+    (each segment's median length); infinite where none is measured."""
+    touching = np.flatnonzero(np.isin(BONE_INDEX, joints).any(axis=1))
+    lengths = segment_lengths(run, touching)
+    measured = np.isfinite(lengths).any(axis=0)
+    if not measured.any():
+        return np.inf
+    return float(np.mean(np.log(nan_median(lengths[:, measured], axis=0) / BONE_LENGTHS_MM[touching[measured]]) ** 2))
+
+
+def name_twins_from_spares(
+    cameras: Sequence[Camera], per_view: Sequence[np.ndarray], spares: Sequence[SpareBlobs],
+    colour_joints: Mapping[int, Sequence[int]], poses: np.ndarray, fixed: np.ndarray | None = None,
+) -> int:
+    """Name a colour's other ball, seen as spare blobs in two cameras or more, where only one of the colour's
+    joints is named: as the joint named nowhere, or as the named one, whose views then go to the other.
+
+    A seated actor's elbow beside the hip of its colour: the tracker may follow the elbow's name onto the hip's
+    ball, name the hip nowhere, and leave the elbow's own ball unnamed in every camera. Where, in frames with one
+    joint j of a colour placed and the other, k, named by no camera, each of two cameras or more has one spare blob
+    of the colour, and those make a point (`MULTIVIEW_MAX_ERROR_PX`) at least `TWIN_APART_MM` from j's, that point
+    is the colour's other ball. Over each run of such frames, it is named as k, or as j with j's views named as k,
+    whichever keeps the two joints from leaping where the run begins and ends (`TWIN_LEAP_MM`, `TWIN_LEAP_SHARE`),
+    or, where nothing beside the run tells, whichever fits a typical adult's lengths clearly better
+    (`TWIN_LENGTH_GAIN`, `TWIN_LENGTH_FIT`); else neither.
+
+    per_view : as in `trade_with_twins`, changed in place; spares : each camera's unnamed blobs; poses : (F, 12, 3)
+    mm, the joints' points as triangulated so far; fixed : (C, F, 12) views not to change (named by hand).
+    Returns the number of views named.
+    """
+    points = per_view[0]
+    count_c, frame_count = points.shape[:2]
+    named = np.isfinite(points[..., 0])  # (C, F, 12)
+    # Per camera and colour, the one free spare of the colour in each frame (-1 where none, or several).
+    alone: dict[tuple[int, int], np.ndarray] = {}
+    for c, spare in enumerate(spares):
+        free = ~_named_since(points[c], spare)
+        for colour in colour_joints:
+            ours = np.flatnonzero((spare.colours == colour) & free)
+            counts = np.bincount(spare.frames[ours], minlength=frame_count)
+            only = np.full(frame_count, -1)
+            single = ours[counts[spare.frames[ours]] == 1]
+            only[spare.frames[single]] = single
+            alone[c, colour] = only
+    done = 0
+    for colour, joints in colour_joints.items():
+        if len(joints) != 2:
+            continue
+        blob = np.stack([alone[c, colour] for c in range(count_c)])  # (C, F)
+        for j, k in (joints, joints[::-1]):
+            frames = np.isfinite(poses[:, j, 0]) & ~named[:, :, k].any(axis=0) & ((blob >= 0).sum(axis=0) >= 2)
+            if fixed is not None:
+                frames &= ~fixed[:, :, [j, k]].any(axis=(0, 2))
+            if not frames.any():
+                continue
+            index = np.flatnonzero(frames)
+            views = np.full((count_c, len(index), 2), np.nan)
+            for c in range(count_c):
+                has = blob[c, index] >= 0
+                views[c, has] = spares[c].centres[blob[c, index[has]]]
+            other = triangulate(cameras, views, outlier_px=np.inf).points  # (n, 3)
+            with np.errstate(invalid="ignore"):
+                found = (_worst_reprojection(cameras, views) <= MULTIVIEW_MAX_ERROR_PX) \
+                    & (np.linalg.norm(other - poses[index, j], axis=-1) >= TWIN_APART_MM)
+            point = np.full((frame_count, 3), np.nan)
+            point[index[found]] = other[found]
+            for start, stop in _runs_of(np.isfinite(point[:, 0])):
+                as_k = poses[start:stop].copy()
+                as_k[:, k] = point[start:stop]
+                as_j = as_k.copy()
+                as_j[:, [j, k]] = as_k[:, [k, j]]
+                leap_k, told_k = _leap_mm(poses, as_k, start, (j, k))
+                leap_j, told_j = _leap_mm(poses, as_j, start, (j, k))
+                fit_k, fit_j = _typical_misfit(as_k, (j, k)), _typical_misfit(as_j, (j, k))
+                if told_k and told_j and max(leap_k, leap_j) >= TWIN_LEAP_MM \
+                        and min(leap_k, leap_j) <= TWIN_LEAP_SHARE * max(leap_k, leap_j):
+                    rename = leap_j < leap_k
+                elif fit_k <= TWIN_LENGTH_FIT and fit_j - fit_k >= TWIN_LENGTH_GAIN:
+                    rename = False
+                elif fit_j <= TWIN_LENGTH_FIT and fit_k - fit_j >= TWIN_LENGTH_GAIN:
+                    rename = True
+                else:
+                    continue
+                if rename:  # j's views are k's ball's
+                    for n, array in enumerate(per_view):
+                        array[:, start:stop, k] = array[:, start:stop, j]
+                        array[:, start:stop, j] = 0 if n in (1, 2) else np.nan  # an unnamed view's area, radius: 0
+                for c, spare in enumerate(spares):
+                    f = start + np.flatnonzero(blob[c, start:stop] >= 0)
+                    chosen = blob[c, f]
+                    for n, array in enumerate(per_view):
+                        array[c, f, j if rename else k] = (spare.centres, spare.areas, spare.radii)[n][chosen] \
+                            if n < 3 else np.nan
+                    done += len(f)
+    return done
+
+
 def _own_lengths(poses: np.ndarray) -> np.ndarray:
     """(12,) each segment's median length (mm) over poses (F, 12, 3), a typical adult's where never measured."""
     own = nan_median(segment_lengths(poses), axis=0) if len(poses) else np.full(len(BONE_LENGTHS_MM), np.nan)

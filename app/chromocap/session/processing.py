@@ -27,6 +27,7 @@ from chromocap.core.labelling import (
     label_by_other_views,
     label_lone_balls,
     label_lone_pairs,
+    name_twins_from_spares,
     trade_with_twins,
 )
 from chromocap.core.medians import nan_median
@@ -682,6 +683,11 @@ def _finish(
     flat_pixels = pixels.reshape(count_c, -1, 2)
     first = solve(flat_pixels)
     if labelling != "paper":
+        # A colour's other ball, unnamed in every camera, where the tracker named only one of its joints.
+        if name_twins_from_spares(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments),
+                                  [t.spare for t in tracks], colour_joints,
+                                  first.points.reshape(frame_count, len(JOINTS), 3), (view_flags & CORRECTED) > 0):
+            first = solve(flat_pixels)
         # What the user corrected by hand stays as they left it.
         corrected = (view_flags & CORRECTED) > 0  # (C, F, 12)
         first = _mend_names(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments), first,
