@@ -21,7 +21,7 @@ from chromocap.core.blobs import Blobs
 from chromocap.core.camera import Camera
 from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import BONE_INDEX, BONE_LENGTHS_MM, JOINTS, segment_lengths, upright_rank
-from chromocap.core.triangulation import triangulate
+from chromocap.core.triangulation import normalized_errors, triangulate, triangulate_normalized
 
 MULTIVIEW_MAX_ERROR_PX = 3.0
 """Largest reprojection error at which a blob is taken to be a joint other cameras saw."""
@@ -401,6 +401,9 @@ FRONT_MIN_MISS_PX = 2.0
 views put its ball at least this far from the blob's centre (a ball seen there would be within a pixel or so) ..."""
 FRONT_MISS_RATIO = 3.0
 """... and this many times farther than the twin's views, the blob among them, leave it ..."""
+FRONT_ROUGH_PX = 2 * TRADE_FIT_PX
+"""... (judged first, to spare the refined triangulations, by a linear point of the twin's views and the blob, which
+misses them by a little more) ..."""
 FRONT_LENGTH_RATIO = 1.25
 """... and where every segment from the twin's point so made to a neighbour placed in 3D is within this ratio of
 the actor's own length (its median over the take; a typical adult's where never measured)."""
@@ -447,6 +450,15 @@ def give_to_front_twins(
     if not found:
         return 0
     cams, frames, js, ks = (np.concatenate(column).astype(int) for column in zip(*found, strict=True))
+    # Most blobs are the joint's own ball, far from the twin's rays: a linear point of the twin's views and the blob
+    # leaves them out before the refined triangulations below.
+    rough = points[:, frames, js].copy()
+    rough[cams, np.arange(len(cams))] = points[cams, frames, ks]
+    normalized = np.stack([cam.undistort_points(views) for cam, views in zip(cameras, rough, strict=True)])
+    with np.errstate(invalid="ignore"):
+        misses = normalized_errors(cameras, normalized, triangulate_normalized(cameras, normalized))
+    near = np.nanmax(np.where(np.isfinite(misses), misses, -1.0), axis=0) <= FRONT_ROUGH_PX
+    cams, frames, js, ks = cams[near], frames[near], js[near], ks[near]
     if not len(cams):
         return 0
     index = np.arange(len(cams))
