@@ -507,7 +507,7 @@ nearer a typical adult's (mean squared log ratio) and within `TWIN_LENGTH_FIT` o
 TWIN_LENGTH_FIT = 0.12
 
 
-def _runs_of(flags: np.ndarray) -> list[tuple[int, int]]:
+def true_runs(flags: np.ndarray) -> list[tuple[int, int]]:
     """(start, stop) of each run of True in a (F,) bool array."""
     edges = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
     return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True))
@@ -595,7 +595,7 @@ def name_twins_from_spares(
                     & (np.linalg.norm(other - poses[index, j], axis=-1) >= TWIN_APART_MM)
             point = np.full((frame_count, 3), np.nan)
             point[index[found]] = other[found]
-            for start, stop in _runs_of(np.isfinite(point[:, 0])):
+            for start, stop in true_runs(np.isfinite(point[:, 0])):
                 as_k = poses[start:stop].copy()
                 as_k[:, k] = point[start:stop]
                 as_j = as_k.copy()

@@ -19,6 +19,7 @@ from functools import partial
 import numpy as np
 
 from chromocap.core.camera import Camera, Rig
+from chromocap.core.labelling import true_runs
 from chromocap.core.linalg import solve_symmetric_3x3
 from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import BONE_INDEX, JOINTS, segment_lengths
@@ -71,12 +72,6 @@ def run_misfit(points: np.ndarray, joints: Sequence[int], lengths: np.ndarray) -
     return float(frame_misfits(points, joints, lengths).mean()) if len(points) else 0.0
 
 
-def _stretches(flags: np.ndarray) -> list[tuple[int, int]]:
-    """(start, stop) of each run of True in a (F,) bool array."""
-    edges = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
-    return list(zip(np.nonzero(edges == 1)[0].tolist(), np.nonzero(edges == -1)[0].tolist(), strict=True))
-
-
 def camera_swaps(
     cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, fresh: np.ndarray,
     colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
@@ -103,7 +98,7 @@ def camera_swaps(
         joints = (j, k)
         # A camera may also follow a joint onto its twin's ball midway through a run: the frames that
         # miss their lengths, taken alone.
-        runs += [run for run in _stretches(frame_misfits(points, joints, lengths) >= SUSPECT) if run not in runs]
+        runs += [run for run in true_runs(frame_misfits(points, joints, lengths) >= SUSPECT) if run not in runs]
         fixes: list[tuple[float, int, int, int]] = []  # (misfit removed, start, stop, camera)
         for start, stop in runs:
             if stop - start < min_frames:
@@ -197,7 +192,7 @@ def passed_stretches(
         if len(joints) != 2:
             continue
         j, k = joints
-        for start, stop in _stretches(frame_misfits(points, (j, k), lengths) >= SUSPECT):
+        for start, stop in true_runs(frame_misfits(points, (j, k), lengths) >= SUSPECT):
             if stop - start < min_frames:
                 continue
             run, exchanged = run_and_swapped(points, j, k, start, stop)
@@ -519,7 +514,7 @@ def disagreeing_runs(
         # A camera seeing one of the balls may have named it the twin, one seeing both followed each onto the other.
         runs = [(a, b) for jj, kk, a, b in tracked_runs if (jj, kk) == (j, k)]
         run_starts, run_stops = [a for a, _ in runs], [b for _, b in runs]
-        for start, stop in _stretches(named.any(axis=0)):
+        for start, stop in true_runs(named.any(axis=0)):
             if stop - start < min_frames:
                 continue
             candidates = []  # (frames still disagreeing, misfit, camera, misfit the other way round) per camera
