@@ -373,3 +373,34 @@ def test_a_camera_that_followed_the_twins_ball_under_the_one_name_misses_the_oth
     shifted = knee_alone.copy()
     shifted[0, :, knee] += [4.0, 3.0]
     assert runs(shifted) == []
+
+
+def test_where_the_points_lengths_cannot_tell_the_odd_cameras_ray_does():
+    """Found on a sit-to-stand of the pairing sweep (98.1 % right): two cameras named the wrist's ball as the hip of
+    its colour, the hip's own ball seen by the third alone, and neither the hip's segments nor the wrist's were
+    measured anywhere else (the elbow not placed). The odd camera's view is a ray: the knee on it, at the depth
+    that fits best, keeps the lengths of the other leg's thigh and shin, the knee where the two cameras put it
+    does not."""
+    wrist, knee, elbow = JOINT_INDEX["LWRI"], JOINT_INDEX["LKNE"], JOINT_INDEX["LELB"]
+    cams = ring_layout(560, aim_height_mm=950)
+    take = joints_from_markers(read_csm(csm_sample("sit2stand.csm")))[5:65]
+    seen = labelled_views(cams, take)
+    pixels = seen.copy()
+    pixels[:, :, elbow] = np.nan  # the wrist's one neighbour never placed
+    pixels[:, :30, knee] = np.nan  # the knee seen nowhere before the run
+    pixels[:, 30:, wrist] = np.nan  # ... and in it, the wrist named by no camera
+    followed = pixels.copy()
+    followed[[1, 2], 30:, knee] = seen[[1, 2], 30:, wrist]  # two cameras name the wrist's ball as the knee
+    fresh = np.zeros((60, 12), bool)
+    fresh[[0, 30]] = True
+
+    def runs(views: np.ndarray) -> list:
+        points = triangulate(cams, views.reshape(3, -1, 2)).points.reshape(60, 12, 3)
+        return odd_camera_runs(cams, views, points, fresh, {3: (wrist, knee)})
+
+    assert runs(pixels) == []
+    assert runs(followed) == [(wrist, knee, 30, 60, 1), (wrist, knee, 30, 60, 2)]
+    # Nothing placed beside the knee either: nothing tells, nothing is renamed.
+    bare = followed.copy()
+    bare[:, :, [JOINT_INDEX["LHIP"], JOINT_INDEX["LANK"]]] = np.nan
+    assert runs(bare) == []

@@ -22,7 +22,7 @@ from chromocap.core.camera import Camera, Rig
 from chromocap.core.labelling import true_runs
 from chromocap.core.linalg import solve_symmetric_3x3
 from chromocap.core.medians import nan_median
-from chromocap.core.skeleton import BONE_INDEX, JOINTS, segment_lengths
+from chromocap.core.skeleton import BONE_INDEX, BONE_LENGTHS_MM, JOINTS, segment_lengths
 from chromocap.core.tracking import (
     SWAP_BOTH_SEEN,
     SWAP_GAIN,
@@ -624,7 +624,89 @@ def odd_camera_runs(
             swapped[:, [one, other]] = run[:, [other, one]]
             own_lengths = partial(lengths_outside, points, start, stop)
             if lone_swap_gain(run, swapped, (one, other), own_lengths) is not None:
-                out.extend((j, k, start, stop, d) for d in range(count_c) if d != c and seen[d].any())
+                odd_named = False
             elif lone_swap_gain(swapped, run, (one, other), own_lengths) is not None:
+                odd_named = True
+            else:
+                ray = cameras[c].undistort_points(pixels[c, start:stop, one][tells])
+                odd_named = _ray_judgement(cameras[c], ray, run, (one, other), _mirrored(own_lengths()))
+                if odd_named is None:
+                    continue
+            if odd_named:
                 out.append((j, k, start, stop, c))
+            else:
+                out.extend((j, k, start, stop, d) for d in range(count_c) if d != c and seen[d].any())
     return sorted(out)
+
+
+RAY_GAIN = 0.04
+"""Where the lengths of the point alone cannot tell (`odd_camera_runs`), the odd camera's view is judged as a ray:
+the naming whose segments, the ray's joint at the depth along it that fits best, come this much nearer the actor's
+lengths (mean squared log ratio per segment measured) ..."""
+RAY_FIT = 0.01
+"""... and within this of them, is taken."""
+RAY_DEPTHS_MM = np.arange(300.0, 12000.0, 5.0)
+"""Depths along a camera's ray at which a ball seen by that camera alone is tried."""
+
+
+def _mirror(name: str) -> str:
+    """The joint's name on the body's other side (LSHO <-> RSHO)."""
+    return {"L": "R", "R": "L"}[name[0]] + name[1:]
+
+
+_SEGMENT_NAMES = [{JOINTS[a], JOINTS[b]} for a, b in BONE_INDEX.tolist()]
+MIRROR_SEGMENT = np.array([_SEGMENT_NAMES.index({_mirror(n) for n in names}) for names in _SEGMENT_NAMES])
+"""(12,) each segment's mirror image on the body's other side (the shoulders' and the hips' their own)."""
+
+
+def _mirrored(own: np.ndarray) -> np.ndarray:
+    """(12,) the actor's segment lengths `own` (12,) mm, where NaN (never measured) its mirror image's; where
+    neither, a typical adult's."""
+    own = np.where(np.isfinite(own), own, own[MIRROR_SEGMENT])
+    return np.where(np.isfinite(own), own, BONE_LENGTHS_MM)
+
+
+def _squared_misses(poses: np.ndarray, joint: int, lengths: np.ndarray, leave_out: int) -> np.ndarray:
+    """(n, S) squared log ratio to `lengths` (12,) of the S segments from `joint` to its neighbours but `leave_out`,
+    in poses (n, 12, 3) (NaN where a neighbour is not placed)."""
+    touching = np.array([s for s, ends in enumerate(BONE_INDEX.tolist()) if joint in ends and leave_out not in ends])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.log(segment_lengths(poses, touching) / lengths[touching]) ** 2
+
+
+def _on_ray(camera: Camera, normalized: np.ndarray, poses: np.ndarray, joint: int, lengths: np.ndarray,
+            leave_out: int) -> np.ndarray:
+    """`_squared_misses` of `joint` placed in each pose (n, 12, 3) on the camera's ray through its view `normalized`
+    (n, 2), ideal normalised coordinates, at the depth (`RAY_DEPTHS_MM`) whose segments fit `lengths` best."""
+    directions = np.concatenate([normalized, np.ones((len(normalized), 1))], axis=1) @ camera.rotation_matrix
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    tried = camera.position + RAY_DEPTHS_MM[None, :, None] * directions[:, None]  # (n, D, 3)
+    placed = np.repeat(poses[:, None], len(RAY_DEPTHS_MM), axis=1)  # (n, D, 12, 3)
+    placed[:, :, joint] = tried
+    misses = _squared_misses(placed, joint, lengths, leave_out)  # (n, D, S)
+    best = np.argmin(np.nan_to_num(misses, nan=0.0).sum(axis=2), axis=1)
+    return misses[np.arange(len(poses)), best]
+
+
+def _ray_judgement(camera: Camera, normalized: np.ndarray, run: np.ndarray, joints: tuple[int, int],
+                   lengths: np.ndarray) -> bool | None:
+    """Whether a camera's views `normalized` (n, 2) of joint `one` (joints = (one, other)) are the other joint's ball,
+    the other cameras' point for `one` in frames `run` (n, 12, 3) then the other's: True where the segments fit
+    `lengths` (12,) clearly better with the ray's ball as `other` (`RAY_GAIN`, `RAY_FIT`; each ray's joint at its
+    best depth), False where clearly better the other way round, None where they cannot tell."""
+    one, other = joints
+    as_twin = run.copy()
+    as_twin[:, other] = run[:, one]
+    # The camera's ball as the twin: `one` where the others put it, `other` on the ray; or the other way round.
+    odd_is_twin = np.concatenate([_squared_misses(run, one, lengths, other),
+                                  _on_ray(camera, normalized, run, other, lengths, one)], axis=1)
+    others_are_twin = np.concatenate([_squared_misses(as_twin, other, lengths, one),
+                                      _on_ray(camera, normalized, as_twin, one, lengths, other)], axis=1)
+    if min(np.isfinite(odd_is_twin).sum(), np.isfinite(others_are_twin).sum()) < 2 * len(run):
+        return None
+    fit_odd, fit_others = float(np.nanmean(odd_is_twin)), float(np.nanmean(others_are_twin))
+    if fit_odd <= RAY_FIT and fit_others - fit_odd >= RAY_GAIN:
+        return True
+    if fit_others <= RAY_FIT and fit_odd - fit_others >= RAY_GAIN:
+        return False
+    return None
