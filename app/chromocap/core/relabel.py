@@ -678,14 +678,24 @@ def _on_ray(camera: Camera, normalized: np.ndarray, poses: np.ndarray, joint: in
             leave_out: int) -> np.ndarray:
     """`_squared_misses` of `joint` placed in each pose (n, 12, 3) on the camera's ray through its view `normalized`
     (n, 2), ideal normalised coordinates, at the depth (`RAY_DEPTHS_MM`) whose segments fit `lengths` best."""
+    touching = np.array([s for s, ends in enumerate(BONE_INDEX.tolist()) if joint in ends and leave_out not in ends])
+    others = np.where(BONE_INDEX[touching, 0] == joint, BONE_INDEX[touching, 1], BONE_INDEX[touching, 0])
     directions = np.concatenate([normalized, np.ones((len(normalized), 1))], axis=1) @ camera.rotation_matrix
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
-    tried = camera.position + RAY_DEPTHS_MM[None, :, None] * directions[:, None]  # (n, D, 3)
-    placed = np.repeat(poses[:, None], len(RAY_DEPTHS_MM), axis=1)  # (n, D, 12, 3)
-    placed[:, :, joint] = tried
-    misses = _squared_misses(placed, joint, lengths, leave_out)  # (n, D, S)
-    best = np.argmin(np.nan_to_num(misses, nan=0.0).sum(axis=2), axis=1)
-    return misses[np.arange(len(poses)), best]
+    out = np.full((len(poses), len(touching)), np.nan)
+    for first in range(0, len(poses), _RAY_CHUNK):  # (chunk, depths, segments) at a time: a long run's stay small
+        part = slice(first, first + _RAY_CHUNK)
+        tried = camera.position + RAY_DEPTHS_MM[None, :, None] * directions[part, None]  # (n, D, 3)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            misses = np.log(np.linalg.norm(tried[:, :, None] - poses[part, None, others], axis=-1)
+                            / lengths[touching]) ** 2  # (n, D, S)
+        best = np.argmin(np.nan_to_num(misses, nan=0.0).sum(axis=2), axis=1)
+        out[part] = misses[np.arange(len(best)), best]
+    return out
+
+
+_RAY_CHUNK = 64
+"""Frames of a run whose depths along the ray are tried together (about 10 MB of arrays)."""
 
 
 def _ray_judgement(camera: Camera, normalized: np.ndarray, run: np.ndarray, joints: tuple[int, int],
