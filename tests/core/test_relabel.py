@@ -10,6 +10,7 @@ from chromocap.core.relabel import (
     SUSPECT,
     camera_swaps,
     disagreeing_runs,
+    lone_view_runs,
     odd_camera_runs,
     passed_stretches,
     run_misfit,
@@ -404,3 +405,32 @@ def test_where_the_points_lengths_cannot_tell_the_odd_cameras_ray_does():
     bare = followed.copy()
     bare[:, :, [JOINT_INDEX["LHIP"], JOINT_INDEX["LANK"]]] = np.nan
     assert runs(bare) == []
+
+
+def test_a_twin_named_by_one_camera_alone_is_judged_along_its_ray():
+    """Found on a sit-to-stand of the pairing sweep (96.2 % right): two cameras named a seated actor's elbow's ball
+    as the hip of its colour, the third the hip's ball as the elbow, and the point the two made fitted either joint.
+    Here the wrist and knee of one colour: cameras 1 and 2 name the wrist's ball as the knee, camera 0 the knee's as
+    the wrist. As named, the knee where the two cameras put it misses the other leg's thigh and shin; named the other
+    way round, the knee on camera 0's ray keeps them: the two are swapped in every camera. Named right, nothing."""
+    wrist, knee, elbow = JOINT_INDEX["LWRI"], JOINT_INDEX["LKNE"], JOINT_INDEX["LELB"]
+    cams = ring_layout(560, aim_height_mm=950)
+    take = joints_from_markers(read_csm(csm_sample("sit2stand.csm")))[5:65]
+    seen = labelled_views(cams, take)
+    right = seen.copy()
+    right[:, :, elbow] = np.nan  # the wrist's one neighbour never placed
+    right[:, :30, [wrist, knee]] = np.nan  # the colour seen nowhere before the run
+    right[[1, 2], 30:, wrist] = np.nan  # in it, the knee's ball seen by cameras 1 and 2, the wrist's by camera 0
+    right[0, 30:, knee] = np.nan
+    swapped = right.copy()
+    swapped[[1, 2], 30:, knee] = seen[[1, 2], 30:, wrist]
+    swapped[0, 30:, wrist] = seen[0, 30:, knee]
+    fresh = np.zeros((60, 12), bool)
+    fresh[[0, 30]] = True
+
+    def runs(views: np.ndarray) -> list:
+        points = triangulate(cams, views.reshape(3, -1, 2)).points.reshape(60, 12, 3)
+        return lone_view_runs(cams, views, points, fresh, {3: (wrist, knee)})
+
+    assert runs(right) == []
+    assert runs(swapped) == [(wrist, knee, 30, 60, slice(None))]

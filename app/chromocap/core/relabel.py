@@ -639,12 +639,53 @@ def odd_camera_runs(
     return sorted(out)
 
 
+def lone_view_runs(
+    cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, fresh: np.ndarray,
+    colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int, slice]]:
+    """Runs where a colour's one joint is triangulated and its twin named by one camera alone, the two named the
+    other way round in every camera, which the views' rays tell.
+
+    A seated actor's elbow beside the hip of its colour: two cameras see the elbow's ball and name it as the hip, the
+    third sees the hip's alone and names it as the elbow, and the segments of the point the two make fit either
+    joint. The lone view is a ray: judged as in `odd_camera_runs` (`_ray_judgement`: the ray's joint at its best
+    depth, the actor's lengths outside the run, mirror images, a typical adult's), where the two named the other way
+    round fit clearly better, they are swapped over the run in every camera.
+
+    cameras, pixels, points, fresh : as in `camera_swaps`.
+    Returns (joint, other joint, first frame, stop frame, slice(None)) for each run to swap.
+    """
+    out: list[tuple[int, int, int, int, slice]] = []
+    for j, k, start, stop in fresh_runs(fresh, colour_joints):
+        for one, other in ((j, k), (k, j)):
+            placed = np.isfinite(points[start:stop, one, 0]) & ~np.isfinite(points[start:stop, other, 0])
+            alone = np.isfinite(pixels[:, start:stop, other, 0])  # (C, n)
+            camera = np.argmax(alone, axis=0)
+            frames = np.arange(stop - start)
+            tells = placed & (alone.sum(axis=0) == 1) & ~np.isfinite(pixels[camera, start + frames, one, 0])
+            if not tells.any():
+                continue
+            c = int(np.bincount(camera[tells]).argmax())
+            tells &= camera == c
+            if tells.sum() < max(ODD_MIN_FRAMES, ODD_SHARE * placed.sum()):
+                continue
+            ray = cameras[c].undistort_points(pixels[c, start:stop, other][tells])
+            lengths = _mirrored(lengths_outside(points, start, stop))
+            if _ray_judgement(cameras[c], ray, points[start:stop][tells], (one, other), lengths) is False:
+                out.append((j, k, start, stop, slice(None)))
+                break
+    return out
+
+
 RAY_GAIN = 0.04
 """Where the lengths of the point alone cannot tell (`odd_camera_runs`), the odd camera's view is judged as a ray:
 the naming whose segments, the ray's joint at the depth along it that fits best, come this much nearer the actor's
 lengths (mean squared log ratio per segment measured) ..."""
-RAY_FIT = 0.01
-"""... and within this of them, is taken."""
+RAY_FIT = 0.03
+"""... and within this of them (the lengths a mixture of the actor's own, mirror images' and a typical adult's: a
+seated actor's elbow named right this way misses by 0.02) ..."""
+RAY_RATIO = 3.0
+"""... and this many times nearer, is taken."""
 RAY_DEPTHS_MM = np.arange(300.0, 12000.0, 5.0)
 """Depths along a camera's ray at which a ball seen by that camera alone is tried."""
 
@@ -715,8 +756,8 @@ def _ray_judgement(camera: Camera, normalized: np.ndarray, run: np.ndarray, join
     if min(np.isfinite(odd_is_twin).sum(), np.isfinite(others_are_twin).sum()) < 2 * len(run):
         return None
     fit_odd, fit_others = float(np.nanmean(odd_is_twin)), float(np.nanmean(others_are_twin))
-    if fit_odd <= RAY_FIT and fit_others - fit_odd >= RAY_GAIN:
+    if fit_odd <= RAY_FIT and fit_others - fit_odd >= RAY_GAIN and fit_others >= RAY_RATIO * fit_odd:
         return True
-    if fit_others <= RAY_FIT and fit_odd - fit_others >= RAY_GAIN:
+    if fit_others <= RAY_FIT and fit_odd - fit_others >= RAY_GAIN and fit_odd >= RAY_RATIO * fit_others:
         return False
     return None

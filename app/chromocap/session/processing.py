@@ -37,6 +37,7 @@ from chromocap.core.relabel import (
     disagreeing_runs,
     doubtful_joints,
     expected_position,
+    lone_view_runs,
     odd_camera_runs,
     passed_stretches,
     steadier_camera_swaps,
@@ -267,6 +268,8 @@ def _mend_names(
         lambda: disagreeing_runs(cameras, pixels, joints_of(first), fresh, colour_joints),
         # A camera following the twin's ball under the name the others give the one they see misses their point.
         lambda: odd_camera_runs(cameras, pixels, joints_of(first), fresh, colour_joints),
+        # A twin named by one camera alone, both named the other way round everywhere, shows along its view's ray.
+        lambda: lone_view_runs(cameras, pixels, joints_of(first), fresh, colour_joints),
         # A run named swapped shows in a trunk no human could have, in any pose.
         lambda: [(*run, slice(None)) for run in twisted_runs(joints_of(first), renamed, colour_joints)],
         # A run named upside down shows once the actor stands.
@@ -699,6 +702,13 @@ def _finish(
         lone = pixels.copy()
         label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
                          first.points.reshape(frame_count, len(JOINTS), 3), corrected)
+        # A twin named now by elimination, by one camera alone, and both named the other way round everywhere.
+        lone_swaps = lone_view_runs(opened.cameras, pixels, first.points.reshape(frame_count, len(JOINTS), 3),
+                                    tracked.fresh, colour_joints)
+        lone_swaps = [(j, k, start, stop, c) for j, k, start, stop, c in lone_swaps
+                      if not corrected[c, start:stop][..., [j, k]].any()]
+        if lone_swaps:
+            _swap_names((pixels, blob_areas, blob_radii, centroids, moments), lone_swaps)
         # A colour neither of whose joints is known, each ball seen by one camera alone: the rays tell which.
         label_lone_pairs(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
                          first.points.reshape(frame_count, len(JOINTS), 3), _lengths_or_typical(first.points),
