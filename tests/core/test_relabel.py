@@ -39,11 +39,11 @@ def labelled_views(cams, points: np.ndarray) -> np.ndarray:
     return Rig.of(cams).project(points.reshape(-1, 3)).reshape(len(cams), frames, 12, 2)
 
 
-def finder_on_views(finder, cams, pair: dict, frames: int):
+def finder_on_views(finder, cams, pair: dict, frames: int, fresh_at: tuple[int, ...] = (0,)):
     """A function of views (C, F, 12, 2) giving finder(cams, views, points, fresh, pair), with the views' points
-    triangulated and one tracker's run from the first frame."""
+    triangulated and the tracker's runs starting at frames `fresh_at`."""
     fresh = np.zeros((frames, 12), bool)
-    fresh[0] = True
+    fresh[list(fresh_at)] = True
 
     def runs(views: np.ndarray) -> list:
         points = triangulate(cams, views.reshape(len(cams), -1, 2)).points.reshape(frames, 12, 3)
@@ -376,31 +376,31 @@ def test_a_camera_that_followed_the_twins_ball_under_the_one_name_misses_the_oth
     assert runs(shifted) == []
 
 
+LWRI, LKNE, LELB = JOINT_INDEX["LWRI"], JOINT_INDEX["LKNE"], JOINT_INDEX["LELB"]
+
+
+def seated_views() -> tuple[list, np.ndarray]:
+    """Ring cameras and their views (3, 60, 12, 2) of 60 seated frames of the real sit-to-stand, every joint named."""
+    cams = ring_layout(560, aim_height_mm=950)
+    return cams, labelled_views(cams, joints_from_markers(read_csm(csm_sample("sit2stand.csm")))[5:65])
+
+
 def test_where_the_points_lengths_cannot_tell_the_odd_cameras_ray_does():
     """Found on a sit-to-stand of the pairing sweep (98.1 % right): two cameras named the wrist's ball as the hip of
     its colour, the hip's own ball seen by the third alone, and neither the hip's segments nor the wrist's were
     measured anywhere else (the elbow not placed). The odd camera's view is a ray: the knee on it, at the depth
     that fits best, keeps the lengths of the other leg's thigh and shin, the knee where the two cameras put it
     does not."""
-    wrist, knee, elbow = JOINT_INDEX["LWRI"], JOINT_INDEX["LKNE"], JOINT_INDEX["LELB"]
-    cams = ring_layout(560, aim_height_mm=950)
-    take = joints_from_markers(read_csm(csm_sample("sit2stand.csm")))[5:65]
-    seen = labelled_views(cams, take)
+    cams, seen = seated_views()
     pixels = seen.copy()
-    pixels[:, :, elbow] = np.nan  # the wrist's one neighbour never placed
-    pixels[:, :30, knee] = np.nan  # the knee seen nowhere before the run
-    pixels[:, 30:, wrist] = np.nan  # ... and in it, the wrist named by no camera
+    pixels[:, :, LELB] = np.nan  # the wrist's one neighbour never placed
+    pixels[:, :30, LKNE] = np.nan  # the knee seen nowhere before the run
+    pixels[:, 30:, LWRI] = np.nan  # ... and in it, the wrist named by no camera
     followed = pixels.copy()
-    followed[[1, 2], 30:, knee] = seen[[1, 2], 30:, wrist]  # two cameras name the wrist's ball as the knee
-    fresh = np.zeros((60, 12), bool)
-    fresh[[0, 30]] = True
-
-    def runs(views: np.ndarray) -> list:
-        points = triangulate(cams, views.reshape(3, -1, 2)).points.reshape(60, 12, 3)
-        return odd_camera_runs(cams, views, points, fresh, {3: (wrist, knee)})
-
+    followed[[1, 2], 30:, LKNE] = seen[[1, 2], 30:, LWRI]  # two cameras name the wrist's ball as the knee
+    runs = finder_on_views(odd_camera_runs, cams, {3: (LWRI, LKNE)}, 60, fresh_at=(0, 30))
     assert runs(pixels) == []
-    assert runs(followed) == [(wrist, knee, 30, 60, 1), (wrist, knee, 30, 60, 2)]
+    assert runs(followed) == [(LWRI, LKNE, 30, 60, 1), (LWRI, LKNE, 30, 60, 2)]
     # Nothing placed beside the knee either: nothing tells, nothing is renamed.
     bare = followed.copy()
     bare[:, :, [JOINT_INDEX["LHIP"], JOINT_INDEX["LANK"]]] = np.nan
@@ -413,24 +413,15 @@ def test_a_twin_named_by_one_camera_alone_is_judged_along_its_ray():
     Here the wrist and knee of one colour: cameras 1 and 2 name the wrist's ball as the knee, camera 0 the knee's as
     the wrist. As named, the knee where the two cameras put it misses the other leg's thigh and shin; named the other
     way round, the knee on camera 0's ray keeps them: the two are swapped in every camera. Named right, nothing."""
-    wrist, knee, elbow = JOINT_INDEX["LWRI"], JOINT_INDEX["LKNE"], JOINT_INDEX["LELB"]
-    cams = ring_layout(560, aim_height_mm=950)
-    take = joints_from_markers(read_csm(csm_sample("sit2stand.csm")))[5:65]
-    seen = labelled_views(cams, take)
+    cams, seen = seated_views()
     right = seen.copy()
-    right[:, :, elbow] = np.nan  # the wrist's one neighbour never placed
-    right[:, :30, [wrist, knee]] = np.nan  # the colour seen nowhere before the run
-    right[[1, 2], 30:, wrist] = np.nan  # in it, the knee's ball seen by cameras 1 and 2, the wrist's by camera 0
-    right[0, 30:, knee] = np.nan
+    right[:, :, LELB] = np.nan  # the wrist's one neighbour never placed
+    right[:, :30, [LWRI, LKNE]] = np.nan  # the colour seen nowhere before the run
+    right[[1, 2], 30:, LWRI] = np.nan  # in it, the knee's ball seen by cameras 1 and 2, the wrist's by camera 0
+    right[0, 30:, LKNE] = np.nan
     swapped = right.copy()
-    swapped[[1, 2], 30:, knee] = seen[[1, 2], 30:, wrist]
-    swapped[0, 30:, wrist] = seen[0, 30:, knee]
-    fresh = np.zeros((60, 12), bool)
-    fresh[[0, 30]] = True
-
-    def runs(views: np.ndarray) -> list:
-        points = triangulate(cams, views.reshape(3, -1, 2)).points.reshape(60, 12, 3)
-        return lone_view_runs(cams, views, points, fresh, {3: (wrist, knee)})
-
+    swapped[[1, 2], 30:, LKNE] = seen[[1, 2], 30:, LWRI]
+    swapped[0, 30:, LWRI] = seen[0, 30:, LKNE]
+    runs = finder_on_views(lone_view_runs, cams, {3: (LWRI, LKNE)}, 60, fresh_at=(0, 30))
     assert runs(right) == []
-    assert runs(swapped) == [(wrist, knee, 30, 60, slice(None))]
+    assert runs(swapped) == [(LWRI, LKNE, 30, 60, slice(None))]
