@@ -584,7 +584,8 @@ def odd_camera_runs(
     the odd one out is the camera whose others agree best, where they agree and its view misses (`ODD_PX`,
     `ODD_SHARE`, `ODD_MIN_FRAMES`). Where the others' point fits a body better as the twin (`tracking.lone_swap_gain`,
     over the frames that tell), the others' views are the twin's and that camera keeps its name; where it fits
-    better as named, that camera's views are the twin's; where the lengths cannot tell, nothing is swapped.
+    better as named, that camera's views are the twin's; where the lengths cannot tell, the odd camera's views are
+    judged as rays (`_ray_judgement`), and where those cannot tell either, nothing is swapped.
 
     cameras, pixels, points, fresh : as in `camera_swaps`.
     Returns (joint, other joint, first frame, stop frame, camera) for each run of a camera to swap.
@@ -650,7 +651,8 @@ def lone_view_runs(
     third sees the hip's alone and names it as the elbow, and the segments of the point the two make fit either
     joint. The lone view is a ray: judged as in `odd_camera_runs` (`_ray_judgement`: the ray's joint at its best
     depth, the actor's lengths outside the run, mirror images, a typical adult's), where the two named the other way
-    round fit clearly better, they are swapped over the run in every camera.
+    round fit clearly better, they are swapped over the run in every camera. The lone view must be one camera's in
+    `ODD_SHARE` of the frames that place the joint, and in `ODD_MIN_FRAMES` or more.
 
     cameras, pixels, points, fresh : as in `camera_swaps`.
     Returns (joint, other joint, first frame, stop frame, slice(None)) for each run to swap.
@@ -707,10 +709,15 @@ def _mirrored(own: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(own), own, BONE_LENGTHS_MM)
 
 
+def _segments_but(joint: int, leave_out: int) -> np.ndarray:
+    """(S,) indices into `BONE_INDEX` of the segments from `joint` to each of its neighbours but `leave_out`."""
+    return np.array([s for s, ends in enumerate(BONE_INDEX.tolist()) if joint in ends and leave_out not in ends], int)
+
+
 def _squared_misses(poses: np.ndarray, joint: int, lengths: np.ndarray, leave_out: int) -> np.ndarray:
     """(n, S) squared log ratio to `lengths` (12,) of the S segments from `joint` to its neighbours but `leave_out`,
     in poses (n, 12, 3) (NaN where a neighbour is not placed)."""
-    touching = np.array([s for s, ends in enumerate(BONE_INDEX.tolist()) if joint in ends and leave_out not in ends])
+    touching = _segments_but(joint, leave_out)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.log(segment_lengths(poses, touching) / lengths[touching]) ** 2
 
@@ -719,7 +726,7 @@ def _on_ray(camera: Camera, normalized: np.ndarray, poses: np.ndarray, joint: in
             leave_out: int) -> np.ndarray:
     """`_squared_misses` of `joint` placed in each pose (n, 12, 3) on the camera's ray through its view `normalized`
     (n, 2), ideal normalised coordinates, at the depth (`RAY_DEPTHS_MM`) whose segments fit `lengths` best."""
-    touching = np.array([s for s, ends in enumerate(BONE_INDEX.tolist()) if joint in ends and leave_out not in ends])
+    touching = _segments_but(joint, leave_out)
     others = np.where(BONE_INDEX[touching, 0] == joint, BONE_INDEX[touching, 1], BONE_INDEX[touching, 0])
     directions = np.concatenate([normalized, np.ones((len(normalized), 1))], axis=1) @ camera.rotation_matrix
     directions /= np.linalg.norm(directions, axis=1, keepdims=True)
@@ -743,8 +750,9 @@ def _ray_judgement(camera: Camera, normalized: np.ndarray, run: np.ndarray, join
                    lengths: np.ndarray) -> bool | None:
     """Whether a camera's views `normalized` (n, 2) of joint `one` (joints = (one, other)) are the other joint's ball,
     the other cameras' point for `one` in frames `run` (n, 12, 3) then the other's: True where the segments fit
-    `lengths` (12,) clearly better with the ray's ball as `other` (`RAY_GAIN`, `RAY_FIT`; each ray's joint at its
-    best depth), False where clearly better the other way round, None where they cannot tell."""
+    `lengths` (12,) clearly better with the ray's ball as `other` (`RAY_GAIN`, `RAY_FIT`, `RAY_RATIO`; each ray's
+    joint at its best depth), False where clearly better the other way round, None where they cannot tell (or
+    fewer than two segments a frame are measured either way)."""
     one, other = joints
     as_twin = run.copy()
     as_twin[:, other] = run[:, one]
