@@ -396,6 +396,11 @@ def _views_disagree(cameras: Sequence[Camera], pair: np.ndarray) -> bool:
     return bool(_worst_reprojection(cameras, pair)[0] > MULTIVIEW_MAX_ERROR_PX)
 
 
+UNNAMED_VIEW = (np.nan, 0, 0.0, np.nan, np.nan)
+"""What an unnamed view holds in each of the per-view arrays (pixels, area, radius, centroid, outline moments), as
+in a camera's track: NaN, but 0 for the area and the radius."""
+
+
 FRONT_MIN_MISS_PX = 2.0
 """A blob one joint holds in a camera goes to its twin in front (`give_to_front_twins`) only where the joint's other
 views put its ball at least this far from the blob's centre (a ball seen there would be within a pixel or so) ..."""
@@ -488,9 +493,9 @@ def give_to_front_twins(
                 & _keeps_lengths(j_solved.points, js, poses[frames], _own_lengths(poses)))
     for m in np.flatnonzero(give).tolist():
         c, f, j, k = int(cams[m]), int(frames[m]), int(js[m]), int(ks[m])
-        for n, array in enumerate(per_view):
+        for array, blank in zip(per_view, UNNAMED_VIEW, strict=False):
             array[c, f, j] = array[c, f, k]
-            array[c, f, k] = 0 if n in (1, 2) else np.nan  # an unnamed view's area and radius are 0
+            array[c, f, k] = blank
     return int(give.sum())
 
 
@@ -613,9 +618,9 @@ def name_twins_from_spares(
                 else:
                     continue
                 if rename:  # j's views are k's ball's
-                    for n, array in enumerate(per_view):
+                    for array, blank in zip(per_view, UNNAMED_VIEW, strict=False):
                         array[:, start:stop, k] = array[:, start:stop, j]
-                        array[:, start:stop, j] = 0 if n in (1, 2) else np.nan  # an unnamed view's area, radius: 0
+                        array[:, start:stop, j] = blank
                 for c, spare in enumerate(spares):
                     f = start + np.flatnonzero(blob[c, start:stop] >= 0)
                     chosen = blob[c, f]

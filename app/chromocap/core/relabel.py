@@ -629,8 +629,7 @@ def odd_camera_runs(
             elif lone_swap_gain(swapped, run, (one, other), own_lengths) is not None:
                 odd_named = True
             else:
-                ray = cameras[c].undistort_points(pixels[c, start:stop, one][tells])
-                odd_named = _ray_judgement(cameras[c], ray, run, (one, other), _mirrored(own_lengths()))
+                odd_named = _ray_judgement(cameras[c], views[c][tells], run, (one, other), _mirrored(own_lengths()))
                 if odd_named is None:
                     continue
             if odd_named:

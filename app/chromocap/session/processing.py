@@ -21,6 +21,7 @@ from chromocap.core.choices import LABELLINGS
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
 from chromocap.core.corrections import CORRECTED, apply_corrections
 from chromocap.core.labelling import (
+    UNNAMED_VIEW,
     SpareBlobs,
     give_to_front_twins,
     label_blobs,
@@ -211,19 +212,22 @@ def _views_of_other_balls(cameras: list[Camera], solved: Triangulation, pixels: 
         return left_out & other
 
 
-_UNNAMED = (np.nan, 0, 0.0, np.nan, np.nan)
-"""What an unnamed view holds in each of `_mend_names`' arrays (as in `CameraTrack`)."""
-
-
 def _unname(per_view: tuple[np.ndarray, ...], views: np.ndarray) -> None:
     """Take the names of `views` (C, F * 12) bool away in `per_view` (as in `_mend_names`), in place."""
     count_c = views.shape[0]
-    for array, blank in zip(per_view, _UNNAMED, strict=True):
+    for array, blank in zip(per_view, UNNAMED_VIEW, strict=True):
         array.reshape(count_c, views.shape[1], -1)[views] = blank
 
 
 Solve = Callable[[np.ndarray], Triangulation]
 """Triangulates (C, N, 2) raw pixels with the take's cameras (see `_triangulate`)."""
+
+
+def _uncorrected(runs: list[tuple[int, int, int, int, int | slice]],
+                 corrected: np.ndarray) -> list[tuple[int, int, int, int, int | slice]]:
+    """The runs (joint, twin, start, stop, camera(s)) none of whose views the user named by hand (`corrected`,
+    (C, F, 12) bool)."""
+    return [(j, k, start, stop, c) for j, k, start, stop, c in runs if not corrected[c, start:stop][..., [j, k]].any()]
 
 
 def _mend_names(
@@ -247,15 +251,10 @@ def _mend_names(
     def joints_of(solved: Triangulation) -> np.ndarray:
         return solved.points.reshape(frame_count, len(JOINTS), 3)
 
-    def uncorrected(runs: list[tuple[int, int, int, int, int | slice]]) -> list[tuple[int, int, int, int, int | slice]]:
-        """The runs (joint, twin, start, stop, camera(s)) none of whose views the user named by hand."""
-        return [(j, k, start, stop, c) for j, k, start, stop, c in runs
-                if not corrected[c, start:stop][..., [j, k]].any()]
-
     # A ball that goes on under its twin's name where the tracker named the colour afresh: the later names stand.
     carried, fresh = carried_over_runs(joints_of(first), first.errors.reshape(frame_count, len(JOINTS)), fresh,
                                        colour_joints)
-    carried = uncorrected([(*run, slice(None)) for run in carried])
+    carried = _uncorrected([(*run, slice(None)) for run in carried], corrected)
     if carried:
         _swap_names(per_view, carried)
         first = solve(flat_pixels)
@@ -290,7 +289,7 @@ def _mend_names(
     )
     swapped = np.zeros((count_c, frame_count, len(JOINTS)), bool)  # named the other way round from the tracker
     for find in finders:  # each judges the names as the ones before it left them
-        runs = uncorrected(find())
+        runs = _uncorrected(find(), corrected)
         if runs:
             _swap_names(per_view, runs)
             for j, k, start, stop, c in runs:
@@ -298,8 +297,8 @@ def _mend_names(
             first = solve(flat_pixels)
     # A short run between two swapped runs of its colour in a camera was too short to show it: swapped too; and so
     # was a take's short first run, before a swapped run, whose ball goes on in it under the twin's name.
-    between = uncorrected(sandwiched_runs(swapped, fresh, colour_joints)
-                          + leading_runs(pixels, swapped, fresh, colour_joints))
+    between = _uncorrected(sandwiched_runs(swapped, fresh, colour_joints)
+                           + leading_runs(pixels, swapped, fresh, colour_joints), corrected)
     if between:
         _swap_names(per_view, between)
         first = solve(flat_pixels)
@@ -491,7 +490,7 @@ class _ViewSplitter:
         if self.corrected[c, f, front] or self.corrected[c, f, back] or np.isfinite(pixels[c, f, front, 0]):
             return 0
         if np.allclose(pixels[c, f, back], found.centres[blob]):
-            for array, blank in zip(self.per_view, _UNNAMED, strict=True):
+            for array, blank in zip(self.per_view, UNNAMED_VIEW, strict=True):
                 array[c, f, back] = blank
         pixels[c, f, front], centroids[c, f, front] = found.centres[blob], found.centroids[blob]
         areas[c, f, front], radii[c, f, front] = found.areas[blob], found.radii[blob]
@@ -703,10 +702,9 @@ def _finish(
         label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
                          first.points.reshape(frame_count, len(JOINTS), 3), corrected)
         # A twin named now by elimination, by one camera alone, and both named the other way round everywhere.
-        lone_swaps = lone_view_runs(opened.cameras, pixels, first.points.reshape(frame_count, len(JOINTS), 3),
-                                    tracked.fresh, colour_joints)
-        lone_swaps = [(j, k, start, stop, c) for j, k, start, stop, c in lone_swaps
-                      if not corrected[c, start:stop][..., [j, k]].any()]
+        lone_swaps = _uncorrected(lone_view_runs(opened.cameras, pixels,
+                                                 first.points.reshape(frame_count, len(JOINTS), 3), tracked.fresh,
+                                                 colour_joints), corrected)
         if lone_swaps:
             _swap_names((pixels, blob_areas, blob_radii, centroids, moments), lone_swaps)
         # A colour neither of whose joints is known, each ball seen by one camera alone: the rays tell which.
