@@ -497,6 +497,35 @@ def test_a_lone_ball_that_fits_the_actors_own_lengths_only_as_the_other_joint_is
     assert swapped_runs(misnamed, fresh, pair) == []
 
 
+def test_a_lone_ball_a_typical_adult_would_name_otherwise_keeps_the_name_the_actors_own_lengths_give_it():
+    """Found in the pairing sweep's sit-to-stands (94.0 % right): a seated actor's hip ball, the elbow of its colour
+    hidden, 352 mm from the shoulder (a typical adult's trunk side is 500) and 343 mm from the wrist. A typical
+    adult's proportions would take it for the elbow (gain 0.066); the actor's own forearm, 242 mm over the rest of
+    the take, says it is not one (0.015 named the hip against 0.067 named the elbow)."""
+    shoulder, elbow, wrist, hip = (JOINT_INDEX[n] for n in ("RSHO", "RELB", "RWRI", "RHIP"))
+    down, across = np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0])
+    forward = np.array([0.0, 0.6, -0.8])
+
+    def take(forearm_mm: float) -> np.ndarray:
+        """The hip ball named right over frames 0-14, the elbow hidden, `forearm_mm` from the wrist; over 15-29,
+        standing, the four joints at the actor's own lengths (upper arm 408, forearm 242, trunk side 400)."""
+        out = np.full((30, 12, 3), np.nan)
+        out[:, shoulder] = (0.0, 0.0, 1400.0)
+        out[15:, elbow] = out[15:, shoulder] + 408.0 * down
+        out[15:, wrist] = out[15:, elbow] + forearm_mm * across
+        out[15:, hip] = out[15:, shoulder] + 400.0 * down + 30.0 * across
+        out[:15, hip] = out[0, shoulder] + 352.0 * forward
+        out[:15, wrist] = out[0, hip] + 343.0 * across
+        return out
+
+    fresh = np.zeros((30, 12), bool)
+    fresh[[0, 15], elbow] = fresh[[0, 15], hip] = True
+    pair = {0: (elbow, hip)}
+    assert swapped_runs(take(242.0), fresh, pair) == []
+    # An actor whose own forearm is as long as the ball's distance from the wrist: a typical adult's proportions tell.
+    assert swapped_runs(take(343.0), fresh, pair) == [(elbow, hip, 0, 15)]
+
+
 def test_a_run_the_heights_vouch_for_is_not_swapped_for_steadiness():
     """Found in a sweep of random pairings on a hop: a shoulder ball wobbling on its sleeve, and the ankle
     of its colour, whose knee went unseen, looked far steadier swapped, and the whole take was named with

@@ -1551,7 +1551,7 @@ def lone_swap_gain(
         nearest = float(misses.min()) if len(misses) >= 2 else 0.0
         return nearest - LONE_OWN_MISS if nearest >= LONE_OWN_MISS else None
     if keep - swap >= LONE_SWAP_GAIN and swap <= LONE_SWAP_FIT:
-        return keep - swap
+        return None if _own_lengths_deny(run, swapped, joints, own_lengths()) else keep - swap
     if len(run) < LONE_OWN_MIN_FRAMES:
         return None
     lengths = own_lengths()
@@ -1561,6 +1561,22 @@ def lone_swap_gain(
     gain = keep_own - swap_own
     nearer = gain >= LONE_OWN_GAIN or (keep_own >= LONE_OWN_RATIO * swap_own and gain >= LONE_OWN_MIN_GAIN)
     return gain if swap_own <= LONE_OWN_FIT and nearer else None
+
+
+LONE_OWN_DENY = 0.04
+"""A run a human's proportions would have named as the other joint keeps its name where the actor's own lengths
+(the rest of the take) fit it this much better as named ..."""
+LONE_OWN_DENY_RATIO = 3.0
+"""... and this many times better: an actor whose trunk side is short beside a typical adult's (a seated actor's hip
+ball 352 mm from the shoulder, a human's 500) has hips a human's proportions would take for elbows, which the
+actor's own forearm, 242 mm elsewhere in the take, denies: 0.015 as named against 0.067 swapped."""
+
+
+def _own_lengths_deny(run: np.ndarray, swapped: np.ndarray, joints: tuple[int, int], lengths: np.ndarray) -> bool:
+    """Whether the actor's own segment `lengths` (12,) fit frames `run` as named clearly better than `swapped`
+    (`LONE_OWN_DENY`, `LONE_OWN_DENY_RATIO`)."""
+    keep, swap = _length_misfit(run, joints, lengths), _length_misfit(swapped, joints, lengths)
+    return keep is not None and swap is not None and swap - keep >= LONE_OWN_DENY and swap >= LONE_OWN_DENY_RATIO * keep
 
 
 def _segment_misses(run: np.ndarray, joints: tuple[int, int], lengths: np.ndarray = BONE_LENGTHS_MM) -> np.ndarray:
