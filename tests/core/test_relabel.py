@@ -107,6 +107,46 @@ def test_a_whole_take_one_camera_named_swapped_is_found_by_its_wandering_segment
     assert swaps(wavering) == []
 
 
+def test_a_third_cameras_view_of_one_ball_under_the_others_name_does_not_hide_the_camera_to_swap():
+    """Found on a sit-to-stand of the pairing sweep (97.7 % right): two cameras alone saw a seated actor's elbow and
+    the hip of its colour, one of them named the two the other way round, and a third camera, seeing the hip's ball
+    alone, named it as the elbow in the first frames. Solved with that view, the right camera's swap looked no
+    steadier (0.20 against 0.17 as named); with the view that misses the others left out, it does (0.05 against
+    0.11), and the two-view points are the balls' own."""
+    elbow, hip = JOINT_INDEX["RELB"], JOINT_INDEX["RHIP"]
+    cams = ring_layout(560, aim_height_mm=950)
+    seen = labelled_views(cams, joints_from_markers(read_csm(csm_sample("sit2stand.csm")))[:45])
+    views = seen.copy()
+    views[1, :, [elbow, hip]] = seen[1, :, [hip, elbow]]
+    views[2, :, [elbow, hip]] = np.nan
+    views[2, :15, elbow] = seen[2, :15, hip]
+    runs = finder_on_views(steadier_camera_swaps, cams, {5: (elbow, hip)}, 45)
+    assert runs(views) == [(elbow, hip, 0, 45, 1)]
+    right = seen.copy()
+    right[2, :, [elbow, hip]] = np.nan
+    right[2, :15, elbow] = seen[2, :15, hip]
+    assert runs(right) == []
+
+
+def test_where_the_take_long_lengths_are_the_wrong_names_own_the_steady_segments_tell_which_camera_to_swap():
+    """Found on a sit-to-stand of the pairing sweep (98.6 % right): two cameras alone saw a seated actor's elbow and
+    the hip of its colour for 52 frames, one of them naming the two the other way round. Their views disagree;
+    exchanged in either camera they agree. The take-long lengths, mostly measured on the two-view points the wrong
+    names made, favoured exchanging in the camera that was right (0.73 against 0.93); exchanged in the camera that
+    was wrong, the segments hold seven times steadier. The two stretches that told widen to one run, swapped once."""
+    elbow, hip = JOINT_INDEX["RELB"], JOINT_INDEX["RHIP"]
+    take = joints_from_markers(read_csm(csm_sample("sit2stand.csm")))[:90]
+    pair = {5: (elbow, hip)}
+    for cams in (ring_layout(560, aim_height_mm=950), ring_layout(400, aim_height_mm=900)):
+        seen = labelled_views(cams, take)
+        seen[2, :52, [elbow, hip]] = np.nan
+        runs = finder_on_views(disagreeing_runs, cams, pair, 90, fresh_at=(0, 52))
+        assert runs(seen) == []
+        swapped = seen.copy()
+        swapped[1, :52, [elbow, hip]] = seen[1, :52, [hip, elbow]]
+        assert runs(swapped) == [(elbow, hip, 0, 52, 1)]
+
+
 def test_an_unseen_segment_costs_its_share():
     points = standing_pose()[None].repeat(4, axis=0)
     lengths = take_lengths(points)

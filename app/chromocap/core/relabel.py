@@ -138,13 +138,14 @@ def steadier_camera_swaps(
     own), but its segments wander as the actor moves, as rigid ones do not. A run (`tracking.fresh_runs`)
     whose two joints two cameras alone see, triangulated in most of its frames (and so once swapped), is
     swapped in the camera that makes it steadiest, where that is far steadier (`tracking.SWAP_GAIN`,
-    `tracking.SWAP_MIN_GAIN`; a run already steady is left alone). Both ways are triangulated alike,
-    linearly: steadiness needs no refinement.
+    `tracking.SWAP_MIN_GAIN`; a run already steady is left alone). Both ways are triangulated alike, a view
+    that misses the others left out: a third camera's view of one ball under the other's name (a seated elbow's
+    ball, seen by two cameras, named as the hip by the one that sees the hip alone) would otherwise spoil the
+    right camera's swap (0.20 against 0.17 as named, linearly; 0.05 against 0.11 with the view left out).
 
     cameras, pixels, points, fresh : as in `camera_swaps`.
     Returns (joint, other joint, first frame, stop frame, camera) for each run to swap.
     """
-    rig = Rig.of(cameras)
     out = []
     for j, k, start, stop in fresh_runs(fresh, colour_joints):
         joints = (j, k)
@@ -153,17 +154,16 @@ def steadier_camera_swaps(
         two_views = (np.isfinite(views[..., 0]).sum(axis=0) == 2).all(axis=1).mean() >= SWAP_BOTH_SEEN
         if stop - start < min_frames or not two_views or segment_rigidity(points[start:stop], joints) <= SWAP_MIN_GAIN:
             continue
-        normalized = np.stack([cam.undistort_points(v) for cam, v in zip(cameras, views, strict=True)])
-        kept = _with_pair_solved(rig, points[start:stop], joints, normalized)
+        kept = _with_pair_triangulated(cameras, points[start:stop], joints, views)
         steadiness = segment_rigidity(kept, joints)
         if not both_seen(kept, joints) or steadiness <= SWAP_MIN_GAIN:  # steady already: nothing to gain
             continue
         best: tuple[float, int] | None = None
-        for c, trial in _exchanged_in_each_camera(normalized):
-            swapped = _with_pair_solved(rig, points[start:stop], joints, trial)
+        for c, trial in _exchanged_in_each_camera(views):
+            swapped = _with_pair_triangulated(cameras, points[start:stop], joints, trial)
             if both_seen(swapped, joints):
                 best = min(best or (np.inf, -1), (segment_rigidity(swapped, joints), c))
-        if best is not None and best[0] < SWAP_GAIN * steadiness and steadiness - best[0] > SWAP_MIN_GAIN:
+        if best is not None and _far_steadier(best[0], steadiness):
             out.append((j, k, start, stop, best[1]))
     return out
 
@@ -210,6 +210,15 @@ def _exchanged_in_each_camera(views: np.ndarray) -> Iterator[tuple[int, np.ndarr
             trial = views.copy()
             trial[c] = trial[c][:, ::-1]
             yield c, trial
+
+
+def _with_pair_triangulated(cameras: Sequence[Camera], run: np.ndarray, joints: tuple[int, int], views: np.ndarray,
+                            ) -> np.ndarray:
+    """Frames `run` (n, 12, 3) with the two `joints` triangulated from their views `views` (C, n, 2, 2), raw pixels
+    (NaN where none), a view that misses the others' point left out (`triangulate`)."""
+    out = run.copy()
+    out[:, list(joints)] = triangulate(cameras, views.reshape(len(views), -1, 2)).points.reshape(-1, 2, 3)
+    return out
 
 
 def _with_pair_solved(rig: Rig, run: np.ndarray, joints: tuple[int, int], normalized: np.ndarray) -> np.ndarray:
@@ -469,6 +478,12 @@ def _judged(rig: Rig, views: np.ndarray) -> np.ndarray:
     return np.stack([wrong, right, told])
 
 
+def _far_steadier(steadiness: float, than: float) -> bool:
+    """Whether segments of summed relative spread `steadiness` are far steadier than ones of `than`
+    (`tracking.SWAP_GAIN`, `tracking.SWAP_MIN_GAIN`)."""
+    return steadiness < SWAP_GAIN * than and than - steadiness > SWAP_MIN_GAIN
+
+
 def disagreeing_runs(
     cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, fresh: np.ndarray,
     colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
@@ -484,7 +499,9 @@ def disagreeing_runs(
     frames (at least `min_frames`) is exchanged in the one camera that leaves fewest such frames, then fits the
     actor's take-long segment lengths best (a camera seeing one of the balls has its name exchanged); not where
     the lengths fit as well with the joints the other way round, as when that camera alone was right and the
-    others all followed wrongly, which the finders of whole runs judge. Widened over the frames on either side
+    others all followed wrongly, which the finders of whole runs judge. Where exchanging in another camera leaves
+    the segments far steadier (`_far_steadier`), that camera is taken instead: the take-long lengths may be those
+    of the points the wrong names made over most of the take. Widened over the frames on either side
     that cannot tell (the balls too near), as far as the tracker's run goes, and taken only where the camera's
     names are confirmed right on either side or the run ends there.
 
@@ -514,10 +531,12 @@ def disagreeing_runs(
         # A camera seeing one of the balls may have named it the twin, one seeing both followed each onto the other.
         runs = [(a, b) for jj, kk, a, b in tracked_runs if (jj, kk) == (j, k)]
         run_starts, run_stops = [a for a, _ in runs], [b for _, b in runs]
+        found: list[tuple[int, int, int, int]] = []  # (frames that told, first frame, stop frame, camera)
         for start, stop in true_runs(named.any(axis=0)):
             if stop - start < min_frames:
                 continue
-            candidates = []  # (frames still disagreeing, misfit, camera, misfit the other way round) per camera
+            # (frames still disagreeing, misfit, camera, misfit the other way round, steadiness) per camera
+            candidates = []
             for c in np.nonzero(named[:, start:stop].any(axis=1))[0].tolist():
                 trial = normalized[:, start:stop].copy()
                 trial[c] = trial[c][:, ::-1]
@@ -529,14 +548,21 @@ def disagreeing_runs(
                 swapped_back = swapped.copy()
                 swapped_back[:, [j, k]] = swapped[:, [k, j]]
                 candidates.append((left, run_misfit(swapped, (j, k), lengths), c,
-                                   run_misfit(swapped_back, (j, k), lengths)))
+                                   run_misfit(swapped_back, (j, k), lengths), segment_rigidity(swapped, (j, k))))
             best = min(candidates)
             if best[0] > (stop - start) // 4:
                 continue  # no one camera's exchange settles most of the stretch
-            rivals = [misfit for left, misfit, cam, _ in candidates if cam != best[2] and left == best[0]]
-            if any(misfit - best[1] < DECIDE_MISFIT for misfit in [*rivals, best[3]]):
-                continue  # the lengths cannot tell which camera followed wrongly (a seated elbow beside its hip)
+            steadiest = min((cand for cand in candidates if cand[0] == best[0]), key=lambda cand: cand[4])
+            if _far_steadier(steadiest[4], best[4]):
+                # Both views of each ball agree only in the camera exchanged, and the take-long lengths may be
+                # those of the two-view points the wrong names made elsewhere: the steady segments tell.
+                best = steadiest
+            else:
+                rivals = [misfit for left, misfit, cam, *_ in candidates if cam != best[2] and left == best[0]]
+                if any(misfit - best[1] < DECIDE_MISFIT for misfit in [*rivals, best[3]]):
+                    continue  # the lengths cannot tell which camera followed wrongly (a seated elbow beside its hip)
             c = best[2]
+            told_frames = stop - start
             # Where the two balls were too near to tell, the camera's swap may have begun sooner or end later:
             # over the frames its views make points both ways and nothing confirms its names, as far as the
             # tracker's run goes, and as long as the camera names the same of the two joints (where it names the
@@ -552,6 +578,13 @@ def disagreeing_runs(
             # colour afresh there: a swap that began or ended where nothing tells is left to the finders that
             # judge whole runs.
             if (start == first_frame or confirmed[c, start - 1]) and (stop == last_frame or confirmed[c, stop]):
+                found.append((told_frames, start, stop, c))
+        # Stretches widened over the same frames are one run, swapped once (twice would undo it): as the longest of
+        # them tells, a short one judged on three frames giving way.
+        kept: list[tuple[int, int]] = []
+        for _, start, stop, c in sorted(found, key=lambda run: -run[0]):
+            if all(stop <= a or start >= b for a, b in kept):
+                kept.append((start, stop))
                 out.append((j, k, start, stop, c))
     return sorted(out)
 
