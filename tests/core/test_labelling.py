@@ -236,6 +236,47 @@ def test_a_blob_the_twin_holds_where_the_joints_other_views_point_is_traded():
     assert trade_with_twins(cams, (points, areas, radii), spares, {5: (elbow, hip)}) == 0
 
 
+def test_a_joint_one_camera_alone_sees_trades_the_twins_ball_for_the_colours_other_blob():
+    """Found on a skip of the pairing sweep (98.8 % right): a hip only the first camera saw was followed there onto
+    the sliver of the wrist of its colour, whose two other views point at it; the hip's own ball, taken from the
+    wrist by the mending (not a spare blob), lay unnamed beside it. With nothing to judge the hip's view by, it
+    takes the colour's one other blob; not where that blob is a piece of the wrist's ball beside the one the hip
+    held, nor where there are two."""
+    from chromocap.core.camera import Rig, ring_layout
+    from chromocap.core.labelling import SpareBlobs, trade_with_twins
+
+    cams = ring_layout(560, aim_height_mm=950)
+    wrist, hip = J["LWRI"], J["RHIP"]
+    balls = np.zeros((12, 3))
+    balls[wrist] = [0.0, -250.0, 1070.0]
+    balls[hip] = [-150.0, -300.0, 950.0]
+    seen = Rig.of(cams).project(balls)  # (3, 12, 2)
+
+    def take(spare_centres):
+        points = np.full((3, 1, 12, 2), np.nan)
+        points[1:, 0, wrist] = seen[1:, wrist]  # the wrist named by cameras 2 and 3
+        points[0, 0, hip] = seen[0, wrist]  # the hip, seen by camera 1 alone, named on the wrist's ball
+        spares = [SpareBlobs(np.zeros(len(spare_centres), int), np.full(len(spare_centres), 2, np.uint8),
+                             np.array(spare_centres).reshape(-1, 2), np.full(len(spare_centres), 70.0),
+                             np.full(len(spare_centres), 5.0))]
+        spares += [SpareBlobs(np.zeros(0, int), np.zeros(0, np.uint8), np.empty((0, 2)), np.zeros(0), np.zeros(0))] * 2
+        return (points, np.full((3, 1, 12), 60.0), np.full((3, 1, 12), 5.0)), spares
+
+    assert np.linalg.norm(seen[0, hip] - seen[0, wrist]) > 20
+    per_view, spares = take([seen[0, hip]])
+    assert trade_with_twins(cams, per_view, spares, {2: (wrist, hip)}) == 1
+    assert np.allclose(per_view[0][0, 0, wrist], seen[0, wrist]) and np.allclose(per_view[0][0, 0, hip], seen[0, hip])
+    per_view, taken = take([seen[0, hip]])  # the hip's ball taken from the wrist by the mending, not a spare
+    none_spare = take([])[1]
+    assert trade_with_twins(cams, per_view, none_spare, {2: (wrist, hip)}) == 0
+    assert trade_with_twins(cams, per_view, none_spare, {2: (wrist, hip)}, unnamed=taken) == 1
+    assert np.allclose(per_view[0][0, 0, hip], seen[0, hip]) and per_view[2][0, 0, hip] == 5.0
+    per_view, spares = take([seen[0, wrist] + [6.0, 0.0]])  # the wrist's ball in two pieces
+    assert trade_with_twins(cams, per_view, spares, {2: (wrist, hip)}) == 0
+    per_view, spares = take([seen[0, hip], seen[0, hip] + [0.0, 40.0]])  # which of the two is the hip's?
+    assert trade_with_twins(cams, per_view, spares, {2: (wrist, hip)}) == 0
+
+
 def test_a_twins_ball_in_front_of_a_joints_is_given_to_the_twin():
     """A seated actor's wrist 500 mm in front of the knee of its colour as one camera sees it: that camera's blob is
     the wrist's ball, the knee's own hidden behind it, yet it was named as the knee. The knee's other two views put

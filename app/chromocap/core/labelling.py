@@ -103,6 +103,12 @@ class SpareBlobs:
     areas: np.ndarray
     radii: np.ndarray
 
+    def joined(self, more: SpareBlobs) -> SpareBlobs:
+        """These blobs and `more` of the same camera, in frame order."""
+        order = np.argsort(np.concatenate([self.frames, more.frames]), kind="stable")
+        return SpareBlobs(*(np.concatenate([getattr(self, name), getattr(more, name)])[order]
+                            for name in ("frames", "colours", "centres", "areas", "radii")))
+
     @classmethod
     def collect(cls, frames: list[int], colours: list[np.ndarray], centres: list[np.ndarray],
                 areas: list[np.ndarray], radii: list[np.ndarray]) -> SpareBlobs:
@@ -187,20 +193,27 @@ twin's: two balls a few pixels apart, followed the other way round."""
 def trade_with_twins(
     cameras: Sequence[Camera], per_view: Sequence[np.ndarray], spares: Sequence[SpareBlobs],
     colour_joints: Mapping[int, Sequence[int]], fixed: np.ndarray | None = None,
-    max_error_px: float = MULTIVIEW_MAX_ERROR_PX,
+    max_error_px: float = MULTIVIEW_MAX_ERROR_PX, unnamed: Sequence[SpareBlobs] | None = None,
 ) -> int:
     """In a camera where a colour's joint k holds the blob that its twin j's other views point at, the two trade:
     j takes that blob, k the other blob of the colour there (one no joint has, or j's own beside it; see
     `TRADE_NEAR_RADII`), where k's other views fit it better than the blob k held, which they fit within
     `max_error_px`. Two balls of a colour a few pixels apart in one image (a fallen actor's elbow by the
     hip): the tracker can follow one onto the other there, and elimination then names the one left over
-    wrongly as well.
+    wrongly as well. Where k is seen by this camera alone, with nothing to judge its blob by, it takes the colour's
+    one other blob there (a ball of its own, apart from the one k held): a hip only one camera sees, followed onto
+    the sliver of the wrist of its colour, its own ball taken from the wrist by the mending.
 
     per_view : (C, F, 12, ...) arrays of the named views, pixels (C, F, 12, 2) first, then their areas and radii
     (C, F, 12), then any others that go with a blob from joint to joint (NaN for a spare's); changed in place.
     spares : each camera's blobs no joint was given; fixed : (C, F, 12) views not to change (named by hand).
+    unnamed : each camera's blobs taken from a joint since the spares were listed; only a lone k takes one.
     Returns the number of trades.
     """
+    if unnamed is not None:
+        lone_pools = [spare.joined(more) for spare, more in zip(spares, unnamed, strict=True)]
+    else:
+        lone_pools = list(spares)
     points, radii = per_view[0], per_view[2]
     named = np.isfinite(points[..., 0])  # (C, F, 12)
     found = []  # per camera and pair: (camera, frames, j, k, the other blob: a spare's index, or -1 for j's own)
@@ -222,17 +235,28 @@ def trade_with_twins(
                     beside = np.linalg.norm(points[c, :, j] - points[c, :, k], axis=-1) \
                         <= TRADE_NEAR_RADII * (radii[c, :, j] + radii[c, :, k])
                 swapped = np.flatnonzero(here & ~unnamed & beside)
-                frames = np.concatenate([spare.frames[blobs], swapped])
+                # Or k seen by this camera alone: the colour's one other blob there.
+                alone = named[c, :, k] & (named[:, :, k].sum(axis=0) == 1) & unnamed & (named[:, :, j].sum(axis=0) >= 2)
+                if fixed is not None:
+                    alone &= ~fixed[c, :, j] & ~fixed[c, :, k]
+                pool = lone_pools[c]
+                of_colour = (pool.colours == colour) & ~_named_since(points[c], pool)
+                one_other = np.bincount(pool.frames[of_colour], minlength=len(alone))[pool.frames] == 1
+                lone_blobs = np.flatnonzero(of_colour & one_other & alone[pool.frames])
+                frames = np.concatenate([spare.frames[blobs], swapped, pool.frames[lone_blobs]])
                 found.append((np.full(len(frames), c), frames, np.full(len(frames), j), np.full(len(frames), k),
-                              np.concatenate([blobs, np.full(len(swapped), -1)])))
+                              np.concatenate([blobs, np.full(len(swapped), -1), lone_blobs]),
+                              np.arange(len(frames)) >= len(blobs) + len(swapped)))
     if not found:
         return 0
-    cams, frames, js, ks, blobs = (np.concatenate(column).astype(int) for column in zip(*found, strict=True))
+    cams, frames, js, ks, blobs, lone = (np.concatenate(column).astype(int) for column in zip(*found, strict=True))
     if not len(cams):
         return 0
+    lone = lone > 0
     index = np.arange(len(cams))
-    other = np.array([spares[c].centres[s] if s >= 0 else (np.nan, np.nan)
-                      for c, s in zip(cams.tolist(), blobs.tolist(), strict=True)]).reshape(-1, 2)
+    pool_of = [(spares[c], lone_pools[c])[int(alone)] for c, alone in zip(cams.tolist(), lone.tolist(), strict=True)]
+    other = np.array([pool.centres[s] if s >= 0 else (np.nan, np.nan)
+                      for pool, s in zip(pool_of, blobs.tolist(), strict=True)]).reshape(-1, 2)
     other = np.where((blobs < 0)[:, None], points[cams, frames, js], other)  # the blob k would take
     j_trial = points[:, frames, js].copy()
     j_trial[cams, index] = points[cams, frames, ks]  # the blob k holds
@@ -241,14 +265,21 @@ def trade_with_twins(
     k_trial[cams, index] = other
     k_then = _worst_reprojection(cameras, k_trial)
     # k's views as they are must make a point (else another camera's view of k is wrong, not this one).
-    fits = (_worst_reprojection(cameras, j_trial) <= TRADE_FIT_PX) & (k_then < k_now) & (k_now <= max_error_px)
+    held_radius = radii[cams, frames, ks]
+    other_radius = np.array([pool.radii[s] if s >= 0 else np.nan
+                             for pool, s in zip(pool_of, blobs.tolist(), strict=True)]).reshape(-1)
+    with np.errstate(invalid="ignore"):
+        # A lone k's other blob must be a ball of its own, not a piece of j's beside the blob k held.
+        apart = np.linalg.norm(other - points[cams, frames, ks], axis=-1) > held_radius + other_radius
+    judged = (k_then < k_now) & (k_now <= max_error_px)
+    fits = (_worst_reprojection(cameras, j_trial) <= TRADE_FIT_PX) & np.where(lone, apart, judged)
     traded = 0
     done: set[tuple[int, int, int]] = set()
     for m in np.flatnonzero(fits)[np.argsort(k_then[fits], kind="stable")].tolist():
         c, f, j, k, s = int(cams[m]), int(frames[m]), int(js[m]), int(ks[m]), int(blobs[m])
         if (c, f, j) in done or (c, f, k) in done:
             continue
-        spare = spares[c]
+        spare = pool_of[m]
         for n, array in enumerate(per_view):
             held = array[c, f, k].copy()
             if s < 0:

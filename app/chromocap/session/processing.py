@@ -233,7 +233,7 @@ def _uncorrected(runs: list[tuple[int, int, int, int, int | slice]],
 def _mend_names(
     cameras: list[Camera], per_view: tuple[np.ndarray, ...], first: Triangulation, fresh: np.ndarray,
     colour_joints: dict[int, tuple[int, ...]], corrected: np.ndarray, solve: Solve,
-) -> Triangulation:
+) -> tuple[Triangulation, list[SpareBlobs]]:
     """Mend, over the whole take, the names the tracker got wrong frame by frame, and triangulate again
     where they changed: runs named the other way round from the run after them, a ball going on across
     (`carried_over_runs`); runs followed under swapped names (in every camera, then in one); views of other
@@ -242,7 +242,7 @@ def _mend_names(
     per_view : the labelled views' pixels (C, F, 12, 2) first, then their areas, radii, centroids and
     outline moments, each (C, F, 12, ...), changed in place. first : the pixels' triangulation.
     corrected : (C, F, 12) bool, views the user named by hand: never changed here. solve : triangulates
-    them again.
+    them again. Returns the triangulation of the mended names and, per camera, the blobs unnamed here.
     """
     pixels = per_view[0]
     count_c, frame_count = pixels.shape[:2]
@@ -309,8 +309,25 @@ def _mend_names(
                                     take_lengths(joints_of(first)))
     wrong |= met_by_chance.reshape(1, -1) & np.isfinite(flat_pixels[..., 0])
     wrong &= ~corrected.reshape(count_c, -1)
+    freed = _unnamed_blobs(per_view, wrong.reshape(count_c, frame_count, len(JOINTS)), colour_joints)
     _unname(per_view, wrong)
-    return solve(flat_pixels) if met_by_chance.any() else first
+    return (solve(flat_pixels) if met_by_chance.any() else first), freed
+
+
+def _unnamed_blobs(per_view: tuple[np.ndarray, ...], views: np.ndarray,
+                   colour_joints: dict[int, tuple[int, ...]]) -> list[SpareBlobs]:
+    """Per camera, the blobs of the named `views` (C, F, 12) bool about to be unnamed, as `SpareBlobs` (the joint's
+    colour the blob's): a blob taken from the wrong joint is still a ball, perhaps its twin's."""
+    colour_of = np.zeros(len(JOINTS), np.uint8)
+    for colour, joints in colour_joints.items():
+        colour_of[list(joints)] = colour
+    pixels, areas, radii = per_view[:3]
+    out = []
+    for c in range(len(views)):
+        frames, joints = np.nonzero(views[c])
+        out.append(SpareBlobs(frames, colour_of[joints], pixels[c, frames, joints], areas[c, frames, joints],
+                              radii[c, frames, joints]))
+    return out
 
 
 def _lengths_or_typical(points: np.ndarray) -> np.ndarray:
@@ -692,11 +709,11 @@ def _finish(
             first = solve(flat_pixels)
         # What the user corrected by hand stays as they left it.
         corrected = (view_flags & CORRECTED) > 0  # (C, F, 12)
-        first = _mend_names(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments), first,
-                            tracked.fresh, colour_joints, corrected, solve)
+        first, freed = _mend_names(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments), first,
+                                   tracked.fresh, colour_joints, corrected, solve)
         # A blob the twin holds in one camera where the joint's other views point: the two trade there.
         trade_with_twins(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments),
-                         [t.spare for t in tracks], colour_joints, corrected)
+                         [t.spare for t in tracks], colour_joints, corrected, unnamed=freed)
         # Balls only one camera sees, named by elimination: they add no 3D, but they are those joints.
         lone = pixels.copy()
         label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
