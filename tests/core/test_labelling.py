@@ -190,21 +190,28 @@ def test_two_balls_of_a_colour_each_seen_by_one_camera_are_named_by_their_rays()
     assert named([spare([]), spare([seen[1, hip]]), spare([seen[2, wrist]])])[0] == 0
 
 
+def _two_balls_seen(balls_mm: dict[int, list[float]]):
+    """The three ring cameras and their views (3, 12, 2) of balls at `balls_mm` (joint: position, mm; the rest at
+    the origin)."""
+    from chromocap.core.camera import Rig, ring_layout
+
+    cams = ring_layout(560, aim_height_mm=950)
+    balls = np.zeros((12, 3))
+    for joint, at in balls_mm.items():
+        balls[joint] = at
+    return cams, Rig.of(cams).project(balls)
+
+
 def test_a_blob_the_twin_holds_where_the_joints_other_views_point_is_traded():
     """Found in a held-out pairing sweep on a walk and fall (98.98 % right): in one camera the elbow's ball lay a
     few pixels from the hip of its colour, and the hip was followed onto it there for eight frames; elimination
     then named the elbow on the hip's ball. The elbow's two other views point at the blob the hip held, and the
     hip's other view fits the ball left over better: the two trade."""
-    from chromocap.core.camera import Rig, ring_layout
     from chromocap.core.labelling import SpareBlobs, trade_with_twins
 
-    cams = ring_layout(560, aim_height_mm=950)
     elbow, hip = J["RELB"], J["RHIP"]
-    balls = np.zeros((12, 3))
-    balls[elbow] = [0.0, -250.0, 1070.0]
-    # Where the hip's view in camera 1 and the elbow's in camera 3 make a point missing them by 1.5 px.
-    balls[hip] = [-167.3, -378.4, 1087.8]
-    seen = Rig.of(cams).project(balls)  # (3, 12, 2)
+    # The hip where its view in camera 1 and the elbow's in camera 3 make a point missing them by 1.5 px.
+    cams, seen = _two_balls_seen({elbow: [0.0, -250.0, 1070.0], hip: [-167.3, -378.4, 1087.8]})
     points = np.full((3, 1, 12, 2), np.nan)
     points[:2, 0, elbow] = seen[:2, elbow]  # the elbow named in cameras 1 and 2
     points[0, 0, hip] = seen[0, hip]  # the hip in camera 1 alone ...
@@ -242,15 +249,10 @@ def test_a_joint_one_camera_alone_sees_trades_the_twins_ball_for_the_colours_oth
     wrist by the mending (not a spare blob), lay unnamed beside it. With nothing to judge the hip's view by, it
     takes the colour's one other blob; not where that blob is a piece of the wrist's ball beside the one the hip
     held, nor where there are two."""
-    from chromocap.core.camera import Rig, ring_layout
     from chromocap.core.labelling import SpareBlobs, trade_with_twins
 
-    cams = ring_layout(560, aim_height_mm=950)
     wrist, hip = J["LWRI"], J["RHIP"]
-    balls = np.zeros((12, 3))
-    balls[wrist] = [0.0, -250.0, 1070.0]
-    balls[hip] = [-150.0, -300.0, 950.0]
-    seen = Rig.of(cams).project(balls)  # (3, 12, 2)
+    cams, seen = _two_balls_seen({wrist: [0.0, -250.0, 1070.0], hip: [-150.0, -300.0, 950.0]})
 
     def take(spare_centres):
         points = np.full((3, 1, 12, 2), np.nan)
