@@ -271,7 +271,7 @@ def test_a_joint_one_camera_alone_sees_trades_the_twins_ball_for_the_colours_oth
     per_view, taken = take([seen[0, hip]])  # the hip's ball taken from the wrist by the mending, not a spare
     none_spare = take([])[1]
     assert trade_with_twins(cams, per_view, none_spare, {2: (wrist, hip)}) == 0
-    assert trade_with_twins(cams, per_view, none_spare, {2: (wrist, hip)}, unnamed=taken) == 1
+    assert trade_with_twins(cams, per_view, none_spare, {2: (wrist, hip)}, taken=taken) == 1
     assert np.allclose(per_view[0][0, 0, hip], seen[0, hip]) and per_view[2][0, 0, hip] == 5.0
     per_view, spares = take([seen[0, wrist] + [6.0, 0.0]])  # the wrist's ball in two pieces
     assert trade_with_twins(cams, per_view, spares, {2: (wrist, hip)}) == 0

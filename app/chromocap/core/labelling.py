@@ -193,7 +193,7 @@ twin's: two balls a few pixels apart, followed the other way round."""
 def trade_with_twins(
     cameras: Sequence[Camera], per_view: Sequence[np.ndarray], spares: Sequence[SpareBlobs],
     colour_joints: Mapping[int, Sequence[int]], fixed: np.ndarray | None = None,
-    max_error_px: float = MULTIVIEW_MAX_ERROR_PX, unnamed: Sequence[SpareBlobs] | None = None,
+    max_error_px: float = MULTIVIEW_MAX_ERROR_PX, taken: Sequence[SpareBlobs] | None = None,
 ) -> int:
     """In a camera where a colour's joint k holds the blob that its twin j's other views point at, the two trade:
     j takes that blob, k the other blob of the colour there (one no joint has, or j's own beside it; see
@@ -207,11 +207,11 @@ def trade_with_twins(
     per_view : (C, F, 12, ...) arrays of the named views, pixels (C, F, 12, 2) first, then their areas and radii
     (C, F, 12), then any others that go with a blob from joint to joint (NaN for a spare's); changed in place.
     spares : each camera's blobs no joint was given; fixed : (C, F, 12) views not to change (named by hand).
-    unnamed : each camera's blobs taken from a joint since the spares were listed; only a lone k takes one.
+    taken : each camera's blobs taken from a joint since the spares were listed; only a lone k takes one.
     Returns the number of trades.
     """
-    if unnamed is not None:
-        lone_pools = [spare.joined(more) for spare, more in zip(spares, unnamed, strict=True)]
+    if taken is not None:
+        lone_pools = [spare.joined(more) for spare, more in zip(spares, taken, strict=True)]
     else:
         lone_pools = list(spares)
     points, radii = per_view[0], per_view[2]

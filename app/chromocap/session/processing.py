@@ -713,7 +713,7 @@ def _finish(
                                    tracked.fresh, colour_joints, corrected, solve)
         # A blob the twin holds in one camera where the joint's other views point: the two trade there.
         trade_with_twins(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments),
-                         [t.spare for t in tracks], colour_joints, corrected, unnamed=freed)
+                         [t.spare for t in tracks], colour_joints, corrected, taken=freed)
         # Balls only one camera sees, named by elimination: they add no 3D, but they are those joints.
         lone = pixels.copy()
         label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
