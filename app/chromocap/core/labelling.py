@@ -219,9 +219,12 @@ def trade_with_twins(
     found = []  # per camera and pair: (camera, frames, j, k, the other blob: a spare's index, or -1 for j's own)
     for c, spare in enumerate(spares):
         free = ~_named_since(points[c], spare)
+        pool = lone_pools[c]
+        pool_free = ~_named_since(points[c], pool)
         for colour, joints in colour_joints.items():
             if len(joints) != 2:
                 continue
+            one_other = _one_free_blob(pool, pool_free, colour, points.shape[1])
             for j, k in (joints, joints[::-1]):
                 # k named here and by another camera, j by two others.
                 here = named[c, :, k] & (named[:, :, k].sum(axis=0) >= 2)
@@ -239,11 +242,9 @@ def trade_with_twins(
                 alone = named[c, :, k] & (named[:, :, k].sum(axis=0) == 1) & unnamed & (named[:, :, j].sum(axis=0) >= 2)
                 if fixed is not None:
                     alone &= ~fixed[c, :, j] & ~fixed[c, :, k]
-                pool = lone_pools[c]
-                of_colour = (pool.colours == colour) & ~_named_since(points[c], pool)
-                one_other = np.bincount(pool.frames[of_colour], minlength=len(alone))[pool.frames] == 1
-                lone_blobs = np.flatnonzero(of_colour & one_other & alone[pool.frames])
-                frames = np.concatenate([spare.frames[blobs], swapped, pool.frames[lone_blobs]])
+                lone_frames = np.flatnonzero(alone & (one_other >= 0))
+                lone_blobs = one_other[lone_frames]
+                frames = np.concatenate([spare.frames[blobs], swapped, lone_frames])
                 found.append((np.full(len(frames), c), frames, np.full(len(frames), j), np.full(len(frames), k),
                               np.concatenate([blobs, np.full(len(swapped), -1), lone_blobs]),
                               np.arange(len(frames)) >= len(blobs) + len(swapped)))
@@ -603,12 +604,7 @@ def name_twins_from_spares(
     for c, spare in enumerate(spares):
         free = ~_named_since(points[c], spare)
         for colour in colour_joints:
-            ours = np.flatnonzero((spare.colours == colour) & free)
-            counts = np.bincount(spare.frames[ours], minlength=frame_count)
-            only = np.full(frame_count, -1)
-            single = ours[counts[spare.frames[ours]] == 1]
-            only[spare.frames[single]] = single
-            alone[c, colour] = only
+            alone[c, colour] = _one_free_blob(spare, free, colour, frame_count)
     done = 0
     for colour, joints in colour_joints.items():
         if len(joints) != 2:
@@ -680,6 +676,17 @@ def _keeps_lengths(points: np.ndarray, joints: np.ndarray, poses: np.ndarray, ow
                 ratio = np.linalg.norm(points[mine] - poses[mine, other], axis=-1) / own[segment]
                 keeps[mine] &= ~(np.abs(np.log(ratio)) > np.log(FRONT_LENGTH_RATIO))
     return keeps
+
+
+def _one_free_blob(spare: SpareBlobs, free: np.ndarray, colour: int, frame_count: int) -> np.ndarray:
+    """(F,) in each frame the index into `spare` of its one blob of `colour` among the `free` (S,) bool ones, -1 where
+    there is none or several."""
+    ours = np.flatnonzero((spare.colours == colour) & free)
+    counts = np.bincount(spare.frames[ours], minlength=frame_count)
+    only = np.full(frame_count, -1)
+    single = ours[counts[spare.frames[ours]] == 1]
+    only[spare.frames[single]] = single
+    return only
 
 
 def _named_since(points: np.ndarray, spare: SpareBlobs) -> np.ndarray:

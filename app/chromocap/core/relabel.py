@@ -221,14 +221,6 @@ def _with_pair_triangulated(cameras: Sequence[Camera], run: np.ndarray, joints: 
     return out
 
 
-def _with_pair_solved(rig: Rig, run: np.ndarray, joints: tuple[int, int], normalized: np.ndarray) -> np.ndarray:
-    """Frames `run` (n, 12, 3) with the two `joints` triangulated linearly from their views `normalized`
-    (C, n, 2, 2), ideal normalised coordinates (NaN where none)."""
-    out = run.copy()
-    out[:, list(joints)] = triangulate_normalized(rig, normalized.reshape(len(normalized), -1, 2)).reshape(-1, 2, 3)
-    return out
-
-
 SEGMENT_OFF = np.log(1.2)
 """A segment this far (in log ratio) from its take-long length is wrong in that frame; a joint whose segments
 miss theirs by this much on average is doubted."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+
 import numpy as np
 
 JOINTS: tuple[str, ...] = (
@@ -45,6 +47,14 @@ BONE_INDEX: np.ndarray = np.array([(JOINT_INDEX[a], JOINT_INDEX[b]) for a, b in 
 
 BONE_LENGTHS_MM: np.ndarray = np.array(list(SEGMENT_LENGTHS_MM.values()))
 """(12,) typical length of each segment, in `BONES` order."""
+
+
+def joint_colours(colour_joints: Mapping[int, Sequence[int]]) -> np.ndarray:
+    """(12,) int colour class id of each joint, from colour id -> the joints wearing it (0 where none)."""
+    out = np.zeros(len(JOINTS), int)
+    for colour, joints in colour_joints.items():
+        out[list(joints)] = colour
+    return out
 
 
 def segment_lengths(points: np.ndarray, segments: np.ndarray | None = None) -> np.ndarray:

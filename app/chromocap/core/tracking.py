@@ -32,6 +32,7 @@ from chromocap.core.skeleton import (
     BONE_LENGTHS_MM,
     BONES,
     JOINTS,
+    joint_colours,
     segment_lengths,
     upright_height_mm,
     upright_rank,
@@ -584,10 +585,9 @@ class LabelTracker:
         self._view_velocity = np.zeros((count_c, len(JOINTS), 2))
         self._view_age = np.full((count_c, len(JOINTS)), 10**6)
         self._colours = {int(k): list(v) for k, v in colour_joints.items()}
-        self._joint_colours = np.zeros(len(JOINTS), int)
+        self._joint_colours = joint_colours(self._colours)
         self._twin = np.full(len(JOINTS), -1)  # the other joint of each joint's colour, where two wear it
-        for colour, joints in self._colours.items():
-            self._joint_colours[joints] = colour
+        for joints in self._colours.values():
             if len(joints) == 2:
                 self._twin[list(joints)] = joints[::-1]
 

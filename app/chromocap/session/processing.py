@@ -46,7 +46,7 @@ from chromocap.core.relabel import (
     take_lengths,
 )
 from chromocap.core.silhouette import refit_centres, silhouette_shapes
-from chromocap.core.skeleton import BONE_LENGTHS_MM, JOINTS
+from chromocap.core.skeleton import BONE_LENGTHS_MM, JOINTS, joint_colours
 from chromocap.core.split import SPLIT, split_blob
 from chromocap.core.tracking import (
     MERGE_MARGIN_PX,
@@ -318,9 +318,7 @@ def _unnamed_blobs(per_view: tuple[np.ndarray, ...], views: np.ndarray,
                    colour_joints: dict[int, tuple[int, ...]]) -> list[SpareBlobs]:
     """Per camera, the blobs of the named `views` (C, F, 12) bool about to be unnamed, as `SpareBlobs` (the joint's
     colour the blob's): a blob taken from the wrong joint is still a ball, perhaps its twin's."""
-    colour_of = np.zeros(len(JOINTS), np.uint8)
-    for colour, joints in colour_joints.items():
-        colour_of[list(joints)] = colour
+    colour_of = joint_colours(colour_joints).astype(np.uint8)  # as blobs' colours are
     pixels, areas, radii = per_view[:3]
     out = []
     for c in range(len(views)):
