@@ -94,32 +94,40 @@ def camera_swaps(
     by_pair: dict[tuple[int, int], list[tuple[int, int]]] = {}
     for j, k, start, stop in fresh_runs(fresh, colour_joints):
         by_pair.setdefault((j, k), []).append((start, stop))
+    # Every run's trials, one per camera, triangulated together.
+    trials: list[tuple[tuple[int, int], int, int, float, int]] = []  # (joints, start, stop, misfit as named, camera)
+    trial_views: list[np.ndarray] = []
     for (j, k), runs in by_pair.items():
         joints = (j, k)
         # A camera may also follow a joint onto its twin's ball midway through a run: the frames that
         # miss their lengths, taken alone.
         runs += [run for run in true_runs(frame_misfits(points, joints, lengths) >= SUSPECT) if run not in runs]
-        fixes: list[tuple[float, int, int, int]] = []  # (misfit removed, start, stop, camera)
         for start, stop in runs:
             if stop - start < min_frames:
                 continue
             named = run_misfit(points[start:stop], joints, lengths)
             if named < SUSPECT:
                 continue
-            views = pixels[:, start:stop][:, :, [j, k]]  # (C, n, 2, 2)
-            best: tuple[float, int] | None = None
-            for c, trial in _exchanged_in_each_camera(views):
-                solved = triangulate(cameras, trial.reshape(len(cameras), -1, 2)).points
-                swapped = points[start:stop].copy()
-                swapped[:, [j, k]] = solved.reshape(-1, 2, 3)
-                misfit = run_misfit(swapped, joints, lengths)
-                if best is None or misfit < best[0]:
-                    best = (misfit, c)
-            if best is not None and best[0] <= FIX_SHARE * named and named - best[0] >= FIX_GAIN:
-                fixes.append(((named - best[0]) * (stop - start), start, stop, best[1]))
+            for c, trial in _exchanged_in_each_camera(pixels[:, start:stop][:, :, [j, k]]):
+                trials.append((joints, start, stop, named, c))
+                trial_views.append(trial)
+    solved = _with_pairs_triangulated(cameras, [(points[start:stop], joints, views)
+                                                for (joints, start, stop, _, _), views in zip(trials, trial_views,
+                                                                                              strict=True)])
+    # run -> (misfit, camera, misfit as named) of its best swap
+    best: dict[tuple[tuple[int, int], int, int], tuple[float, int, float]] = {}
+    for (joints, start, stop, named, c), swapped in zip(trials, solved, strict=True):
+        misfit = run_misfit(swapped, joints, lengths)
+        if (joints, start, stop) not in best or misfit < best[joints, start, stop][0]:
+            best[joints, start, stop] = (misfit, c, named)
+    fixes: dict[tuple[int, int], list[tuple[float, int, int, int]]] = {}  # joints -> (misfit removed, start, stop, c)
+    for (joints, start, stop), (misfit, c, named) in best.items():
+        if misfit <= FIX_SHARE * named and named - misfit >= FIX_GAIN:
+            fixes.setdefault(joints, []).append(((named - misfit) * (stop - start), start, stop, c))
+    for (j, k), found in fixes.items():
         # The runs overlap (a stretch inside a run): the fix that gains most is kept, and none over it.
         kept: list[tuple[int, int]] = []
-        for _, start, stop, c in sorted(fixes, reverse=True):
+        for _, start, stop, c in sorted(found, reverse=True):
             if all(stop <= a or start >= b for a, b in kept):
                 kept.append((start, stop))
                 out.append((j, k, start, stop, c))
@@ -146,25 +154,31 @@ def steadier_camera_swaps(
     cameras, pixels, points, fresh : as in `camera_swaps`.
     Returns (joint, other joint, first frame, stop frame, camera) for each run to swap.
     """
-    out = []
+    candidates = []  # (joints, start, stop, views (C, n, 2, 2))
     for j, k, start, stop in fresh_runs(fresh, colour_joints):
         joints = (j, k)
         views = pixels[:, start:stop][:, :, [j, k]]  # (C, n, 2, 2)
         # With three views of a ball, triangulation leaves a wrong one out; with two it cannot tell.
         two_views = (np.isfinite(views[..., 0]).sum(axis=0) == 2).all(axis=1).mean() >= SWAP_BOTH_SEEN
-        if stop - start < min_frames or not two_views or segment_rigidity(points[start:stop], joints) <= SWAP_MIN_GAIN:
-            continue
-        kept = _with_pair_triangulated(cameras, points[start:stop], joints, views)
-        steadiness = segment_rigidity(kept, joints)
-        if not both_seen(kept, joints) or steadiness <= SWAP_MIN_GAIN:  # steady already: nothing to gain
-            continue
-        best: tuple[float, int] | None = None
-        for c, trial in _exchanged_in_each_camera(views):
-            swapped = _with_pair_triangulated(cameras, points[start:stop], joints, trial)
-            if both_seen(swapped, joints):
-                best = min(best or (np.inf, -1), (segment_rigidity(swapped, joints), c))
-        if best is not None and _far_steadier(best[0], steadiness):
-            out.append((j, k, start, stop, best[1]))
+        if stop - start >= min_frames and two_views and segment_rigidity(points[start:stop], joints) > SWAP_MIN_GAIN:
+            candidates.append((joints, start, stop, views))
+    as_named = _with_pairs_triangulated(cameras, [(points[start:stop], joints, views)
+                                                  for joints, start, stop, views in candidates])
+    trials = []  # (candidate, camera, the run triangulated with the pair exchanged in that camera's views)
+    for number, ((joints, start, stop, views), kept) in enumerate(zip(candidates, as_named, strict=True)):
+        if both_seen(kept, joints) and segment_rigidity(kept, joints) > SWAP_MIN_GAIN:  # else steady already
+            trials += [(number, c, (points[start:stop], joints, trial))
+                       for c, trial in _exchanged_in_each_camera(views)]
+    best: dict[int, tuple[float, int]] = {}  # candidate -> (steadiness, camera) of its steadiest swap
+    for (number, c, _), swapped in zip(trials, _with_pairs_triangulated(cameras, [t[2] for t in trials]), strict=True):
+        joints = candidates[number][0]
+        if both_seen(swapped, joints):
+            best[number] = min(best.get(number, (np.inf, -1)), (segment_rigidity(swapped, joints), c))
+    out = []
+    for number, (steadiness, c) in sorted(best.items()):
+        joints, start, stop, _ = candidates[number]
+        if _far_steadier(steadiness, segment_rigidity(as_named[number], joints)):
+            out.append((*joints, start, stop, c))
     return out
 
 
@@ -212,12 +226,22 @@ def _exchanged_in_each_camera(views: np.ndarray) -> Iterator[tuple[int, np.ndarr
             yield c, trial
 
 
-def _with_pair_triangulated(cameras: Sequence[Camera], run: np.ndarray, joints: tuple[int, int], views: np.ndarray,
-                            ) -> np.ndarray:
-    """Frames `run` (n, 12, 3) with the two `joints` triangulated from their views `views` (C, n, 2, 2), raw pixels
-    (NaN where none), a view that misses the others' point left out (`triangulate`)."""
-    out = run.copy()
-    out[:, list(joints)] = triangulate(cameras, views.reshape(len(views), -1, 2)).points.reshape(-1, 2, 3)
+def _with_pairs_triangulated(cameras: Sequence[Camera],
+                             trials: Sequence[tuple[np.ndarray, tuple[int, int], np.ndarray]]) -> list[np.ndarray]:
+    """For each (frames (n, 12, 3), two joints, their views (C, n, 2, 2), raw pixels, NaN where none): a copy of
+    the frames with the two joints triangulated from those views, a view that misses the others' point left out
+    (`triangulate`). All in one call, which costs little more than one (each point is solved on its own)."""
+    if not trials:
+        return []
+    solved = triangulate(cameras, np.concatenate([views.reshape(len(views), -1, 2) for _, _, views in trials],
+                                                 axis=1)).points
+    out = []
+    at = 0
+    for run, joints, views in trials:
+        copy = run.copy()
+        copy[:, list(joints)] = solved[at:at + 2 * views.shape[1]].reshape(-1, 2, 3)
+        at += 2 * views.shape[1]
+        out.append(copy)
     return out
 
 
