@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from chromocap.core.camera import ring_layout
-from chromocap.core.plausibility import best_time_shifts, check_plausibility
+from chromocap.core.plausibility import best_time_shifts, blind_camera_warnings, check_plausibility
 from chromocap.core.triangulation import triangulate
 
 
@@ -68,3 +68,17 @@ def test_wrong_offsets_are_called_sync(rng):
     pixels[2, :9] = np.nan
     (warning,) = judge(cameras, pixels).warnings
     assert warning.startswith("sync:") and "cam3 by +9 frames" in warning
+
+
+def test_a_camera_that_finds_no_ball_where_the_others_find_several_is_called_blind():
+    names = ["cam1", "cam2", "cam3"]
+    counts = np.full((3, 60), 10)
+    assert blind_camera_warnings(names, counts, 50, 40) == ()
+    counts[1] = 0
+    lines = blind_camera_warnings(names, counts, 50, 40)
+    assert len(lines) == 1 and lines[0].startswith("detection: cam2 found no coloured ball in 60 of the 60 frames")
+    # An actor who leaves a camera's view for half the take, or a camera that starts late, is no fault of it.
+    counts[1, :30] = 10
+    counts[1, 30:] = -1
+    counts[2, 30:] = 0
+    assert blind_camera_warnings(names, counts, 50, 40) == ()

@@ -408,3 +408,28 @@ def test_a_point_whose_two_views_miss_it_is_dropped_with_their_names():
     corrected = none.copy()
     corrected[0, 3, wrist] = True
     assert not dropped(0.3, 9.0, corrected).any()
+
+
+def test_a_camera_too_dark_to_show_a_ball_is_named(demo_session, tmp_path):
+    """Camera 2 filmed at a fifth of the exposure: none of its balls passes the gates. The take still
+    processes from the other two, and a warning names the camera and the gates to lower."""
+    import shutil
+
+    from chromocap.session.session import load_session
+    from chromocap.session.video import open_capture, write_video
+
+    folder = tmp_path / "dark"
+    shutil.copytree(demo_session.folder, folder)
+    capture = open_capture(folder / "cam2.avi")
+    frames = []
+    while (read := capture.read())[0]:
+        frames.append((read[1] * 0.2).astype(np.uint8))
+    capture.release()
+    write_video(folder / "cam2.avi", frames, demo_session.fps)
+    result = process_session(open_session(load_session(folder)), use_processes=False)
+    blind = [w for w in result.warnings if w.startswith("detection:")]
+    assert len(blind) == 1 and "cam2 found no coloured ball" in blind[0] and "min_value 50" in blind[0]
+    assert not np.isfinite(result.cameras[1].points).any()
+    assert np.isfinite(result.track.joints).all(axis=-1).mean() > 0.5  # where the other two cameras both see a joint
+    right = process_session(open_session(demo_session), use_processes=False)
+    assert not [w for w in right.warnings if w.startswith("detection:")]

@@ -46,6 +46,40 @@ SYNC_GAIN = 0.5
 
 
 
+BLIND_SHARE = 0.9
+"""A camera that finds no ball in this share of the frames where the others find several is called blind."""
+
+SEVERAL_BALLS = 4
+"""The balls a frame must show in the other cameras (on average) to count against a camera that finds none."""
+
+
+def blind_camera_warnings(names: Sequence[str], blob_counts: np.ndarray, min_value: int, min_chroma: int,
+                          ) -> tuple[str, ...]:
+    """A line for each camera that finds no coloured ball in nearly every frame (`BLIND_SHARE`) where the
+    other cameras find several (`SEVERAL_BALLS`): too dark a camera, or gates (`min_value`, `min_chroma`,
+    SPEC 4 `[detection]`) too strict for its footage, would otherwise leave it out without a word.
+
+    blob_counts : (C, F) blobs found in each camera's frame, -1 where the camera has no such frame.
+    """
+    counts = np.asarray(blob_counts)
+    lines = []
+    for c, name in enumerate(names):
+        others = np.delete(counts, c, axis=0)
+        with np.errstate(invalid="ignore"):
+            others_see = (others >= 0).any(axis=0) & (np.where(others >= 0, others, 0).sum(axis=0)
+                                                      >= SEVERAL_BALLS * np.maximum((others >= 0).sum(axis=0), 1))
+        frames = others_see & (counts[c] >= 0)
+        blind = frames & (counts[c] == 0)
+        if frames.sum() >= 5 and blind.sum() >= BLIND_SHARE * frames.sum():
+            per_frame = np.where(others >= 0, others, 0)[:, frames].sum() / max((others >= 0)[:, frames].sum(), 1)
+            lines.append(f"detection: {name} found no coloured ball in {int(blind.sum())} of the {int(frames.sum())} "
+                         f"frames where the other cameras found {per_frame:.0f} each, and adds nothing to the take: "
+                         f"if the actor was in its view, it is too dark or its focus is off; raise its exposure or "
+                         f"lower the [detection] gates in session.toml (min_value {min_value}, min_chroma "
+                         f"{min_chroma})")
+    return tuple(lines)
+
+
 @dataclass(frozen=True)
 class PlausibilityReport:
     """What processing's numbers say about the rig.

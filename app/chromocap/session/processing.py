@@ -32,7 +32,7 @@ from chromocap.core.labelling import (
     trade_with_twins,
 )
 from chromocap.core.medians import nan_median
-from chromocap.core.plausibility import check_plausibility
+from chromocap.core.plausibility import blind_camera_warnings, check_plausibility
 from chromocap.core.relabel import (
     camera_swaps,
     disagreeing_runs,
@@ -672,6 +672,9 @@ def _finish(
     total = analysed.total
     detected = analysed.blobs
     warnings = list(opened.warnings) + [line for problems in analysed.problems for line in problems or ()]
+    blob_counts = np.array([[-1 if b is None else len(b) for b in frames] for frames in detected])
+    warnings += blind_camera_warnings([c.name for c in session.cameras], blob_counts, session.detection.min_value,
+                                      session.detection.min_chroma)
     if progress is not None:
         progress(total, total)
     if tracker is None:
