@@ -25,6 +25,7 @@ from chromocap.core.tracking import (
     human_trunk,
     inverted_runs,
     leading_runs,
+    lying_verdict,
     misproportioned_colours,
     renamings,
     sandwiched_runs,
@@ -170,6 +171,24 @@ def test_choose_namings_keeps_the_upright_reading_when_the_skeleton_does_not_car
     known = np.full((12, 3), np.nan)  # nothing else known: no segment to judge by
     (chosen,) = _choose_namings([[naming, mirror]], known, [upright_margin([E, K])])
     assert chosen is naming
+
+
+def test_lying_is_told_by_the_spine_or_by_every_joint_near_the_floor():
+    pose = standing_pose()
+    assert lying_verdict(pose) is False
+    turn = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]], float)  # 90 degrees about the y axis: on the back
+    lying = pose @ turn.T + [0, 0, 150]
+    assert lying_verdict(lying) is True
+    one_side = lying.copy()
+    one_side[[JOINT_INDEX["LSHO"], JOINT_INDEX["RHIP"]]] = np.nan  # a shoulder and a hip are enough
+    assert lying_verdict(one_side) is True
+    limbs = lying.copy()
+    limbs[[JOINT_INDEX[n] for n in ("LSHO", "RSHO")]] = np.nan  # no shoulder: the heights tell
+    assert lying_verdict(limbs) is True
+    standing_limbs = pose.copy()
+    standing_limbs[[JOINT_INDEX[n] for n in ("LSHO", "RSHO")]] = np.nan
+    assert lying_verdict(standing_limbs) is None  # a wrist at 910 mm: not lying, but no trunk to be sure of
+    assert lying_verdict(np.full((12, 3), np.nan)) is None
 
 
 def test_fits_skeleton():

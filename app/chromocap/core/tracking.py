@@ -65,6 +65,17 @@ MAX_EXTRAPOLATION_FRAMES = 3
 LONE_VIEW_WEIGHT = 0.5
 """When naming afresh, a blob that no other view confirms counts this much of a confirmed view:
 it makes a hypothesis that names it a little better, never better than one more agreeing view."""
+LYING_MAX_COS = 0.5
+"""A spine (the hips' middle to the shoulders') more than 60 degrees from vertical lies: heights then say
+little of which joint of a colour is which, and the upright reading gives way to the skeleton ..."""
+LYING_MARGIN = 0.1
+"""... where that fits by this much better (`MIRROR_MARGIN` standing): more than the skeleton's doubt between
+a lying actor's wrist and the hip beside it (0.02 apart), less than between a lying elbow and the knee of its
+colour (0.47)."""
+LOW_POSE_MM = 650.0
+"""Where the trunk is unknown, an actor whose every known joint is lower than this lies (or is on all fours) ..."""
+LOW_POSE_JOINTS = 4
+"""... counting at least this many joints."""
 MIRROR_MARGIN = 0.3
 """The skeleton overrules the upright reading of a colour's joints only when its misfit is this much lower
 (a real pose's misfit varies by about 0.1 with the actor's proportions)."""
@@ -245,6 +256,24 @@ def _uprightness(
                 above = frame_blobs[c].centres[option[upper], 1] < frame_blobs[c].centres[option[lower], 1]
                 out[h] += 1.0 if above else -1.0
     return out
+
+
+def lying_verdict(points: np.ndarray) -> bool | None:
+    """Whether the actor in `points` (12, 3) millimetres, NaN where unknown, lies: the spine from whichever of
+    the shoulders and hips are known (`LYING_MAX_COS`), else every known joint near the floor (`LOW_POSE_MM`,
+    at least `LOW_POSE_JOINTS` of them); None where neither tells."""
+    shoulders = points[[JOINTS.index("LSHO"), JOINTS.index("RSHO")]]
+    hips = points[[JOINTS.index("LHIP"), JOINTS.index("RHIP")]]
+    shoulders, hips = shoulders[np.isfinite(shoulders).all(axis=1)], hips[np.isfinite(hips).all(axis=1)]
+    if len(shoulders) and len(hips):
+        spine = shoulders.mean(axis=0) - hips.mean(axis=0)
+        length = float(np.linalg.norm(spine))
+        if length > 0:
+            return bool(abs(spine[2]) < LYING_MAX_COS * length)
+    known = points[np.isfinite(points).all(axis=1)]
+    if len(known) >= LOW_POSE_JOINTS and known[:, 2].max() < LOW_POSE_MM:
+        return True
+    return None
 
 
 def _in_volume(cameras: Sequence[Camera] | Rig, points: np.ndarray) -> np.ndarray:
@@ -586,6 +615,7 @@ class LabelTracker:
         self._view_age = np.full((count_c, len(JOINTS)), 10**6)
         self._colours = {int(k): list(v) for k, v in colour_joints.items()}
         self._joint_colours = joint_colours(self._colours)
+        self._lying = False  # as `lying_verdict` said last
         self._twin = np.full(len(JOINTS), -1)  # the other joint of each joint's colour, where two wear it
         for joints in self._colours.values():
             if len(joints) == 2:
@@ -640,6 +670,10 @@ class LabelTracker:
         predicted_joints = has_prediction.tolist()
         found: list[list[_Naming]] = []
         margins: list[float] = []
+        # Lying or not, as the latest frames that tell it said.
+        verdict = lying_verdict(np.where((age <= MAX_PREDICTION_AGE)[:, None], last, np.nan))
+        self._lying = self._lying if verdict is None else verdict
+        upright = not self._lying
         for colour, joints in colours.items():
             # Joints with no prediction, or whose prediction no two cameras bore out.
             lost = [j for j in joints if not predicted_joints[j] or named_views[j] < 2]
@@ -656,7 +690,7 @@ class LabelTracker:
             options = _initialise(cameras, frame_blobs, normalized, free, lost)
             if options:
                 found.append(options)
-                margins.append(upright_margin(joints))
+                margins.append(upright_margin(joints) if upright else min(upright_margin(joints), LYING_MARGIN))
         if found:
             known = _frame_points(cameras, assignment[f], normalized)
             chosen = _choose_namings(found, known, margins)
