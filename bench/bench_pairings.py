@@ -22,26 +22,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))  # tests.evaluation scores the takes
+sys.path.insert(0, str(ROOT))  # tests.evaluation scores the takes, tests.random_takes pairs the colours
 
 MOTIONS = ("skip", "sprint", "meshpose", "jog", "hoponeleg", "walk2falldown", "sit2stand")
-ARM = ("LSHO", "LELB", "LWRI", "RSHO", "RELB", "RWRI")
-LEG = ("LHIP", "LKNE", "LANK", "RHIP", "RKNE", "RANK")
-
-
-def random_pairing(seed: int) -> tuple[dict[str, str], float]:
-    """A colour per arm joint and the leg joint drawn to share it, and a facing in degrees."""
-    from chromocap.core.skeleton import COLOURS
-
-    rng = np.random.default_rng(seed)
-    legs = list(LEG)
-    rng.shuffle(legs)
-    colours = list(COLOURS)
-    rng.shuffle(colours)
-    markers = {}
-    for colour, arm, leg in zip(colours, ARM, legs, strict=True):
-        markers[arm] = markers[leg] = colour
-    return markers, float(rng.uniform(0, 360))
 
 
 def main() -> None:
@@ -53,6 +36,7 @@ def main() -> None:
 
     from tests.conftest import csm_sample
     from tests.evaluation import score
+    from tests.random_takes import random_pairing
 
     from chromocap.core.csm import read_csm
     from chromocap.core.skeleton import COLOURS, JOINTS

@@ -234,3 +234,20 @@ def test_two_touching_balls_of_one_colour_are_split_and_both_named(side_pairs_se
     error = np.linalg.norm(points[split] - truth.pixels[split], axis=-1)
     assert error.max() < 1.5, error  # the blob's own centre lies several pixels from either ball
     assert scored.label_accuracy >= 0.995 and scored.recall >= 0.99 and scored.rms_mm <= 3.5
+
+
+def test_a_jog_falling_across_a_random_rig_keeps_its_names(tmp_path, report):
+    """A take drawn by `tests.random_takes` (seed 40): three uneven, tilted, distorted cameras, the actor jogging
+    2.6 m back and forth and falling. Lying, heights no longer tell a colour's joints apart: elbows and knees
+    lost and found again were named by the upright rule against their segments (98.96 % right); the
+    skeleton now overrules it by a smaller margin."""
+    from tests.random_takes import random_take
+
+    spec, words = random_take(40)
+    assert "falling" in words
+    result = evaluate(write_demo_session(tmp_path, spec), "tracking")
+    report(f"random rig, {words}: {result.summary()}")
+    assert result.label_accuracy >= 0.995
+    assert result.longest_swap <= 4
+    assert result.recall >= 0.94
+    assert result.rms_mm <= 8.0  # balls of 8-10 px on the farther cameras' shorter lenses
