@@ -226,22 +226,36 @@ def _exchanged_in_each_camera(views: np.ndarray) -> Iterator[tuple[int, np.ndarr
             yield c, trial
 
 
+_BATCH_POINTS = 4096
+"""`_with_pairs_triangulated` solves trials together up to this many points at a time: the calls' cost is
+spread, and a long take's runs (thousands of frames each) are still solved one at a time (memory)."""
+
+
 def _with_pairs_triangulated(cameras: Sequence[Camera],
                              trials: Sequence[tuple[np.ndarray, tuple[int, int], np.ndarray]]) -> list[np.ndarray]:
     """For each (frames (n, 12, 3), two joints, their views (C, n, 2, 2), raw pixels, NaN where none): a copy of
     the frames with the two joints triangulated from those views, a view that misses the others' point left out
-    (`triangulate`). All in one call, which costs little more than one (each point is solved on its own)."""
-    if not trials:
-        return []
-    solved = triangulate(cameras, np.concatenate([views.reshape(len(views), -1, 2) for _, _, views in trials],
-                                                 axis=1)).points
-    out = []
-    at = 0
-    for run, joints, views in trials:
-        copy = run.copy()
-        copy[:, list(joints)] = solved[at:at + 2 * views.shape[1]].reshape(-1, 2, 3)
-        at += 2 * views.shape[1]
-        out.append(copy)
+    (`triangulate`). Short trials are solved together (`_BATCH_POINTS`; each point is solved on its own)."""
+    out: list[np.ndarray] = []
+    batch: list[tuple[np.ndarray, tuple[int, int], np.ndarray]] = []
+
+    def solve_batch() -> None:
+        solved = triangulate(cameras, np.concatenate([views.reshape(len(views), -1, 2) for _, _, views in batch],
+                                                     axis=1)).points
+        at = 0
+        for run, joints, views in batch:
+            copy = run.copy()
+            copy[:, list(joints)] = solved[at:at + 2 * views.shape[1]].reshape(-1, 2, 3)
+            at += 2 * views.shape[1]
+            out.append(copy)
+        batch.clear()
+
+    for trial in trials:
+        if batch and 2 * (sum(views.shape[1] for _, _, views in batch) + trial[2].shape[1]) > _BATCH_POINTS:
+            solve_batch()
+        batch.append(trial)
+    if batch:
+        solve_batch()
     return out
 
 
