@@ -44,8 +44,6 @@ SYNC_SEARCH_FRAMES = 45
 SYNC_GAIN = 0.5
 """A shift must at least halve the median pair error to count as evidence of wrong offsets."""
 
-
-
 BLIND_SHARE = 0.9
 """A camera that finds no ball in this share of the frames where the others find several is called blind."""
 
@@ -65,13 +63,13 @@ def blind_camera_warnings(names: Sequence[str], blob_counts: np.ndarray, min_val
     lines = []
     for c, name in enumerate(names):
         others = np.delete(counts, c, axis=0)
-        with np.errstate(invalid="ignore"):
-            others_see = (others >= 0).any(axis=0) & (np.where(others >= 0, others, 0).sum(axis=0)
-                                                      >= SEVERAL_BALLS * np.maximum((others >= 0).sum(axis=0), 1))
+        has_frame = others >= 0
+        found = np.where(has_frame, others, 0)
+        others_see = has_frame.any(axis=0) & (found.sum(axis=0) >= SEVERAL_BALLS * has_frame.sum(axis=0))
         frames = others_see & (counts[c] >= 0)
         blind = frames & (counts[c] == 0)
         if frames.sum() >= 5 and blind.sum() >= BLIND_SHARE * frames.sum():
-            per_frame = np.where(others >= 0, others, 0)[:, frames].sum() / max((others >= 0)[:, frames].sum(), 1)
+            per_frame = found[:, frames].sum() / has_frame[:, frames].sum()
             lines.append(f"detection: {name} found no coloured ball in {int(blind.sum())} of the {int(frames.sum())} "
                          f"frames where the other cameras found {per_frame:.0f} each, and adds nothing to the take: "
                          f"if the actor was in its view, it is too dark or its focus is off; raise its exposure or "
