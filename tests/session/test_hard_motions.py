@@ -23,6 +23,7 @@ from chromocap.session.demo import DemoSpec, GroundTruth, write_demo_session
 from chromocap.session.processing import open_session, process_session
 from tests.conftest import csm_sample
 from tests.evaluation import Score, score
+from tests.random_takes import random_pairing, random_take
 from tests.session.test_accuracy import MIXED_MARKERS
 
 
@@ -91,6 +92,12 @@ def take(name: str, frames: int, markers: dict[str, str], seed: int, facing_deg:
                     facing_deg=facing_deg)
 
 
+def sweep_take(motion: str, seed: int) -> DemoSpec:
+    """Take `seed` of `motion` in the pairing sweeps (`bench/bench_pairings.py`)."""
+    markers, facing = random_pairing(seed)
+    return take(f"{motion}.csm", 90, markers, seed, facing)
+
+
 MOTIONS = {
     "sit to stand": lambda: DemoSpec(frames=150, motion=read_csm(demo_motion_path("sit2stand")), seed=11),
     # Seated with the hands in the lap, each wrist beside the hip it shares a colour with, and only two
@@ -151,6 +158,11 @@ MOTIONS = {
     # saw them kept them, and the whole run was swapped in every camera (98.8 % right, RMS 9.9 mm). The first
     # camera's views disagree with the other's as named and agree exchanged: swapped there alone.
     "jog, a wrist passing over the hip in one camera": lambda: take("jog.csm", 90, PAIRS_L, 59, 261.4821968700818),
+    # Seated, the two cameras that see a wrist and the hip beside it both followed each onto the other's ball:
+    # exchanged in one camera alone the segments come out far steadier than as named, but steadier still
+    # exchanged in both, the whole run (a one-camera exchange, judged first, took it to 99.47 %).
+    "sit to stand, a wrist and its hip followed swapped by both cameras that see them": lambda: sweep_take(
+        "sit2stand", 71),
 }
 
 
@@ -236,18 +248,29 @@ def test_two_touching_balls_of_one_colour_are_split_and_both_named(side_pairs_se
     assert scored.label_accuracy >= 0.995 and scored.recall >= 0.99 and scored.rms_mm <= 3.5
 
 
-def test_a_jog_falling_across_a_random_rig_keeps_its_names(tmp_path, report):
-    """A take drawn by `tests.random_takes` (seed 40): three uneven, tilted, distorted cameras, the actor jogging
-    2.6 m back and forth and falling. Lying, heights no longer tell a colour's joints apart: elbows and knees
-    lost and found again were named by the upright rule against their segments (98.96 % right); the
-    skeleton now overrules it by a smaller margin."""
-    from tests.random_takes import random_take
+RANDOM_TAKES = {
+    # Three uneven, tilted, distorted cameras, the actor jogging 2.6 m back and forth and falling. Lying, heights
+    # no longer tell a colour's joints apart: elbows and knees lost and found again were named by the upright rule
+    # against their segments (98.96 % right); the skeleton now overrules it by a smaller margin.
+    40: {"words": "jog falling across 2.6 m", "swap": 4, "recall": 0.94, "rms": 8.0},
+    # A walk into a sit-to-stand, an elbow and the hip beside it of one colour; seated, two cameras alone see
+    # both, and one followed each onto the other's ball. Either camera's pairing meets the other's within 2 px;
+    # the whole run was swapped in both cameras, which only exchanged the wrong points (91.8 % right, RMS 57 mm):
+    # the one camera's exchange, far steadier, is now judged first.
+    31: {"words": "walk2falldown+sit2stand", "swap": 3, "recall": 0.97, "rms": 6.0},
+}
+"""Takes drawn by `tests.random_takes` (by seed) that once failed, with what each must reach beyond 99.5 %
+labelled right (the farther cameras' shorter lenses see balls of 8-10 px: their RMS is higher)."""
 
-    spec, words = random_take(40)
-    assert "falling" in words
+
+@pytest.mark.parametrize("seed", sorted(RANDOM_TAKES))
+def test_takes_on_random_rigs_keep_their_names(seed, tmp_path, report):
+    spec, words = random_take(seed)
+    wanted = RANDOM_TAKES[seed]
+    assert words.startswith(wanted["words"])
     result = evaluate(write_demo_session(tmp_path, spec), "tracking")
-    report(f"random rig, {words}: {result.summary()}")
+    report(f"random rig {seed}, {words}: {result.summary()}")
     assert result.label_accuracy >= 0.995
-    assert result.longest_swap <= 4
-    assert result.recall >= 0.94
-    assert result.rms_mm <= 8.0  # balls of 8-10 px on the farther cameras' shorter lenses
+    assert result.longest_swap <= wanted["swap"]
+    assert result.recall >= wanted["recall"]
+    assert result.rms_mm <= wanted["rms"]

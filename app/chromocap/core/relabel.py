@@ -177,7 +177,12 @@ def steadier_camera_swaps(
     out = []
     for number, (steadiness, c) in sorted(best.items()):
         joints, start, stop, _ = candidates[number]
-        if _far_steadier(steadiness, segment_rigidity(as_named[number], joints)):
+        # Exchanged in every camera instead, the same points under each other's names: a run every camera
+        # followed swapped, which the finders of whole runs judge.
+        everywhere = as_named[number].copy()
+        everywhere[:, list(joints)] = everywhere[:, list(joints[::-1])]
+        if (_far_steadier(steadiness, segment_rigidity(as_named[number], joints))
+                and steadiness < segment_rigidity(everywhere, joints)):
             out.append((*joints, start, stop, c))
     return out
 

@@ -273,6 +273,9 @@ def _mend_names(
         lambda: [(*run, slice(None)) for run in twisted_runs(joints_of(first), renamed, colour_joints)],
         # A run named upside down shows once the actor stands.
         lambda: [(*run, slice(None)) for run in inverted_runs(joints_of(first), renamed, colour_joints)],
+        # A run one camera named swapped from its start, fitting its own lengths, shows in wandering segments (before
+        # the whole-run swaps: where two cameras alone see the pair, swapping both only exchanges the wrong points).
+        lambda: steadier_camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints),
         # A run followed under swapped names shows in wandering segment lengths.
         lambda: [(*run, slice(None)) for run in swapped_runs(joints_of(first), fresh, colour_joints)],
         # A ball followed under its twin's name as the two pass shows in the handovers that bracket it.
@@ -280,8 +283,6 @@ def _mend_names(
             joints_of(first), first.errors.reshape(frame_count, len(JOINTS)), colour_joints)],
         # A run one camera named swapped shows in segments far from the actor's own lengths: swapped there.
         lambda: camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints),
-        # A run one camera named swapped from its start, fitting its own lengths, shows in wandering segments.
-        lambda: steadier_camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints),
         # A run followed under swapped names shows in a segment a body keeps rigid, wandering as named.
         lambda: [(*run, slice(None)) for run in steadier_runs(joints_of(first), fresh, colour_joints)],
         # Two balls of a colour passing, followed onto each other in every camera midway through a run.
