@@ -150,6 +150,8 @@ def steadier_camera_swaps(
     that misses the others left out: a third camera's view of one ball under the other's name (a seated elbow's
     ball, seen by two cameras, named as the hip by the one that sees the hip alone) would otherwise spoil the
     right camera's swap (0.20 against 0.17 as named, linearly; 0.05 against 0.11 with the view left out).
+    Not where the same points exchanged in every camera are steadier still: both cameras followed the pair
+    swapped, which the finders of whole runs judge.
 
     cameras, pixels, points, fresh : as in `camera_swaps`.
     Returns (joint, other joint, first frame, stop frame, camera) for each run to swap.
