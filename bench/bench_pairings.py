@@ -60,7 +60,9 @@ def main() -> None:
             found = score(result, GroundTruth.load(folder), colours, cameras=opened.cameras)
             takes += 1
             right += found.label_accuracy >= 0.995
-            print(f"{motion:>14} seed {seed}: {found.summary()}", flush=True)
+            doubts = sorted({w.split(":")[0] for w in result.warnings})
+            print(f"{motion:>14} seed {seed}: {found.summary()}{'; warned: ' + ', '.join(doubts) if doubts else ''}",
+                  flush=True)
     print(f"{right} of {takes} takes have at least 99.5 % of detections labelled right")
 
 

@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from chromocap.core.camera import ring_layout
-from chromocap.core.plausibility import best_time_shifts, blind_camera_warnings, check_plausibility
+from chromocap.core.plausibility import (
+    best_time_shifts,
+    blind_camera_warnings,
+    check_plausibility,
+    unhuman_trunk_warnings,
+)
+from chromocap.core.skeleton import JOINTS
 from chromocap.core.triangulation import triangulate
 
 
@@ -82,3 +88,19 @@ def test_a_camera_that_finds_no_ball_where_the_others_find_several_is_called_bli
     counts[1, 30:] = -1
     counts[2, 30:] = 0
     assert blind_camera_warnings(names, counts, 50, 40) == ()
+
+
+def test_a_trunk_no_human_has_in_most_frames_is_called_names_gone_wrong():
+    trunk = {"LSHO": [0, 170, 1450], "RSHO": [0, -170, 1450], "LHIP": [0, 125, 950], "RHIP": [0, -125, 950]}
+    joints = np.full((40, 12, 3), np.nan)
+    for name, xyz in trunk.items():
+        joints[:, JOINTS.index(name)] = xyz
+    lying = joints @ np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]], float).T  # on the back: still a human's trunk
+    assert unhuman_trunk_warnings(joints) == () and unhuman_trunk_warnings(lying) == ()
+    crossed = joints.copy()
+    shoulders = [JOINTS.index("LSHO"), JOINTS.index("RSHO")]
+    crossed[:25, shoulders] = joints[:25, shoulders[::-1]]  # the two shoulders' names exchanged
+    (line,) = unhuman_trunk_warnings(crossed)
+    assert line.startswith("labels: the shoulders and hips make no human's trunk in 25 of the 40 frames")
+    assert "[markers]" in line
+    assert unhuman_trunk_warnings(crossed[:9]) == ()  # too few frames to judge

@@ -433,3 +433,23 @@ def test_a_camera_too_dark_to_show_a_ball_is_named(demo_session, tmp_path):
     assert np.isfinite(result.track.joints).all(axis=-1).mean() > 0.5  # where the other two cameras both see a joint
     right = process_session(open_session(demo_session), use_processes=False)
     assert not [w for w in right.warnings if w.startswith("detection:")]
+
+
+def test_a_markers_table_that_gives_the_shoulders_each_others_colours_is_called_wrong(demo_session, tmp_path):
+    """The actor wears red on the left shoulder and cyan on the right; a session.toml that says the opposite
+    names every frame's shoulders the other way round, a trunk no human has: a warning says so."""
+    import shutil
+
+    from chromocap.session.session import load_session
+
+    folder = tmp_path / "typo"
+    shutil.copytree(demo_session.folder, folder)
+    toml = (folder / "session.toml").read_text()
+    assert 'LSHO = "red"' in toml and 'RSHO = "cyan"' in toml
+    exchanged = toml.replace('LSHO = "red"', 'LSHO = "@"').replace('RSHO = "cyan"', 'RSHO = "red"')
+    (folder / "session.toml").write_text(exchanged.replace('LSHO = "@"', 'LSHO = "cyan"'))
+    result = process_session(open_session(load_session(folder)), use_processes=False)
+    lines = [w for w in result.warnings if w.startswith("labels:")]
+    assert len(lines) == 1 and "[markers]" in lines[0]
+    right = process_session(open_session(demo_session), use_processes=False)
+    assert not [w for w in right.warnings if w.startswith("labels:")]

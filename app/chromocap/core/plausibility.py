@@ -21,6 +21,7 @@ from chromocap.core.camera import Camera
 from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import segment_lengths
 from chromocap.core.sync import normalize, pair_error
+from chromocap.core.tracking import human_trunk
 
 MAX_MEDIAN_ERROR_PX = 2.0
 """A calibrated rig reprojects ball centres within a pixel or so; twice that is suspect."""
@@ -76,6 +77,28 @@ def blind_camera_warnings(names: Sequence[str], blob_counts: np.ndarray, min_val
                          f"lower the [detection] gates in session.toml (min_value {min_value}, min_chroma "
                          f"{min_chroma})")
     return tuple(lines)
+
+
+UNHUMAN_SHARE = 0.5
+"""A take whose trunk has no human's shape in this share of the frames that show all of it is named wrongly ..."""
+
+UNHUMAN_MIN_FRAMES = 10
+"""... judged where at least this many frames show the whole trunk."""
+
+
+def unhuman_trunk_warnings(joints: np.ndarray) -> tuple[str, ...]:
+    """A line where the shoulders and hips of a take (F, 12, 3) millimetres, NaN where unknown, make no human's
+    trunk (`tracking.human_trunk`: shoulder and hip lines far from parallel, or askew to the spine) in most of
+    the frames that show all four (`UNHUMAN_SHARE`, `UNHUMAN_MIN_FRAMES`): whatever the pose, that is names
+    gone wrong, most often a `[markers]` table that gives some joint another joint's colour."""
+    human, known = human_trunk(joints)
+    shown = int(known.sum())
+    unhuman = int((known & ~human).sum())
+    if shown < UNHUMAN_MIN_FRAMES or unhuman < UNHUMAN_SHARE * shown:
+        return ()
+    return (f"labels: the shoulders and hips make no human's trunk in {unhuman} of the {shown} frames that show "
+            f"all four (their lines crossed or askew): joints are named wrongly; check that [markers] in "
+            f"session.toml gives each joint the colour of the ball the actor wears there",)
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ from chromocap.core.labelling import (
     trade_with_twins,
 )
 from chromocap.core.medians import nan_median
-from chromocap.core.plausibility import blind_camera_warnings, check_plausibility
+from chromocap.core.plausibility import blind_camera_warnings, check_plausibility, unhuman_trunk_warnings
 from chromocap.core.relabel import (
     camera_swaps,
     disagreeing_runs,
@@ -774,5 +774,5 @@ def _finish(
         tracks,
         cleaned.status,
         cleaned.suspect,
-        tuple(warnings) + report.warnings,
+        tuple(warnings) + report.warnings + unhuman_trunk_warnings(result.points.reshape(frame_count, len(JOINTS), 3)),
     )
