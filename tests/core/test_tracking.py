@@ -19,6 +19,7 @@ from chromocap.core.tracking import (
     _initialise,
     _match_predictions,
     _Naming,
+    _nearest_first,
     _proportioned_swaps,
     _swaps_one_at_a_time,
     fresh_runs,
@@ -189,6 +190,21 @@ def test_lying_is_told_by_the_spine_or_by_every_joint_near_the_floor():
     standing_limbs[[JOINT_INDEX[n] for n in ("LSHO", "RSHO")]] = np.nan
     assert lying_verdict(standing_limbs) is None  # a wrist at 910 mm: not lying, but no trunk to be sure of
     assert lying_verdict(np.full((12, 3), np.nan)) is None
+
+
+def test_a_lying_actors_ball_is_named_first_as_the_joint_last_seen_near_it():
+    """Lying, the upright reading of a lone ball (its height nearer an ankle's standing height than a wrist's)
+    says nothing; the wrist seen 375 mm away five frames ago is likelier than the ankle seen 717 mm away 21
+    frames ago, and its naming comes first. Where neither was seen lately the upright reading stays first."""
+    wrist, ankle = JOINT_INDEX["LWRI"], JOINT_INDEX["LANK"]
+    ball = np.array([116.0, 346.0, 416.0])
+    as_ankle, as_wrist = _Naming({(1, ankle): 0}, {ankle: ball}), _Naming({(1, wrist): 0}, {wrist: ball})
+    last = np.full((12, 3), np.nan)
+    age = np.full(12, 10**6)
+    last[wrist], age[wrist] = [66.3, 78.0, 158.6], 5
+    last[ankle], age[ankle] = [67.6, -296.3, 100.9], 21
+    assert _nearest_first([as_ankle, as_wrist], last, age)[0] is as_wrist
+    assert _nearest_first([as_ankle, as_wrist], np.full((12, 3), np.nan), np.full(12, 10**6))[0] is as_ankle
 
 
 def test_fits_skeleton():

@@ -296,6 +296,40 @@ class _Naming:
     points: dict[int, np.ndarray]
 
 
+CONTINUITY_MEMORY = 30
+"""Frames a joint's last known point still says where it may be now (a lying actor's limbs move little) ..."""
+CONTINUITY_STEP_MM = 50.0
+"""... each frame taking it about this far (a random walk's step) ..."""
+CONTINUITY_GAIN = 1.0
+"""... and a lying actor's fresh naming whose points sit this much likelier (in log likelihood) where their
+joints were last known than the upright reading's is read first instead."""
+
+
+def _continuity_cost(naming: _Naming, last: np.ndarray, age: np.ndarray) -> float:
+    """Minus the log likelihood, up to a constant, of a naming's points (mm) under a random walk from each joint's
+    last known point `last` (12, 3) `age` (12,) frames ago (`CONTINUITY_MEMORY`, `CONTINUITY_STEP_MM`); a joint
+    not known lately costs what one known at the memory's end would at a typical distance."""
+    cost = 0.0
+    for j, point in naming.points.items():
+        steps = float(min(age[j], CONTINUITY_MEMORY)) + 1
+        if age[j] <= CONTINUITY_MEMORY and np.isfinite(last[j]).all():
+            distance_sq = float(np.sum((point - last[j]) ** 2))
+        else:
+            distance_sq = 3 * CONTINUITY_STEP_MM**2 * steps
+        cost += distance_sq / (2 * CONTINUITY_STEP_MM**2 * steps) + 1.5 * np.log(steps)
+    return cost
+
+
+def _nearest_first(options: list[_Naming], last: np.ndarray, age: np.ndarray) -> list[_Naming]:
+    """`options` with the naming likeliest from where the joints were last known first, where it is so by
+    `CONTINUITY_GAIN` over the first (the upright reading, which says nothing of a lying actor)."""
+    costs = [_continuity_cost(option, last, age) for option in options]
+    best = int(np.argmin(costs))
+    if costs[0] - costs[best] < CONTINUITY_GAIN:
+        return options
+    return [options[best]] + [option for i, option in enumerate(options) if i != best]
+
+
 def _initialise(
     cameras: Sequence[Camera] | Rig, frame_blobs: Sequence[Blobs | None], frame_normalized: Sequence[np.ndarray | None],
     free: list[list[int]], joints: list[int],
@@ -688,6 +722,8 @@ class LabelTracker:
                     unnamed = _unnamed_by_colour(b, assignment[f, c]).get(colour, [])
                     free[c] = sorted(unnamed, key=lambda i: -b.areas[i])[: len(lost)]
             options = _initialise(cameras, frame_blobs, normalized, free, lost)
+            if options and not upright:
+                options = _nearest_first(options, last, age)
             if options:
                 found.append(options)
                 margins.append(upright_margin(joints) if upright else min(upright_margin(joints), LYING_MARGIN))
