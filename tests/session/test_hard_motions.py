@@ -258,6 +258,11 @@ RANDOM_TAKES = {
     # the whole run was swapped in both cameras, which only exchanged the wrong points (91.8 % right, RMS 57 mm):
     # the one camera's exchange, far steadier, is now judged first.
     31: {"words": "walk2falldown+sit2stand", "swap": 3, "recall": 0.97, "rms": 6.0},
+    # A sprint ending in a fall, lying: a lone ball near where the wrist was five frames before was named the
+    # ankle of its colour, last seen far off, its height nearer an ankle's standing height (89.7 % right, RMS
+    # 155 mm; 97.4 % once the skeleton overruled the upright reading more easily); the likeliest naming from
+    # where the joints were last known now comes first.
+    80: {"words": "sprint falling", "swap": 2, "recall": 0.96, "rms": 6.0},
 }
 """Takes drawn by `tests.random_takes` (by seed) that once failed, with what each must reach beyond 99.5 %
 labelled right (the farther cameras' shorter lenses see balls of 8-10 px: their RMS is higher)."""
