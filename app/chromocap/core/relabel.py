@@ -94,9 +94,9 @@ def camera_swaps(
     by_pair: dict[tuple[int, int], list[tuple[int, int]]] = {}
     for j, k, start, stop in fresh_runs(fresh, colour_joints):
         by_pair.setdefault((j, k), []).append((start, stop))
-    # Every run's trials, one per camera, triangulated together.
-    trials: list[tuple[tuple[int, int], int, int, float, int]] = []  # (joints, start, stop, misfit as named, camera)
-    trial_views: list[np.ndarray] = []
+    # Every run's trials, one per camera, triangulated together:
+    # (joints, start, stop, misfit as named, camera, the pair's views (C, n, 2, 2) exchanged in that camera).
+    trials: list[tuple[tuple[int, int], int, int, float, int, np.ndarray]] = []
     for (j, k), runs in by_pair.items():
         joints = (j, k)
         # A camera may also follow a joint onto its twin's ball midway through a run: the frames that
@@ -108,15 +108,13 @@ def camera_swaps(
             named = run_misfit(points[start:stop], joints, lengths)
             if named < SUSPECT:
                 continue
-            for c, trial in _exchanged_in_each_camera(pixels[:, start:stop][:, :, [j, k]]):
-                trials.append((joints, start, stop, named, c))
-                trial_views.append(trial)
+            trials += [(joints, start, stop, named, c, trial)
+                       for c, trial in _exchanged_in_each_camera(pixels[:, start:stop][:, :, [j, k]])]
     solved = _with_pairs_triangulated(cameras, [(points[start:stop], joints, views)
-                                                for (joints, start, stop, _, _), views in zip(trials, trial_views,
-                                                                                              strict=True)])
+                                                for joints, start, stop, _, _, views in trials])
     # run -> (misfit, camera, misfit as named) of its best swap
     best: dict[tuple[tuple[int, int], int, int], tuple[float, int, float]] = {}
-    for (joints, start, stop, named, c), swapped in zip(trials, solved, strict=True):
+    for (joints, start, stop, named, c, _), swapped in zip(trials, solved, strict=True):
         misfit = run_misfit(swapped, joints, lengths)
         if (joints, start, stop) not in best or misfit < best[joints, start, stop][0]:
             best[joints, start, stop] = (misfit, c, named)
@@ -181,8 +179,7 @@ def steadier_camera_swaps(
         joints, start, stop, _ = candidates[number]
         # Exchanged in every camera instead, the same points under each other's names: a run every camera
         # followed swapped, which the finders of whole runs judge.
-        everywhere = as_named[number].copy()
-        everywhere[:, list(joints)] = everywhere[:, list(joints[::-1])]
+        _, everywhere = run_and_swapped(as_named[number], *joints, 0, stop - start)
         if (_far_steadier(steadiness, segment_rigidity(as_named[number], joints))
                 and steadiness < segment_rigidity(everywhere, joints)):
             out.append((*joints, start, stop, c))

@@ -262,8 +262,7 @@ def lying_verdict(points: np.ndarray) -> bool | None:
     """Whether the actor in `points` (12, 3) millimetres, NaN where unknown, lies: the spine from whichever of
     the shoulders and hips are known (`LYING_MAX_COS`), else every known joint near the floor (`LOW_POSE_MM`,
     at least `LOW_POSE_JOINTS` of them); None where neither tells."""
-    shoulders = points[[JOINTS.index("LSHO"), JOINTS.index("RSHO")]]
-    hips = points[[JOINTS.index("LHIP"), JOINTS.index("RHIP")]]
+    shoulders, hips = points[list(TRUNK[:2])], points[list(TRUNK[2:])]
     shoulders, hips = shoulders[np.isfinite(shoulders).all(axis=1)], hips[np.isfinite(hips).all(axis=1)]
     if len(shoulders) and len(hips):
         spine = shoulders.mean(axis=0) - hips.mean(axis=0)
