@@ -7,7 +7,7 @@ import numpy as np
 from chromocap.core.blobs import Blobs
 from chromocap.core.camera import ring_layout
 from chromocap.core.csm import joints_from_markers, read_csm
-from chromocap.core.skeleton import JOINT_INDEX
+from chromocap.core.skeleton import JOINT_INDEX, REACH_MM
 from chromocap.core.tracking import (
     AMBIGUOUS,
     MERGED,
@@ -21,6 +21,7 @@ from chromocap.core.tracking import (
     _Naming,
     _nearest_first,
     _proportioned_swaps,
+    _swap_gain,
     _swaps_one_at_a_time,
     fresh_runs,
     human_trunk,
@@ -28,6 +29,7 @@ from chromocap.core.tracking import (
     leading_runs,
     lying_verdict,
     misproportioned_colours,
+    out_of_reach,
     renamings,
     sandwiched_runs,
     segment_rigidity,
@@ -205,6 +207,47 @@ def test_a_lying_actors_ball_is_named_first_as_the_joint_last_seen_near_it():
     last[ankle], age[ankle] = [67.6, -296.3, 100.9], 21
     assert _nearest_first([as_ankle, as_wrist], last, age)[0] is as_wrist
     assert _nearest_first([as_ankle, as_wrist], np.full((12, 3), np.nan), np.full(12, 10**6))[0] is as_ankle
+
+
+def lying_pose() -> np.ndarray:
+    """The standing pose turned onto its back, 150 mm above the floor."""
+    turn = np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]], float)
+    return standing_pose() @ turn.T + [0, 0, 150]
+
+
+def test_reach_is_the_segments_stretched_in_line():
+    wrist, shoulder, ankle = JOINT_INDEX["LWRI"], JOINT_INDEX["RSHO"], JOINT_INDEX["RANK"]
+    assert REACH_MM[wrist, shoulder] == 340 + 290 + 260  # across the shoulders, down the arm
+    assert REACH_MM[wrist, ankle] == REACH_MM[ankle, wrist] == 260 + 290 + 500 + 250 + 430 + 420
+    assert (REACH_MM[JOINT_INDEX["LELB"], JOINT_INDEX["LKNE"]]
+            == min(290 + 500 + 430, 290 + 340 + 500 + 250 + 430))
+
+
+def test_a_lying_wrist_named_at_its_ankle_is_out_of_the_other_shoulders_reach():
+    """Lying, with the left side unknown, a green ball at the left ankle fits the segments as well named the
+    left wrist (no neighbour of either is known): only the reach from the right shoulder, 1.4 m, tells."""
+    pose = lying_pose()
+    wrist, ankle = JOINT_INDEX["LWRI"], JOINT_INDEX["LANK"]
+    left = [JOINT_INDEX[n] for n in ("LSHO", "LELB", "LWRI", "LHIP", "LKNE", "LANK")]
+    known = pose.copy()
+    known[left] = np.nan
+    as_ankle, as_wrist = known.copy(), known.copy()
+    as_ankle[ankle] = pose[ankle]
+    as_wrist[wrist] = pose[ankle]
+    assert skeleton_misfit(as_wrist) > skeleton_misfit(as_ankle) + MIRROR_MARGIN
+    assert out_of_reach(as_wrist[None], (wrist, ankle)).tolist() == [True]
+    assert out_of_reach(as_ankle[None], (wrist, ankle)).tolist() == [False]
+    assert skeleton_misfit(pose) < 0.5  # lying changes no reach
+
+
+def test_a_swap_that_puts_joints_out_of_reach_is_not_taken():
+    wrist, ankle = JOINT_INDEX["LWRI"], JOINT_INDEX["LANK"]
+    take = np.repeat(lying_pose()[None], 20, axis=0)
+    always = lambda points, j, k, start, stop: 1.0  # noqa: E731 - every finder's gain says swap
+    assert _swaps_one_at_a_time(take, [(wrist, ankle, 0, 20)], always) == []
+    wrong = take.copy()
+    wrong[:, [wrist, ankle]] = wrong[:, [ankle, wrist]]
+    assert _swaps_one_at_a_time(wrong, [(wrist, ankle, 0, 20)], always) == [(wrist, ankle, 0, 20)]
 
 
 def test_fits_skeleton():
@@ -572,9 +615,11 @@ def test_a_run_the_heights_vouch_for_is_not_swapped_for_steadiness():
     fresh = np.zeros((40, 12), bool)
     fresh[0, :] = True
     assert swapped_runs(take, fresh, {4: (shoulder, ankle)}) == []
-    seated = take.copy()  # too little height to tell: steadiness decides, as before
+    seated = take.copy()  # too little height to tell: steadiness would swap them, as before ...
     seated[..., 2] *= 0.8
-    assert swapped_runs(seated, fresh, {4: (shoulder, ankle)}) == [(shoulder, ankle, 0, 40)]
+    assert _swap_gain(seated, shoulder, ankle, 0, 40) is not None
+    # ... but no body has a shoulder at its ankle, a metre from the other shoulder.
+    assert swapped_runs(seated, fresh, {4: (shoulder, ankle)}) == []
 
 
 def test_a_ball_only_one_camera_sees_keeps_its_name_there():

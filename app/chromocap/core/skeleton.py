@@ -49,6 +49,21 @@ BONE_LENGTHS_MM: np.ndarray = np.array(list(SEGMENT_LENGTHS_MM.values()))
 """(12,) typical length of each segment, in `BONES` order."""
 
 
+def _reach_mm() -> np.ndarray:
+    """(12, 12) the shortest path between every two joints along the segments, of typical lengths."""
+    reach = np.full((len(JOINTS), len(JOINTS)), np.inf)
+    np.fill_diagonal(reach, 0.0)
+    reach[BONE_INDEX[:, 0], BONE_INDEX[:, 1]] = reach[BONE_INDEX[:, 1], BONE_INDEX[:, 0]] = BONE_LENGTHS_MM
+    for via in range(len(JOINTS)):  # Floyd-Warshall
+        reach = np.minimum(reach, reach[:, via, None] + reach[None, via, :])
+    return reach
+
+
+REACH_MM: np.ndarray = _reach_mm()
+"""(12, 12) how far apart two joints can be in a typical adult, whatever the pose: the segments between them
+stretched in one line (a body keeps each rigid)."""
+
+
 def joint_colours(colour_joints: Mapping[int, Sequence[int]]) -> np.ndarray:
     """(12,) int colour class id of each joint, from colour id -> the joints wearing it (0 where none)."""
     out = np.zeros(len(JOINTS), int)

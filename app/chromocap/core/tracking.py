@@ -32,6 +32,7 @@ from chromocap.core.skeleton import (
     BONE_LENGTHS_MM,
     BONES,
     JOINTS,
+    REACH_MM,
     joint_colours,
     segment_lengths,
     upright_height_mm,
@@ -399,8 +400,21 @@ _UNKNOWN_SEGMENT = 0.2
 """Misfit charged for a segment with an unknown end, so that hiding joints is no way to fit."""
 
 
+REACH_SLACK = 1.25
+"""Two joints farther apart than this many times their typical reach (`skeleton.REACH_MM`) cannot both be named
+so (a tall actor's segments, the balls on the skin, the triangulation's error) ..."""
+REACH_WEIGHT = 5.0
+"""... and cost this much misfit per unit of log ratio beyond it: a lying actor's wrist named at the ankle of its
+colour, 1.4 m from the known shoulder on the other side (a wrist reaches 0.89 m from it), costs 0.9; nothing
+else tells the two apart where neither's neighbours are known."""
+_REACH_PAIRS = np.array([(a, b) for a in range(len(JOINTS)) for b in range(a + 1, len(JOINTS))
+                         if not any({a, b} == set(ends) for ends in BONE_INDEX.tolist())])
+_REACH_LIMITS = REACH_SLACK * REACH_MM[_REACH_PAIRS[:, 0], _REACH_PAIRS[:, 1]]
+
+
 def skeleton_misfit(points: np.ndarray) -> float:
-    """How far a pose's segment lengths are from a human's: summed squared log ratios.
+    """How far a pose's segment lengths are from a human's: summed squared log ratios, and the joints out of
+    each other's reach (`REACH_SLACK`, `REACH_WEIGHT`).
 
     points : (12, 3) millimetres, NaN where unknown. A real pose costs about
     0.1-0.5 over the twelve segments; a swapped pair of joints (say shoulder
@@ -409,7 +423,11 @@ def skeleton_misfit(points: np.ndarray) -> float:
     length = segment_lengths(points)
     known = np.isfinite(length) & (length > 1.0)
     ratio = np.log(np.where(known, length, 1.0) / BONE_LENGTHS_MM)
-    return float(np.sum(np.where(known, ratio**2, _UNKNOWN_SEGMENT)))
+    offsets = points[_REACH_PAIRS[:, 0]] - points[_REACH_PAIRS[:, 1]]
+    with np.errstate(invalid="ignore"):
+        beyond = np.log(np.sqrt((offsets * offsets).sum(axis=1)) / _REACH_LIMITS)
+    out_of_reach = np.sum(beyond[beyond > 0])  # NaN (an unknown joint) is not > 0
+    return float(np.sum(np.where(known, ratio**2, _UNKNOWN_SEGMENT)) + REACH_WEIGHT * out_of_reach)
 
 
 SEGMENT_TOLERANCE = np.log(1.8)
@@ -1522,7 +1540,8 @@ def _swaps_one_at_a_time(points: np.ndarray, runs: list[Run], gain: Callable[...
     out: list[Run] = []
     times = Counter[Run]()
     while True:
-        gains = [(value, run) for run in runs if times[run] < 2 and (value := gain(points, *run)) is not None]
+        gains = [(value, run) for run in runs if times[run] < 2 and (value := gain(points, *run)) is not None
+                 and not _swap_out_of_reach(points, *run)]
         if not gains:
             return out
         _, run = max(gains)
@@ -1530,6 +1549,28 @@ def _swaps_one_at_a_time(points: np.ndarray, runs: list[Run], gain: Callable[...
         points[start:stop, [j, k]] = points[start:stop, [k, j]]
         out.append(run)
         times[run] += 1
+
+
+OUT_OF_REACH_SHARE = 0.2
+"""A run is not swapped where that puts its joints out of another joint's reach (`REACH_SLACK`) in this share
+more of its frames than as named: no body could take such poses, however steady or human they look otherwise."""
+
+
+def out_of_reach(points: np.ndarray, joints: Sequence[int]) -> np.ndarray:
+    """(n,) bool: frames of poses (n, 12, 3) mm where one of `joints` lies beyond another joint's reach
+    (`REACH_SLACK` times `skeleton.REACH_MM`)."""
+    pairs = np.isin(_REACH_PAIRS, joints).any(axis=1)
+    ends = _REACH_PAIRS[pairs]
+    offsets = points[:, ends[:, 0]] - points[:, ends[:, 1]]
+    with np.errstate(invalid="ignore"):
+        return (np.sqrt((offsets * offsets).sum(axis=-1)) > _REACH_LIMITS[pairs]).any(axis=1)
+
+
+def _swap_out_of_reach(points: np.ndarray, j: int, k: int, start: int, stop: int) -> bool:
+    """Whether swapping joints j and k over frames start..stop of `points` (F, 12, 3) puts them out of reach
+    in `OUT_OF_REACH_SHARE` more of the run's frames than as named."""
+    run, swapped = run_and_swapped(points, j, k, start, stop)
+    return bool(out_of_reach(swapped, (j, k)).mean() - out_of_reach(run, (j, k)).mean() >= OUT_OF_REACH_SHARE)
 
 
 def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> float | None:
