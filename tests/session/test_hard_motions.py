@@ -263,6 +263,11 @@ RANDOM_TAKES = {
     # 155 mm; 97.4 % once the skeleton overruled the upright reading more easily); the likeliest naming from
     # where the joints were last known now comes first.
     80: {"words": "sprint falling", "swap": 2, "recall": 0.96, "rms": 6.0},
+    # A walk into a fall, then lying and sitting up while travelling 2.2 m, one camera far off. Found lying with
+    # its left side unknown, a green ball at the ankle was named as the wrist, which nothing near it denied, and
+    # the whole side was named upside down from it (72.5 % right, RMS 273 mm): a wrist cannot be 1.4 m from the
+    # other shoulder, and the reach between joints now tells.
+    10: {"words": "walk2falldown+sit2stand lying across 2.2 m", "swap": 3, "recall": 0.9, "rms": 14.0},
 }
 """Takes drawn by `tests.random_takes` (by seed) that once failed, with what each must reach beyond 99.5 %
 labelled right (the farther cameras' shorter lenses see balls of 8-10 px: their RMS is higher)."""
