@@ -13,7 +13,7 @@ Swapping the two names in that camera, and only there, brings them back.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from functools import partial
 
 import numpy as np
@@ -35,7 +35,10 @@ from chromocap.core.tracking import (
     segment_rigidity,
     worst_errors,
 )
-from chromocap.core.triangulation import normalized_errors, triangulate, triangulate_normalized
+from chromocap.core.triangulation import Triangulation, normalized_errors, triangulate, triangulate_normalized
+
+Solve = Callable[[np.ndarray], Triangulation]
+"""Triangulates (C, N, 2) raw pixels, NaN where none, as `triangulate` does (each point on its own)."""
 
 UNMEASURED = 0.15
 """Misfit of a segment not measured in a frame (an end unseen): hiding a joint is no way to fit."""
@@ -74,7 +77,7 @@ def run_misfit(points: np.ndarray, joints: Sequence[int], lengths: np.ndarray) -
 
 def camera_swaps(
     cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, fresh: np.ndarray,
-    colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
+    colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3, solve: Solve | None = None,
 ) -> list[tuple[int, int, int, int, int]]:
     """Runs of frames where one camera gave a colour's two joints each other's blobs.
 
@@ -86,7 +89,8 @@ def camera_swaps(
     (`FIX_SHARE`, `FIX_GAIN`).
 
     cameras : the C cameras; pixels : (C, F, 12, 2) labelled raw pixels, NaN where none;
-    points : (F, 12, 3) their triangulation; fresh : (F, 12) bool.
+    points : (F, 12, 3) their triangulation; fresh : (F, 12) bool. solve : triangulates (C, N, 2) raw pixels
+    as `triangulate` does (by default, `triangulate` itself).
     Returns (joint, other joint, first frame, stop frame, camera) for each run to swap.
     """
     lengths = take_lengths(points)
@@ -110,8 +114,8 @@ def camera_swaps(
                 continue
             trials += [(joints, start, stop, named, c, trial)
                        for c, trial in _exchanged_in_each_camera(pixels[:, start:stop][:, :, [j, k]])]
-    solved = _with_pairs_triangulated(cameras, [(points[start:stop], joints, views)
-                                                for joints, start, stop, _, _, views in trials])
+    solved = _with_pairs_triangulated(solve or partial(triangulate, cameras), [
+        (points[start:stop], joints, views) for joints, start, stop, _, _, views in trials])
     # run -> (misfit, camera, misfit as named) of its best swap
     best: dict[tuple[tuple[int, int], int, int], tuple[float, int, float]] = {}
     for (joints, start, stop, named, c, _), swapped in zip(trials, solved, strict=True):
@@ -134,7 +138,7 @@ def camera_swaps(
 
 def steadier_camera_swaps(
     cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, fresh: np.ndarray,
-    colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
+    colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3, solve: Solve | None = None,
 ) -> list[tuple[int, int, int, int, int]]:
     """Runs of frames in which one camera gave a colour's two joints each other's blobs from the run's first
     frame, found by their segments' steadiness.
@@ -151,9 +155,10 @@ def steadier_camera_swaps(
     Not where the same points exchanged in every camera are steadier still: both cameras followed the pair
     swapped, which the finders of whole runs judge.
 
-    cameras, pixels, points, fresh : as in `camera_swaps`.
+    cameras, pixels, points, fresh, solve : as in `camera_swaps`.
     Returns (joint, other joint, first frame, stop frame, camera) for each run to swap.
     """
+    solve = solve or partial(triangulate, cameras)
     candidates = []  # (joints, start, stop, views (C, n, 2, 2))
     for j, k, start, stop in fresh_runs(fresh, colour_joints):
         joints = (j, k)
@@ -162,15 +167,15 @@ def steadier_camera_swaps(
         two_views = (np.isfinite(views[..., 0]).sum(axis=0) == 2).all(axis=1).mean() >= SWAP_BOTH_SEEN
         if stop - start >= min_frames and two_views and segment_rigidity(points[start:stop], joints) > SWAP_MIN_GAIN:
             candidates.append((joints, start, stop, views))
-    as_named = _with_pairs_triangulated(cameras, [(points[start:stop], joints, views)
-                                                  for joints, start, stop, views in candidates])
+    as_named = _with_pairs_triangulated(solve, [(points[start:stop], joints, views)
+                                                for joints, start, stop, views in candidates])
     trials = []  # (candidate, camera, the run triangulated with the pair exchanged in that camera's views)
     for number, ((joints, start, stop, views), kept) in enumerate(zip(candidates, as_named, strict=True)):
         if both_seen(kept, joints) and segment_rigidity(kept, joints) > SWAP_MIN_GAIN:  # else steady already
             trials += [(number, c, (points[start:stop], joints, trial))
                        for c, trial in _exchanged_in_each_camera(views)]
     best: dict[int, tuple[float, int]] = {}  # candidate -> (steadiness, camera) of its steadiest swap
-    for (number, c, _), swapped in zip(trials, _with_pairs_triangulated(cameras, [t[2] for t in trials]), strict=True):
+    for (number, c, _), swapped in zip(trials, _with_pairs_triangulated(solve, [t[2] for t in trials]), strict=True):
         joints = candidates[number][0]
         if both_seen(swapped, joints):
             best[number] = min(best.get(number, (np.inf, -1)), (segment_rigidity(swapped, joints), c))
@@ -235,17 +240,16 @@ _BATCH_POINTS = 4096
 spread, and a long take's runs (thousands of frames each) are still solved one at a time (memory)."""
 
 
-def _with_pairs_triangulated(cameras: Sequence[Camera],
+def _with_pairs_triangulated(solve: Solve,
                              trials: Sequence[tuple[np.ndarray, tuple[int, int], np.ndarray]]) -> list[np.ndarray]:
     """For each (frames (n, 12, 3), two joints, their views (C, n, 2, 2), raw pixels, NaN where none): a copy of
-    the frames with the two joints triangulated from those views, a view that misses the others' point left out
-    (`triangulate`). Short trials are solved together (`_BATCH_POINTS`; each point is solved on its own)."""
+    the frames with the two joints triangulated from those views by `solve`, a view that misses the others' point
+    left out. Short trials are solved together (`_BATCH_POINTS`; each point is solved on its own)."""
     out: list[np.ndarray] = []
     batch: list[tuple[np.ndarray, tuple[int, int], np.ndarray]] = []
 
     def solve_batch() -> None:
-        solved = triangulate(cameras, np.concatenate([views.reshape(len(views), -1, 2) for _, _, views in batch],
-                                                     axis=1)).points
+        solved = solve(np.concatenate([views.reshape(len(views), -1, 2) for _, _, views in batch], axis=1)).points
         at = 0
         for run, joints, views in batch:
             copy = run.copy()

@@ -314,6 +314,11 @@ def _then_return_memory(call: Callable[..., Result], *args: Any, **kwargs: Any) 
 
 def _camera_in_worker(session: Session, index: int) -> None:
     _then_return_memory(_detect_camera, session, index, _deliver_from_worker, _worker_halt, _worker_pacer)
+    # What the main process asks of a spare worker next (`SpareWorkers`), loaded now, while it labels the
+    # last frames, rather than inside its first call, on which it then waits.
+    import chromocap.core.silhouette
+    import chromocap.core.triangulation
+    import chromocap.session.outputs  # noqa: F401
 
 
 class SpareWorkers:

@@ -34,6 +34,7 @@ from chromocap.core.labelling import (
 from chromocap.core.medians import nan_median
 from chromocap.core.plausibility import blind_camera_warnings, check_plausibility, unhuman_trunk_warnings
 from chromocap.core.relabel import (
+    Solve,
     camera_swaps,
     disagreeing_runs,
     doubtful_joints,
@@ -219,10 +220,6 @@ def _unname(per_view: tuple[np.ndarray, ...], views: np.ndarray) -> None:
         array.reshape(count_c, views.shape[1], -1)[views] = blank
 
 
-Solve = Callable[[np.ndarray], Triangulation]
-"""Triangulates (C, N, 2) raw pixels with the take's cameras (see `_triangulate`)."""
-
-
 def _uncorrected(runs: list[tuple[int, int, int, int, int | slice]],
                  corrected: np.ndarray) -> list[tuple[int, int, int, int, int | slice]]:
     """The runs (joint, twin, start, stop, camera(s)) none of whose views the user named by hand (`corrected`,
@@ -275,14 +272,14 @@ def _mend_names(
         lambda: [(*run, slice(None)) for run in inverted_runs(joints_of(first), renamed, colour_joints)],
         # A run one camera named swapped from its start, fitting its own lengths, shows in wandering segments (before
         # the whole-run swaps: where two cameras alone see the pair, swapping both only exchanges the wrong points).
-        lambda: steadier_camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints),
+        lambda: steadier_camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints, solve=solve),
         # A run followed under swapped names shows in wandering segment lengths.
         lambda: [(*run, slice(None)) for run in swapped_runs(joints_of(first), fresh, colour_joints)],
         # A ball followed under its twin's name as the two pass shows in the handovers that bracket it.
         lambda: [(*run, slice(None)) for run in handed_over_runs(
             joints_of(first), first.errors.reshape(frame_count, len(JOINTS)), colour_joints)],
         # A run one camera named swapped shows in segments far from the actor's own lengths: swapped there.
-        lambda: camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints),
+        lambda: camera_swaps(cameras, pixels, joints_of(first), fresh, colour_joints, solve=solve),
         # A run followed under swapped names shows in a segment a body keeps rigid, wandering as named.
         lambda: [(*run, slice(None)) for run in steadier_runs(joints_of(first), fresh, colour_joints)],
         # Two balls of a colour passing, followed onto each other in every camera midway through a run.
