@@ -17,6 +17,7 @@ and the other cameras decide.
 from __future__ import annotations
 
 import functools
+import math
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -151,6 +152,16 @@ def _match_distances(
     """`_match_predictions` from the distances (J rows of B) between the joints' predictions and
     the candidate blobs, whose radii are `radii`."""
     count_b = len(candidates)
+    if len(joints) == 2 and count_b >= 2:
+        # The usual frame: each joint's nearest blob within the gate, and not the other's. That is the cheapest
+        # choice (no other can cost less) and the first found among equals, without trying every one.
+        first, second = dist
+        a = min(range(count_b), key=first.__getitem__)
+        b = min(range(count_b), key=second.__getitem__)
+        if a != b and first[a] <= gate and second[b] <= gate:
+            if first[b] + second[a] - (first[a] + second[b]) < AMBIGUITY_PX:
+                return {}, AMBIGUOUS
+            return {joints[0]: candidates[a], joints[1]: candidates[b]}, 0
     best_cost, best = _cheapest_choice(dist, gate)
     if best is None:
         return {}, 0
@@ -263,15 +274,15 @@ def lying_verdict(points: np.ndarray) -> bool | None:
     """Whether the actor in `points` (12, 3) millimetres, NaN where unknown, lies: the spine from whichever of
     the shoulders and hips are known (`LYING_MAX_COS`), else every known joint near the floor (`LOW_POSE_MM`,
     at least `LOW_POSE_JOINTS` of them); None where neither tells."""
-    shoulders, hips = points[list(TRUNK[:2])], points[list(TRUNK[2:])]
-    shoulders, hips = shoulders[np.isfinite(shoulders).all(axis=1)], hips[np.isfinite(hips).all(axis=1)]
-    if len(shoulders) and len(hips):
-        spine = shoulders.mean(axis=0) - hips.mean(axis=0)
-        length = float(np.linalg.norm(spine))
+    # Twelve points, every frame: plain floats cost a fifth of numpy's calls.
+    rows = {j: point for j, point in enumerate(points.tolist()) if all(map(math.isfinite, point))}
+    shoulders, hips = [rows[j] for j in TRUNK[:2] if j in rows], [rows[j] for j in TRUNK[2:] if j in rows]
+    if shoulders and hips:
+        spine = [sum(s[i] for s in shoulders) / len(shoulders) - sum(h[i] for h in hips) / len(hips) for i in range(3)]
+        length = math.sqrt(sum(x * x for x in spine))
         if length > 0:
-            return bool(abs(spine[2]) < LYING_MAX_COS * length)
-    known = points[np.isfinite(points).all(axis=1)]
-    if len(known) >= LOW_POSE_JOINTS and known[:, 2].max() < LOW_POSE_MM:
+            return abs(spine[2]) < LYING_MAX_COS * length
+    if len(rows) >= LOW_POSE_JOINTS and max(point[2] for point in rows.values()) < LOW_POSE_MM:
         return True
     return None
 
