@@ -9,14 +9,17 @@ from chromocap.core.camera import ring_layout
 from chromocap.core.csm import joints_from_markers, read_csm
 from chromocap.core.skeleton import JOINT_INDEX, REACH_MM
 from chromocap.core.tracking import (
+    AMBIGUITY_PX,
     AMBIGUOUS,
     MERGED,
     MIRROR_MARGIN,
     LabelTracker,
+    _cheapest_choice,
     _choose_namings,
     _fits_skeleton,
     _in_volume,
     _initialise,
+    _match_distances,
     _match_predictions,
     _Naming,
     _nearest_first,
@@ -78,6 +81,26 @@ def test_two_balls_merged_into_one_blob_name_neither():
     matched, flag = _match_predictions(blobs, np.array([0]), [E, K],
                                        predictions(LELB=[95, 100], LKNE=[105, 101]), 38.0)
     assert matched == {} and flag == MERGED
+
+
+def test_the_usual_match_is_the_cheapest_choice():
+    """Two joints each nearest a blob of their own take the quick way; it must agree with trying every choice."""
+    rng = np.random.default_rng(7)
+    gate = 38.0
+    for _ in range(2000):
+        count_b = int(rng.integers(2, 5))
+        dist = rng.uniform(0, 60, (2, count_b)).round(int(rng.integers(0, 2))).tolist()  # rounded: ties too
+        candidates = list(range(10, 10 + count_b))
+        matched, flag = _match_distances(dist, candidates, [E, K], [6.0] * count_b, gate)
+        cost, best = _cheapest_choice(dist, gate)
+        expected = {joint: candidates[k] for joint, k, row in zip((E, K), best, dist, strict=True)
+                    if k < count_b and row[k] <= gate}
+        if len(expected) == 2 and dist[0][best[1]] + dist[1][best[0]] - cost < AMBIGUITY_PX:
+            assert (matched, flag) == ({}, AMBIGUOUS)
+        elif len(expected) == 2:
+            assert (matched, flag) == (expected, 0)
+        else:  # fewer than two within the gate: the merge rule may still flag it, as before
+            assert matched == expected or flag != 0
 
 
 def test_skeleton_misfit_tells_a_swap():

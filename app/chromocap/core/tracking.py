@@ -153,12 +153,12 @@ def _match_distances(
     the candidate blobs, whose radii are `radii`."""
     count_b = len(candidates)
     if len(joints) == 2 and count_b >= 2:
-        # The usual frame: each joint's nearest blob within the gate, and not the other's. That is the cheapest
+        # The usual frame: each joint's nearest blob inside the gate, and not the other's. That is the cheapest
         # choice (no other can cost less) and the first found among equals, without trying every one.
         first, second = dist
         a = min(range(count_b), key=first.__getitem__)
         b = min(range(count_b), key=second.__getitem__)
-        if a != b and first[a] <= gate and second[b] <= gate:
+        if a != b and first[a] < gate and second[b] < gate:
             if first[b] + second[a] - (first[a] + second[b]) < AMBIGUITY_PX:
                 return {}, AMBIGUOUS
             return {joints[0]: candidates[a], joints[1]: candidates[b]}, 0
@@ -416,7 +416,7 @@ REACH_SLACK = 1.25
 so (a tall actor's segments, the balls on the skin, the triangulation's error) ..."""
 REACH_WEIGHT = 5.0
 """... and cost this much misfit per unit of log ratio beyond it: a lying actor's wrist named at the ankle of its
-colour, 1.4 m from the known shoulder on the other side (a wrist reaches 0.89 m from it), costs 0.9; nothing
+colour, 1.39 m from the known shoulder on the other side (a wrist reaches 0.89 m from it), costs 1.1; nothing
 else tells the two apart where neither's neighbours are known."""
 _REACH_PAIRS = np.array([(a, b) for a in range(len(JOINTS)) for b in range(a + 1, len(JOINTS))
                          if not any({a, b} == set(ends) for ends in BONE_INDEX.tolist())])
