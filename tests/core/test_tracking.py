@@ -13,6 +13,7 @@ from chromocap.core.tracking import (
     AMBIGUOUS,
     MERGED,
     MIRROR_MARGIN,
+    ORDER_WEIGHT,
     LabelTracker,
     _cheapest_choice,
     _choose_namings,
@@ -32,6 +33,7 @@ from chromocap.core.tracking import (
     leading_runs,
     lying_verdict,
     misproportioned_colours,
+    order_misfit,
     out_of_reach,
     renamings,
     sandwiched_runs,
@@ -271,6 +273,35 @@ def test_a_swap_that_puts_joints_out_of_reach_is_not_taken():
     wrong = take.copy()
     wrong[:, [wrist, ankle]] = wrong[:, [ankle, wrist]]
     assert _swaps_one_at_a_time(wrong, [(wrist, ankle, 0, 20)], always) == [(wrist, ankle, 0, 20)]
+
+
+def seated_pose() -> np.ndarray:
+    """Seated, forearms on the lap: the hips below the knees."""
+    return np.array([
+        [0, 170, 1000], [150, 250, 750], [320, 200, 600], [0, -170, 1000], [150, -250, 750], [320, -200, 600],
+        [0, 125, 450], [430, 125, 500], [450, 125, 100], [0, -125, 450], [430, -125, 500], [450, -125, 100],
+    ], float)
+
+
+def test_joints_keep_their_standing_order_seated_too():
+    assert order_misfit(standing_pose()) == 0 and order_misfit(seated_pose()) == 0
+    swapped = seated_pose()
+    swapped[[E, K]] = swapped[[K, E]]  # the elbow at knee height, the knee at the elbow's
+    assert order_misfit(swapped) >= ORDER_WEIGHT
+
+
+def test_an_elbow_under_its_knee_is_named_the_other_way_where_the_actor_does_not_lie():
+    """A seated colour's two balls with no known neighbour fit the segments either way: the upright reading,
+    first, named the lower one the elbow (a lap is at a standing knee's height); the order of heights tells."""
+    pose = seated_pose()
+    known = pose.copy()
+    known[[JOINT_INDEX[n] for n in ("LSHO", "LELB", "LWRI", "LHIP", "LKNE", "LANK")]] = np.nan
+    upright_reading = _Naming({}, {K: pose[E], E: pose[K]})
+    right = _Naming({}, {E: pose[E], K: pose[K]})
+    (chosen,) = _choose_namings([[upright_reading, right]], known, [0.1], upright=True)
+    assert chosen is right
+    (chosen,) = _choose_namings([[upright_reading, right]], known, [0.1], upright=False)
+    assert chosen is upright_reading  # lying, the order says nothing
 
 
 def test_fits_skeleton():

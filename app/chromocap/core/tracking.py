@@ -435,7 +435,7 @@ def skeleton_misfit(points: np.ndarray) -> float:
     known = np.isfinite(length) & (length > 1.0)
     ratio = np.log(np.where(known, length, 1.0) / BONE_LENGTHS_MM)
     offsets = points[_REACH_PAIRS[:, 0]] - points[_REACH_PAIRS[:, 1]]
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore"):  # two joints at one point: -inf, within reach
         beyond = np.log(np.sqrt((offsets * offsets).sum(axis=1)) / _REACH_LIMITS)
     out_of_reach = np.sum(beyond[beyond > 0])  # NaN (an unknown joint) is not > 0
     return float(np.sum(np.where(known, ratio**2, _UNKNOWN_SEGMENT)) + REACH_WEIGHT * out_of_reach)
@@ -471,11 +471,39 @@ def upright_margin(joints: Sequence[int]) -> float:
     return MIRROR_MARGIN * min(1.0, gap / UPRIGHT_SURE_GAP_MM)
 
 
-def _choose_namings(found: list[list[_Naming]], points: np.ndarray, margins: Sequence[float]) -> list[_Naming]:
+ORDERED_KINDS = (("SHO", "HIP"), ("SHO", "WRI"), ("SHO", "KNE"), ("SHO", "ANK"), ("ELB", "KNE"), ("ELB", "ANK"),
+                 ("HIP", "ANK"), ("WRI", "ANK"), ("KNE", "ANK"))
+"""Kinds of joint, on either side, the first above the second in every pose but lying: standing, seated or
+crouching (their standing heights 400 mm apart or more; not a hip and a knee, which a seated actor holds level,
+nor an elbow and a wrist, which a raised forearm turns) ..."""
+ORDER_SLACK_MM = 100.0
+"""... give or take this much (a forearm on a knee) ..."""
+ORDER_WEIGHT = 0.15
+"""... and each pair of them out of order costs this much misfit, where the actor does not lie: a seated
+actor's first frame, each colour's lone ball read by standing heights (a seated shoulder at a standing hip's
+height), comes out with its elbow under its knee."""
+_ORDER_PAIRS = np.array([(a, b) for a in range(len(JOINTS)) for b in range(len(JOINTS))
+                         if (JOINTS[a][1:], JOINTS[b][1:]) in ORDERED_KINDS])
+
+
+def order_misfit(points: np.ndarray) -> float:
+    """`ORDER_WEIGHT` for each pair of known joints in a pose (12, 3) mm, z up, out of their standing order
+    (`ORDERED_KINDS`, `ORDER_SLACK_MM`)."""
+    with np.errstate(invalid="ignore"):
+        out_of_order = points[_ORDER_PAIRS[:, 0], 2] < points[_ORDER_PAIRS[:, 1], 2] - ORDER_SLACK_MM
+    return ORDER_WEIGHT * float(out_of_order.sum())
+
+
+def _choose_namings(found: list[list[_Naming]], points: np.ndarray, margins: Sequence[float],
+                    upright: bool = False) -> list[_Naming]:
     """Pick, for every colour being named afresh, the naming whose skeleton looks most human;
     `points` holds the joints already known this frame. Each colour's first naming (the upright
     reading) stands unless another fits the skeleton clearly better: by that colour's margin
-    (`upright_margin`), by the largest of them where several colours change."""
+    (`upright_margin`), by the largest of them where several colours change. Where the actor is
+    `upright` (not lying), joints out of their standing order cost too (`order_misfit`)."""
+    def misfit_of(pose: np.ndarray) -> float:
+        return skeleton_misfit(pose) + (order_misfit(pose) if upright else 0.0)
+
     choices = [options[0] for options in found]
     open_ = [i for i, options in enumerate(found) if len(options) > 1]
     if not open_:
@@ -496,21 +524,30 @@ def _choose_namings(found: list[list[_Naming]], points: np.ndarray, margins: Seq
 
     if np.prod([len(found[i]) for i in open_]) <= _WHOLE_SEARCH:
         combos = list(product(*(range(len(found[i])) for i in open_)))
-        cost = [skeleton_misfit(pose(with_options(combo)))
+        cost = [misfit_of(pose(with_options(combo)))
                 + max((margins[i] for i, k in zip(open_, combo, strict=True) if k), default=0.0)
                 for combo in combos]
         # Keep the upright reading unless the skeleton clearly prefers another.
         return with_options(combos[int(np.argmin(cost))])
     # Too many colours at once (a take's first frame): one colour at a time, the others held.
-    current = skeleton_misfit(pose(choices))
+    current = misfit_of(pose(choices))
     for _ in range(2):
         for i in open_:
             for option in found[i]:
                 trial = [*choices[:i], option, *choices[i + 1:]]
-                misfit = skeleton_misfit(pose(trial))
+                misfit = misfit_of(pose(trial))
                 if misfit < current - (margins[i] if option is not found[i][0] else 0.0):
                     choices, current = trial, misfit
     return choices
+
+
+def _first_points(found: list[list[_Naming]]) -> np.ndarray:
+    """(12, 3) the points of each colour's first naming (the upright reading), NaN elsewhere."""
+    out = np.full((len(JOINTS), 3), np.nan)
+    for options in found:
+        for j, xyz in options[0].points.items():
+            out[j] = xyz
+    return out
 
 
 def _frame_points(
@@ -677,7 +714,7 @@ class LabelTracker:
         self._view_age = np.full((count_c, len(JOINTS)), 10**6)
         self._colours = {int(k): list(v) for k, v in colour_joints.items()}
         self._joint_colours = joint_colours(self._colours)
-        self._lying = False  # as `lying_verdict` said last
+        self._lying: bool | None = None  # as `lying_verdict` said last (None: never told)
         self._twin = np.full(len(JOINTS), -1)  # the other joint of each joint's colour, where two wear it
         for joints in self._colours.values():
             if len(joints) == 2:
@@ -757,7 +794,12 @@ class LabelTracker:
                 margins.append(upright_margin(joints) if upright else min(upright_margin(joints), LYING_MARGIN))
         if found:
             known = _frame_points(cameras, assignment[f], normalized)
-            chosen = _choose_namings(found, known, margins)
+            # The order of heights only where the actor does not lie: as seen lately, or, never seen yet (a take's
+            # first frame), as the namings offered first tell (a spine is upright, or lies, however it is named).
+            told = self._lying
+            if told is None:
+                told = lying_verdict(np.where(np.isfinite(known), known, _first_points(found)))
+            chosen = _choose_namings(found, known, margins, upright=told is False)
             pose = known.copy()
             for naming in chosen:
                 for j, xyz in naming.points.items():
