@@ -9,6 +9,7 @@ from chromocap.core.csm import joints_from_markers, read_csm
 from chromocap.core.relabel import (
     SUSPECT,
     camera_swaps,
+    compared_misfits,
     disagreeing_runs,
     lone_view_runs,
     odd_camera_runs,
@@ -154,6 +155,23 @@ def test_an_unseen_segment_costs_its_share():
     hidden[:, WRIST] = np.nan
     assert run_misfit(points, (WRIST,), lengths) < 1e-9
     assert run_misfit(hidden, (WRIST,), lengths) > 0.1
+
+
+def test_segments_unmeasured_both_ways_do_not_blur_a_comparison():
+    """Found on a drawn rig: a skipping actor's elbow, followed by one camera onto the hip ball of its colour
+    that no second camera saw. The hip's three segments, never measured, cost 0.45 either way round, and the
+    exchange, leaving only that, missed the share of the misfit as named it must leave (98.5 % right)."""
+    elbow, hip = JOINT_INDEX["RELB"], JOINT_INDEX["RHIP"]
+    right = swinging_walk(20)
+    right[:, hip] = np.nan
+    lengths = take_lengths(swinging_walk(20))
+    wrong = right.copy()
+    wrong[:, elbow] += [0.0, 20.0, -50.0]  # two rays of two balls met by chance
+    named, exchanged = run_misfit(wrong, (elbow, hip), lengths), run_misfit(right, (elbow, hip), lengths)
+    assert exchanged > 0.5 * named  # as it was judged
+    named, exchanged = compared_misfits(wrong, right, (elbow, hip), lengths)
+    assert named.shape == exchanged.shape == (20,)
+    assert exchanged.mean() < 0.1 * named.mean()
 
 
 def test_a_two_view_point_that_fits_no_segment_is_doubted_but_not_its_neighbours():
@@ -465,3 +483,26 @@ def test_a_twin_named_by_one_camera_alone_is_judged_along_its_ray():
     runs = finder_on_views(lone_view_runs, cams, {3: (LWRI, LKNE)}, 60, fresh_at=(0, 30))
     assert runs(right) == []
     assert runs(swapped) == [(LWRI, LKNE, 30, 60, slice(None))]
+
+
+
+def test_a_run_all_cameras_named_swapped_is_not_swapped_in_one():
+    """Found on a drawn rig: a falling actor's wrist and the knee of its colour, each followed onto the other's
+    ball by all three cameras. Exchanged in one camera, that camera's views missed the others' and were left
+    out: the wrist left unknown fits its segments better than at the knee (0.15 against 1.2), yet the same points
+    exchanged in every camera fit better still, and that is for the finders of whole runs."""
+    from chromocap.core.relabel import _better_everywhere
+
+    wrist, knee = JOINT_INDEX["LWRI"], JOINT_INDEX["RKNE"]
+    walk = swinging_walk(40)
+    lengths = take_lengths(walk)
+    named = walk.copy()
+    named[20:, [wrist, knee]] = walk[20:, [knee, wrist]]
+    in_one_camera = walk[20:].copy()
+    in_one_camera[:, wrist] = np.nan
+    assert run_misfit(in_one_camera, (wrist, knee), lengths) < 0.5 * run_misfit(named[20:], (wrist, knee), lengths)
+    assert _better_everywhere(named, in_one_camera, (wrist, knee), 20, 40, lengths)
+    # A run one camera alone named swapped: exchanged everywhere, both joints are wrong.
+    one_camera_wrong = walk.copy()
+    one_camera_wrong[20:, wrist] += [0.0, 60.0, -90.0]
+    assert not _better_everywhere(one_camera_wrong, walk[20:], (wrist, knee), 20, 40, lengths)

@@ -58,16 +58,34 @@ def take_lengths(points: np.ndarray) -> np.ndarray:
     return nan_median(segment_lengths(points), axis=0)
 
 
+def _segment_misfits(points: np.ndarray, joints: Sequence[int], lengths: np.ndarray) -> np.ndarray:
+    """(F, S) per frame (F, 12, 3), |log(length / take-long length)| of each segment touching `joints` that
+    has a take-long length; NaN where not measured."""
+    segments = np.nonzero(np.isin(BONE_INDEX, joints).any(axis=1) & np.isfinite(lengths))[0]
+    measured = segment_lengths(points, segments)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.abs(np.log(np.maximum(measured, 1.0) / lengths[segments]))
+
+
 def frame_misfits(points: np.ndarray, joints: Sequence[int], lengths: np.ndarray) -> np.ndarray:
     """(F,) per frame (F, 12, 3), the summed |log(length / take-long length)| of the segments touching
     `joints`; a segment not measured costs `UNMEASURED`."""
-    segments = np.nonzero(np.isin(BONE_INDEX, joints).any(axis=1) & np.isfinite(lengths))[0]
-    if not len(segments):
-        return np.zeros(len(points))
-    measured = segment_lengths(points, segments)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        deviation = np.abs(np.log(np.maximum(measured, 1.0) / lengths[segments]))
-    return np.where(np.isfinite(measured), deviation, UNMEASURED).sum(axis=1)
+    deviation = _segment_misfits(points, joints, lengths)
+    return np.where(np.isfinite(deviation), deviation, UNMEASURED).sum(axis=1)
+
+
+def compared_misfits(run: np.ndarray, other: np.ndarray, joints: Sequence[int],
+                     lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`frame_misfits` (F,) of two versions (F, 12, 3) of the same frames, a segment unmeasured in both left out
+    of both: the two then say how much better one fits (a hip no second camera sees, its three segments never
+    measured, would otherwise hold either at 0.45 at the least)."""
+    ours, theirs = _segment_misfits(run, joints, lengths), _segment_misfits(other, joints, lengths)
+    either = np.isfinite(ours) | np.isfinite(theirs)
+
+    def misfits(deviation: np.ndarray) -> np.ndarray:
+        return np.where(either, np.where(np.isfinite(deviation), deviation, UNMEASURED), 0.0).sum(axis=1)
+
+    return misfits(ours), misfits(theirs)
 
 
 def run_misfit(points: np.ndarray, joints: Sequence[int], lengths: np.ndarray) -> float:
@@ -86,7 +104,8 @@ def camera_swaps(
     their lengths. A run whose segments miss the take-long lengths
     (`SUSPECT`) is triangulated again with the two names swapped in each
     camera in turn; the best swap is kept where it fits far better
-    (`FIX_SHARE`, `FIX_GAIN`).
+    (`FIX_SHARE`, `FIX_GAIN`; `compared_misfits`), and better than the
+    run exchanged in every camera (`_better_everywhere`).
 
     cameras : the C cameras; pixels : (C, F, 12, 2) labelled raw pixels, NaN where none;
     points : (F, 12, 3) their triangulation; fresh : (F, 12) bool. solve : triangulates (C, N, 2) raw pixels
@@ -99,8 +118,8 @@ def camera_swaps(
     for j, k, start, stop in fresh_runs(fresh, colour_joints):
         by_pair.setdefault((j, k), []).append((start, stop))
     # Every run's trials, one per camera, triangulated together:
-    # (joints, start, stop, misfit as named, camera, the pair's views (C, n, 2, 2) exchanged in that camera).
-    trials: list[tuple[tuple[int, int], int, int, float, int, np.ndarray]] = []
+    # (joints, start, stop, camera, the pair's views (C, n, 2, 2) exchanged in that camera).
+    trials: list[tuple[tuple[int, int], int, int, int, np.ndarray]] = []
     for (j, k), runs in by_pair.items():
         joints = (j, k)
         # A camera may also follow a joint onto its twin's ball midway through a run: the frames that
@@ -109,22 +128,22 @@ def camera_swaps(
         for start, stop in runs:
             if stop - start < min_frames:
                 continue
-            named = run_misfit(points[start:stop], joints, lengths)
-            if named < SUSPECT:
+            if run_misfit(points[start:stop], joints, lengths) < SUSPECT:
                 continue
-            trials += [(joints, start, stop, named, c, trial)
+            trials += [(joints, start, stop, c, trial)
                        for c, trial in _exchanged_in_each_camera(pixels[:, start:stop][:, :, [j, k]])]
     solved = _with_pairs_triangulated(solve or partial(triangulate, cameras), [
-        (points[start:stop], joints, views) for joints, start, stop, _, _, views in trials])
-    # run -> (misfit, camera, misfit as named) of its best swap
-    best: dict[tuple[tuple[int, int], int, int], tuple[float, int, float]] = {}
-    for (joints, start, stop, named, c, _), swapped in zip(trials, solved, strict=True):
-        misfit = run_misfit(swapped, joints, lengths)
+        (points[start:stop], joints, views) for joints, start, stop, _, views in trials])
+    # run -> (misfit, camera, misfit as named, the run so swapped) of its best swap
+    best: dict[tuple[tuple[int, int], int, int], tuple[float, int, float, np.ndarray]] = {}
+    for (joints, start, stop, c, _), swapped in zip(trials, solved, strict=True):
+        named, misfit = (float(m.mean()) for m in compared_misfits(points[start:stop], swapped, joints, lengths))
         if (joints, start, stop) not in best or misfit < best[joints, start, stop][0]:
-            best[joints, start, stop] = (misfit, c, named)
+            best[joints, start, stop] = (misfit, c, named, swapped)
     fixes: dict[tuple[int, int], list[tuple[float, int, int, int]]] = {}  # joints -> (misfit removed, start, stop, c)
-    for (joints, start, stop), (misfit, c, named) in best.items():
-        if misfit <= FIX_SHARE * named and named - misfit >= FIX_GAIN:
+    for (joints, start, stop), (misfit, c, named, swapped) in best.items():
+        if misfit <= FIX_SHARE * named and named - misfit >= FIX_GAIN and not _better_everywhere(
+                points, swapped, joints, start, stop, lengths):
             fixes.setdefault(joints, []).append(((named - misfit) * (stop - start), start, stop, c))
     for (j, k), found in fixes.items():
         # The runs overlap (a stretch inside a run): the fix that gains most is kept, and none over it.
@@ -134,6 +153,19 @@ def camera_swaps(
                 kept.append((start, stop))
                 out.append((j, k, start, stop, c))
     return sorted(out)
+
+
+def _better_everywhere(points: np.ndarray, swapped: np.ndarray, joints: tuple[int, int], start: int, stop: int,
+                       lengths: np.ndarray) -> bool:
+    """Whether the run start..stop of `points` (F, 12, 3) fits at least as well with its pair exchanged in every
+    camera (the same points under each other's names) as `swapped`, exchanged in one: a run every camera followed
+    swapped, which the finders of whole runs judge. Exchanged in one camera alone, its views then disagree and
+    are left out, and a joint left unknown fits its segments cheaply (a falling wrist and the knee of its
+    colour, each at the other's ball in all three cameras, swapped in one of them: 98.6 -> 99.2 % right, yet
+    the knee 770 mm off)."""
+    _, everywhere = run_and_swapped(points, *joints, start, stop)
+    one, every = compared_misfits(swapped, everywhere, joints, lengths)
+    return bool(every.mean() <= one.mean())
 
 
 def steadier_camera_swaps(
