@@ -268,6 +268,15 @@ RANDOM_TAKES = {
     # the whole side was named upside down from it (72.5 % right, RMS 273 mm): a wrist cannot be 1.4 m from the
     # other shoulder, and the reach between joints now tells.
     10: {"words": "walk2falldown+sit2stand lying across 2.2 m", "swap": 3, "recall": 0.9, "rms": 14.0},
+    # A skip, the right elbow and hip of one colour: one camera followed the elbow onto the hip's ball for 14
+    # frames, the hip seen by no second camera. Its three segments, unmeasured either way, held the exchange in
+    # that camera too near the misfit as named (98.47 % right, RMS 34.6 mm); they are now left out of both.
+    100: {"words": "skip", "swap": 2, "recall": 0.96, "rms": 5.0},
+    # A jog into a fall, the right wrist and left hip of one colour, the right shoulder and left knee of
+    # another: the first frames named the wrist and hip each other's, and one camera the knee at the shoulder's
+    # ball, all fitting the segments, and the wrong names came back late in the fall (98.13 % right, RMS
+    # 22 mm); joints out of their standing order now cost misfit where the actor does not lie.
+    158: {"words": "jog+walk2falldown", "swap": 3, "recall": 0.96, "rms": 6.0},
 }
 """Takes drawn by `tests.random_takes` (by seed) that once failed, with what each must reach beyond 99.5 %
 labelled right (the farther cameras' shorter lenses see balls of 8-10 px: their RMS is higher)."""
