@@ -72,12 +72,17 @@ def joint_colours(colour_joints: Mapping[int, Sequence[int]]) -> np.ndarray:
     return out
 
 
+def joint_distances(points: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """(..., P) distances in millimetres between the joints of each pair (P, 2) of joint indices in poses
+    (..., 12, 3) millimetres; NaN where a joint is unknown."""
+    offsets = points[..., pairs[:, 0], :] - points[..., pairs[:, 1], :]
+    return np.sqrt((offsets * offsets).sum(axis=-1))
+
+
 def segment_lengths(points: np.ndarray, segments: np.ndarray | None = None) -> np.ndarray:
     """(..., S) lengths in millimetres of `segments` (indices into `BONE_INDEX`, all twelve by default)
     in poses (..., 12, 3) millimetres; NaN where an end is unknown."""
-    ends = BONE_INDEX if segments is None else BONE_INDEX[segments]
-    offsets = points[..., ends[:, 0], :] - points[..., ends[:, 1], :]
-    return np.sqrt((offsets * offsets).sum(axis=-1))
+    return joint_distances(points, BONE_INDEX if segments is None else BONE_INDEX[segments])
 
 
 UPRIGHT_HEIGHT_RANK: dict[str, int] = {

@@ -35,6 +35,7 @@ from chromocap.core.skeleton import (
     JOINTS,
     REACH_MM,
     joint_colours,
+    joint_distances,
     segment_lengths,
     upright_height_mm,
     upright_rank,
@@ -434,9 +435,8 @@ def skeleton_misfit(points: np.ndarray) -> float:
     length = segment_lengths(points)
     known = np.isfinite(length) & (length > 1.0)
     ratio = np.log(np.where(known, length, 1.0) / BONE_LENGTHS_MM)
-    offsets = points[_REACH_PAIRS[:, 0]] - points[_REACH_PAIRS[:, 1]]
     with np.errstate(invalid="ignore", divide="ignore"):  # two joints at one point: -inf, within reach
-        beyond = np.log(np.sqrt((offsets * offsets).sum(axis=1)) / _REACH_LIMITS)
+        beyond = np.log(joint_distances(points, _REACH_PAIRS) / _REACH_LIMITS)
     out_of_reach = np.sum(beyond[beyond > 0])  # NaN (an unknown joint) is not > 0
     return float(np.sum(np.where(known, ratio**2, _UNKNOWN_SEGMENT)) + REACH_WEIGHT * out_of_reach)
 
@@ -1613,10 +1613,8 @@ def out_of_reach(points: np.ndarray, joints: Sequence[int]) -> np.ndarray:
     """(n,) bool: frames of poses (n, 12, 3) mm where one of `joints` lies beyond another joint's reach
     (`REACH_SLACK` times `skeleton.REACH_MM`)."""
     pairs = np.isin(_REACH_PAIRS, joints).any(axis=1)
-    ends = _REACH_PAIRS[pairs]
-    offsets = points[:, ends[:, 0]] - points[:, ends[:, 1]]
     with np.errstate(invalid="ignore"):
-        return (np.sqrt((offsets * offsets).sum(axis=-1)) > _REACH_LIMITS[pairs]).any(axis=1)
+        return (joint_distances(points, _REACH_PAIRS[pairs]) > _REACH_LIMITS[pairs]).any(axis=1)
 
 
 def _swap_out_of_reach(points: np.ndarray, j: int, k: int, start: int, stop: int) -> bool:
