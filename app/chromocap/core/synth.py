@@ -16,6 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from functools import cached_property, lru_cache
 from itertools import islice
+from statistics import NormalDist
 
 import cv2
 import numpy as np
@@ -255,21 +256,37 @@ class RenderedFrame:
     visible_fraction: np.ndarray
 
 
+_NOISE_LEVELS = np.array([NormalDist().inv_cdf((k + 0.5) / 256) for k in range(256)])
+"""The 256 quantiles of a unit normal distribution, one for each value of a random byte."""
+_NOISE_LEVELS /= _NOISE_LEVELS.std()
+
+
 class _Noise:
-    """Camera noise, the draws of rng.normal(0, sigma, shape) as float32, into arrays kept from frame
-    to frame rather than two fresh frame-sized arrays every frame."""
+    """Camera noise of standard deviation sigma, as float32, into arrays kept from frame to frame.
+
+    Each value is the sum of two random bytes' normal quantiles (`_NOISE_LEVELS`), scaled: a normal
+    distribution to within its far tails (it reaches 4.1 sigma), drawn in a quarter of the time of
+    `rng.standard_normal`, which was half of all the time spent rendering a take."""
 
     def __init__(self) -> None:
         self._buffers: tuple[np.ndarray, np.ndarray] | None = None
+        self._levels: tuple[float, np.ndarray] | None = None
 
     def draw(self, rng: np.random.Generator, shape: tuple[int, ...], sigma: float) -> np.ndarray:
         """(shape) float32 noise, valid until the next draw."""
         if self._buffers is None or self._buffers[0].shape != shape:
-            self._buffers = (np.empty(shape), np.empty(shape, np.float32))
-        draws, noise = self._buffers
-        rng.standard_normal(out=draws)  # rng.normal(0, sigma) is exactly 0 + sigma * these
-        draws *= sigma
-        noise[...] = draws
+            self._buffers = (np.empty(shape, np.float32), np.empty(shape, np.float32))
+        if self._levels is None or self._levels[0] != sigma:
+            self._levels = (sigma, (_NOISE_LEVELS * (sigma / np.sqrt(2.0))).astype(np.float32))
+        noise, second = self._buffers
+        table = self._levels[1]
+        count = noise.size
+        # The generator's raw 64-bit words, eight bytes each: rng.bytes takes four times as long.
+        words = rng.bit_generator.random_raw(-(-2 * count // 8))
+        draws = words.view(np.uint8)[:2 * count].reshape(2, 1, count)
+        cv2.LUT(draws[0], table, dst=noise.reshape(1, count))
+        cv2.LUT(draws[1], table, dst=second.reshape(1, count))
+        noise += second
         return noise
 
 
