@@ -189,6 +189,39 @@ def test_a_two_view_point_that_fits_no_segment_is_doubted_but_not_its_neighbours
     assert not doubtful_joints(seen, views, lengths).any()
 
 
+def test_of_an_elbow_and_wrist_alone_the_one_off_its_path_is_doubted():
+    """The shoulder unseen, the elbow's one measured segment is the wrist's, which has no other: neither
+    fits elsewhere. The elbow given a knee's ball (seen by two cameras, 160 mm off) leaves its path for the
+    run's last two frames while the wrist goes on along its own: the elbow is doubted, the wrist is not."""
+    from chromocap.core.relabel import doubtful_joints
+
+    elbow, shoulder = JOINT_INDEX["LELB"], JOINT_INDEX["LSHO"]
+    walk = np.repeat(standing_pose()[None], 12, axis=0) + (np.arange(12) * 15.0)[:, None, None]
+    lengths = take_lengths(walk)
+    seen = walk.copy()
+    seen[:, shoulder] = np.nan
+    seen[10:, elbow] += [0.0, -60.0, -150.0]
+    views = np.full((12, 12), 2)
+    assert np.argwhere(doubtful_joints(seen, views, lengths)).tolist() == [[10, elbow], [11, elbow]]
+
+
+def test_a_lone_two_view_point_that_fits_no_segment_is_doubted_though_no_path_tells():
+    """A hip unseen for frames either side, placed once by two views of another ball 300 mm away: nothing but
+    its segments vouches for it, and they deny it; placed right, it stays."""
+    from chromocap.core.relabel import doubtful_joints
+
+    walk = np.repeat(standing_pose()[None], 20, axis=0)
+    lengths = take_lengths(walk)
+    seen = walk.copy()
+    seen[:, HIP] = np.nan
+    seen[10, HIP] = walk[10, HIP] + [0.0, 250.0, 170.0]
+    views = np.full((20, 12), 3)
+    views[:, HIP] = 2
+    assert np.argwhere(doubtful_joints(seen, views, lengths)).tolist() == [[10, HIP]]
+    seen[10, HIP] = walk[10, HIP]
+    assert not doubtful_joints(seen, views, lengths).any()
+
+
 def test_a_point_moving_smoothly_is_not_doubted_whatever_its_segments_say():
     """Markers slide on the skin: a knee may drift from its take-long lengths while it moves, and stays."""
     from chromocap.core.relabel import doubtful_joints
@@ -506,3 +539,4 @@ def test_a_run_all_cameras_named_swapped_is_not_swapped_in_one():
     one_camera_wrong = walk.copy()
     one_camera_wrong[20:, wrist] += [0.0, 60.0, -90.0]
     assert not _better_everywhere(one_camera_wrong, walk[20:], (wrist, knee), 20, 40, lengths)
+

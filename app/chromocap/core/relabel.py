@@ -306,9 +306,10 @@ miss theirs by this much on average is doubted."""
 
 def doubtful_joints(points: np.ndarray, views: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """(F, 12) bool: joints seen by two cameras only that are two rays met by chance: off their own path
-    (`JUMP_MM`) with segments that miss their take-long lengths by `SEGMENT_OFF` on average, one of them to a
-    joint that fits its other segments; or twice as far off the line between the frames either side; or in
-    a short run that breaks off their path (`broken_runs`).
+    (`JUMP_MM`), or with no known frame near enough to trace one, with segments that miss their take-long
+    lengths by `SEGMENT_OFF` on average, one of them to a joint that fits its other segments (where neither
+    end fits another, both are blamed, and the path tells); or twice as far off the line between the frames
+    either side; or in a short run that breaks off their path (`broken_runs`).
 
     With three views a wrong one is left out by triangulation; with two, a blob of another ball still
     gives a point, and only the skeleton tells. The blame goes to the joint that fits nothing well, not
@@ -329,17 +330,20 @@ def doubtful_joints(points: np.ndarray, views: np.ndarray, lengths: np.ndarray) 
             total[:, joint] += deviation[:, s]
     blamed = np.zeros(points.shape[:2], bool)
     for s, (a, b) in enumerate(BONE_INDEX):
-        # The neighbour across a segment that misses, if it fits another segment, is not to blame.
-        blamed[:, a] |= off[:, s] & _fits_elsewhere(known, off, b, s)
-        blamed[:, b] |= off[:, s] & _fits_elsewhere(known, off, a, s)
+        # The neighbour across a segment that misses, if it fits another segment, is not to blame; where
+        # neither end fits another, both are, and their paths below tell which broke off.
+        a_fits, b_fits = _fits_elsewhere(known, off, a, s), _fits_elsewhere(known, off, b, s)
+        blamed[:, a] |= off[:, s] & (b_fits | ~a_fits)
+        blamed[:, b] |= off[:, s] & (a_fits | ~b_fits)
     with np.errstate(invalid="ignore", divide="ignore"):
         far = total / count > SEGMENT_OFF
     doubted = blamed & far & (views == 2)
     # A real joint moves smoothly, whatever its segments say (markers slide on the skin): only a point
-    # off the path its own neighbouring frames trace is two rays meeting by chance.
+    # off the path its own neighbouring frames trace is two rays meeting by chance, or a point with no
+    # neighbours at all, which nothing but its segments vouches for.
     for f, j in np.argwhere(doubted).tolist():
         expected = expected_position(points[:, j], doubted[:, j], f)
-        if not (np.linalg.norm(points[f, j] - expected) > JUMP_MM):  # no neighbours: no doubt
+        if np.linalg.norm(points[f, j] - expected) <= JUMP_MM:
             doubted[f, j] = False
     return doubted | strays(points, views, lengths)
 
