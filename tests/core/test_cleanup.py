@@ -4,7 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from chromocap.core.cleanup import FILLED, MEASURED, SMOOTHED, CleanupSettings, bone_jumps, clean, fill_gaps, smooth
+from chromocap.core.cleanup import (
+    FILLED,
+    MEASURED,
+    RAY_HOLD_MM,
+    SMOOTHED,
+    CleanupSettings,
+    bone_jumps,
+    clean,
+    fill_gaps,
+    hold_to_rays,
+    smooth,
+)
 from chromocap.core.skeleton import JOINT_INDEX
 
 
@@ -27,6 +38,32 @@ def test_short_gaps_are_filled_smoothly_and_long_ones_left():
     assert mask[30:38, 2].all() and mask.sum() == 8
     assert np.abs(filled[30:38, 2] - truth[30:38, 2]).max() < 15.0
     assert np.isnan(filled[60:80, 5]).all() and np.isnan(filled[:4, 7]).all()
+
+
+def test_a_filled_point_is_held_to_the_ray_of_the_one_camera_that_saw_its_ball():
+    """A wrist seen by one camera for 8 frames: the spline misses it by tens of millimetres, the camera's
+    ray through it only along the ray; a ray farther off than `RAY_HOLD_MM` is another ball's and is left."""
+    truth = swinging()
+    truth[:, 2, 0] += 80 * np.sin(np.arange(len(truth)) / 3.0)  # a quick swing across the ray, unfollowed
+    holed = truth.copy()
+    holed[30:38, 2] = np.nan
+    filled, mask = fill_gaps(holed, 10)
+    camera = np.array([0.0, -3000.0, 1200.0])
+    origins = np.full(truth.shape, np.nan)
+    directions = np.full(truth.shape, np.nan)
+    origins[30:38, 2] = camera
+    rays = truth[30:38, 2] - camera
+    directions[30:38, 2] = rays / np.linalg.norm(rays, axis=1, keepdims=True)
+    directions[36:38, 2] = np.roll(directions[36:38, 2], 1, axis=-1)  # two frames' rays point elsewhere
+    held = hold_to_rays(filled, mask, origins, directions)
+    spline_off = np.linalg.norm(filled[30:36, 2] - truth[30:36, 2], axis=-1)
+    held_off = np.linalg.norm(held[30:36, 2] - truth[30:36, 2], axis=-1)
+    assert spline_off.max() > 30 and (held_off < 0.6 * spline_off).all()
+    off_rays = held[30:38, 2] - origins[30:38, 2]
+    across = np.linalg.norm(np.cross(off_rays, directions[30:38, 2]), axis=-1)
+    assert (across[:6] < 1e-6).all()  # on their rays
+    assert np.array_equal(held[36:38, 2], filled[36:38, 2]) and RAY_HOLD_MM < 1000
+    assert np.array_equal(held[~mask], filled[~mask], equal_nan=True)  # measured points never move
 
 
 def test_smoothing_removes_noise_without_delay(rng):

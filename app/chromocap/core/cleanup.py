@@ -103,6 +103,28 @@ def fill_gaps(joints: np.ndarray, max_gap: int) -> tuple[np.ndarray, np.ndarray]
     return out, filled
 
 
+RAY_HOLD_MM = 120.0
+"""A filled point is moved onto the ray of the one camera that still sees its ball when that ray passes
+this close; farther, the ray is another ball's."""
+
+
+def hold_to_rays(joints: np.ndarray, filled: np.ndarray, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Filled points moved onto the ray of the one camera that still saw their ball, where it passes within
+    `RAY_HOLD_MM`: the ray fixes two of the point's three coordinates, the spline only the depth along it.
+
+    joints : (F, J, 3) millimetres after `fill_gaps`; filled : (F, J) bool, the filled values;
+    origins, directions : (F, J, 3) each lone view's camera centre and unit ray (world frame), NaN where
+    no one camera alone saw the ball. Returns the adjusted copy of `joints`.
+    """
+    out = joints.copy()
+    along = np.einsum("fjk,fjk->fj", joints - origins, directions)
+    foot = origins + along[..., None] * directions
+    with np.errstate(invalid="ignore"):
+        near = filled & (along > 0) & (np.linalg.norm(joints - foot, axis=-1) <= RAY_HOLD_MM)
+    out[near] = foot[near]
+    return out
+
+
 def smooth(joints: np.ndarray, cutoff_hz: float, fps: float, order: int = 2) -> tuple[np.ndarray, np.ndarray]:
     """Zero-phase Butterworth low-pass on each unbroken stretch of every joint.
 
@@ -146,11 +168,15 @@ def bone_jumps(joints: np.ndarray, tolerance: float = BONE_JUMP) -> np.ndarray:
     return suspect
 
 
-def clean(joints: np.ndarray, fps: float, settings: CleanupSettings) -> CleanTrack:
-    """Fill, smooth and check a triangulated take (see the functions above)."""
+def clean(joints: np.ndarray, fps: float, settings: CleanupSettings,
+          lone_rays: tuple[np.ndarray, np.ndarray] | None = None) -> CleanTrack:
+    """Fill, smooth and check a triangulated take (see the functions above); `lone_rays`, the
+    (origins, directions) of `hold_to_rays`, hold the filled points to the views that saw them."""
     measured = np.all(np.isfinite(joints), axis=-1)
     suspect = bone_jumps(joints)
     filled_joints, filled = fill_gaps(joints, settings.max_gap)
+    if lone_rays is not None:
+        filled_joints = hold_to_rays(filled_joints, filled, *lone_rays)
     smoothed_joints, smoothed = smooth(filled_joints, settings.smooth_hz, fps)
     status = measured * MEASURED + filled * FILLED + smoothed * SMOOTHED
     return CleanTrack(smoothed_joints, status.astype(np.uint8), suspect)

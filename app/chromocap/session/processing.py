@@ -8,7 +8,7 @@ labelled points triangulated in one vectorised pass.
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import nullcontext
 from dataclasses import dataclass, replace
 from typing import Any, TypeVar
@@ -324,6 +324,22 @@ def _unnamed_blobs(per_view: tuple[np.ndarray, ...], views: np.ndarray,
         out.append(SpareBlobs(frames, colour_of[joints], pixels[c, frames, joints], areas[c, frames, joints],
                               radii[c, frames, joints]))
     return out
+
+
+def _lone_rays(cameras: Sequence[Camera], pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The camera centre and unit ray (world frame, millimetres), each (F, 12, 3), of every joint-frame
+    named in exactly one camera of the (C, F, 12, 2) named `pixels`; NaN elsewhere."""
+    named = np.isfinite(pixels[..., 0])
+    lone = named & (named.sum(axis=0) == 1)
+    origins = np.full(pixels.shape[1:3] + (3,), np.nan)
+    directions = np.full_like(origins, np.nan)
+    for c, cam in enumerate(cameras):
+        if lone[c].any():
+            xy = cam.undistort_points(pixels[c][lone[c]])
+            ray = np.c_[xy, np.ones(len(xy))] @ cam.rotation_matrix  # R.T @ (x, y, 1) for each row
+            directions[lone[c]] = ray / np.linalg.norm(ray, axis=1, keepdims=True)
+            origins[lone[c]] = cam.position
+    return origins, directions
 
 
 def _lengths_or_typical(points: np.ndarray) -> np.ndarray:
@@ -757,7 +773,8 @@ def _finish(
         elsewhere = _views_of_other_balls(opened.cameras, result, flat_pixels, blob_radii.reshape(count_c, -1),
                                           (blob_areas.reshape(count_c, -1), share))
         _unname((pixels, blob_areas, blob_radii, centroids, moments), elsewhere & ~corrected.reshape(count_c, -1))
-    cleaned = clean(result.points.reshape(frame_count, len(JOINTS), 3), session.fps, cleanup)
+    cleaned = clean(result.points.reshape(frame_count, len(JOINTS), 3), session.fps, cleanup,
+                    _lone_rays(opened.cameras, pixels))
     track = JointTrack(np.arange(frame_count), cleaned.joints, session.fps)
     errors = result.errors.reshape(frame_count, len(JOINTS))
     report = check_plausibility(opened.cameras, [c.name for c in session.cameras], pixels,
