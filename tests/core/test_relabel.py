@@ -540,3 +540,32 @@ def test_a_run_all_cameras_named_swapped_is_not_swapped_in_one():
     one_camera_wrong[20:, wrist] += [0.0, 60.0, -90.0]
     assert not _better_everywhere(one_camera_wrong, walk[20:], (wrist, knee), 20, 40, lengths)
 
+
+def test_a_body_named_as_its_mirror_image_is_found_where_every_colour_is_on_twins():
+    """Every colour on a joint and its twin on the other side: the body named with every left joint as its right
+    twin fits every view and segment, but bends its knees backwards and its elbows forwards, in every recorded
+    take, upright or lying; split by a stretch where nothing is seen, each part is judged on its own."""
+    from chromocap.core.relabel import MIRROR_PAIRS, chirality, mirrored_body_runs
+    from chromocap.core.synth import tip_over
+
+    twins = {c: pair for c, pair in enumerate(MIRROR_PAIRS)}
+    for name in ("jog.csm", "sit2stand.csm", "hoponeleg.csm", "skip.csm", "sprint.csm", "walk2falldown.csm"):
+        for lying in (False, True):
+            motion = read_csm(csm_sample(name))
+            points = joints_from_markers(tip_over(motion, 0, 1, 90) if lying else motion)
+            assert np.nanmedian(chirality(points)) > 60, name
+            mirrored = points.copy()
+            for j, k in MIRROR_PAIRS:
+                mirrored[:, [j, k]] = points[:, [k, j]]
+            assert not mirrored_body_runs(points, twins)
+            whole = sorted((j, k, 0, len(points)) for j, k in MIRROR_PAIRS)
+            assert sorted(mirrored_body_runs(mirrored, twins)) == whole
+            # The thesis' colours (a joint and one on its own side): the mirror image would not fit the colours.
+            assert not mirrored_body_runs(mirrored, {0: (JOINT_INDEX["LSHO"], JOINT_INDEX["LHIP"])} | {
+                c + 1: pair for c, pair in enumerate(MIRROR_PAIRS[1:])})
+    walk = joints_from_markers(read_csm(csm_sample("jog.csm")))
+    parts = walk.copy()
+    parts[40:45] = np.nan  # the actor out of every view: the tracker names the second part afresh
+    for j, k in MIRROR_PAIRS:
+        parts[45:, [j, k]] = walk[45:, [k, j]]
+    assert sorted(mirrored_body_runs(parts, twins)) == sorted((j, k, 45, len(walk)) for j, k in MIRROR_PAIRS)

@@ -803,6 +803,68 @@ def _mirror(name: str) -> str:
     return {"L": "R", "R": "L"}[name[0]] + name[1:]
 
 
+MIRROR_PAIRS = [(JOINTS.index(n), JOINTS.index(_mirror(n))) for n in JOINTS if n[0] == "L"]
+"""Each left joint's index with its twin's on the right."""
+MIRROR_EVIDENCE_MM = 30.0
+"""A body whose knees sit this far behind the line from hip to ankle, and its elbows as far ahead of the line from
+shoulder to wrist (medians over a run), is named as its mirror image: in the recorded takes, walking, hopping,
+sprinting, sitting down or lying, the knees sit 106-201 mm ahead and the elbows 38-153 mm behind (means)."""
+MIRROR_MIN_FRAMES = 10
+"""Frames a run needs with its trunk and a limb known before its chirality is judged."""
+
+
+def mirror_symmetric(colour_joints: Mapping[int, Sequence[int]]) -> bool:
+    """Whether every colour is on a joint and its twin on the body's other side: then the whole body named as
+    its mirror image (every left joint as its right twin) fits every view and every segment as well."""
+    twins = {frozenset(pair) for pair in MIRROR_PAIRS}
+    return all(frozenset(joints) in twins for joints in colour_joints.values())
+
+
+def _facing(points: np.ndarray, left: int, right: int, spine: np.ndarray) -> np.ndarray:
+    """(F, 3) unit vectors the way the body faces, from its left-right axis (`left` minus `right` joint) and
+    its spine, in any pose; NaN where unknown."""
+    facing = np.cross(points[:, left] - points[:, right], spine)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return facing / np.linalg.norm(facing, axis=-1, keepdims=True)
+
+
+def chirality(points: np.ndarray) -> np.ndarray:
+    """(F,) millimetres by which the knees sit ahead of the line from hip to ankle and the elbows behind the line
+    from shoulder to wrist, along the way the body faces (averaged over the limbs known): positive as a body
+    bends, negative for its mirror image; NaN without the trunk or any limb. points : (F, 12, 3) mm."""
+    index = {name: j for j, name in enumerate(JOINTS)}
+    shoulders = (points[:, index["LSHO"]] + points[:, index["RSHO"]]) / 2
+    spine = shoulders - (points[:, index["LHIP"]] + points[:, index["RHIP"]]) / 2
+    facing = {"HIP": _facing(points, index["LHIP"], index["RHIP"], spine),
+              "SHO": _facing(points, index["LSHO"], index["RSHO"], spine)}
+    terms = []
+    for root, middle, end, sign in (("HIP", "KNE", "ANK", 1.0), ("SHO", "ELB", "WRI", -1.0)):
+        for side in "LR":
+            a, m, b = (points[:, index[side + part]] for part in (root, middle, end))
+            terms.append(sign * np.einsum("fk,fk->f", m - (a + b) / 2, facing[root]))
+    terms = np.stack(terms, axis=1)
+    known = np.isfinite(terms)
+    with np.errstate(invalid="ignore"):
+        return np.where(known.any(axis=1), np.where(known, terms, 0.0).sum(axis=1) / known.sum(axis=1), np.nan)
+
+
+def mirrored_body_runs(points: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+                       ) -> list[tuple[int, int, int, int]]:
+    """(j, k, start, stop) for every left-right pair over each run of frames (between frames where no joint is
+    known) whose body is named as its mirror image (`chirality` below -`MIRROR_EVIDENCE_MM`, median over at
+    least `MIRROR_MIN_FRAMES` frames): only where every colour is on a joint and its twin (`mirror_symmetric`);
+    otherwise the mirror image would not fit the views' colours. points : (F, 12, 3) millimetres."""
+    if not mirror_symmetric(colour_joints):
+        return []
+    evidence = chirality(points)
+    runs = []
+    for start, stop in true_runs(np.isfinite(points).all(axis=-1).any(axis=1)):
+        told = evidence[start:stop][np.isfinite(evidence[start:stop])]
+        if len(told) >= MIRROR_MIN_FRAMES and np.median(told) < -MIRROR_EVIDENCE_MM:
+            runs += [(j, k, start, stop) for j, k in MIRROR_PAIRS]
+    return runs
+
+
 _SEGMENT_NAMES = [{JOINTS[a], JOINTS[b]} for a, b in BONE_INDEX.tolist()]
 MIRROR_SEGMENT = np.array([_SEGMENT_NAMES.index({_mirror(n) for n in names}) for names in _SEGMENT_NAMES])
 """(12,) each segment's mirror image on the body's other side (the shoulders' and the hips' their own)."""

@@ -40,6 +40,7 @@ from chromocap.core.relabel import (
     doubtful_joints,
     expected_position,
     lone_view_runs,
+    mirrored_body_runs,
     odd_camera_runs,
     passed_stretches,
     steadier_camera_swaps,
@@ -258,6 +259,8 @@ def _mend_names(
     # Where one joint of a colour was named afresh beside its followed twin, both keep their names (right or wrong).
     renamed = renamings(joints_of(first), fresh, colour_joints)
     finders = (
+        # Every colour on a joint and its twin, the whole body named as its mirror image: knees bent backwards.
+        lambda: [(*run, slice(None)) for run in mirrored_body_runs(joints_of(first), colour_joints)],
         # Several colours named the other way round from the first frame to the last show in the body's proportions.
         lambda: [(*run, slice(None)) for run in misproportioned_colours(joints_of(first), fresh, colour_joints)],
         # A run one camera followed onto the twin's balls shows in views that disagree with the other cameras'.
