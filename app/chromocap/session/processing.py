@@ -253,8 +253,11 @@ def _mend_names(
     carried, fresh = carried_over_runs(joints_of(first), first.errors.reshape(frame_count, len(JOINTS)), fresh,
                                        colour_joints)
     carried = _uncorrected([(*run, slice(None)) for run in carried], corrected)
+    swapped = np.zeros((count_c, frame_count, len(JOINTS)), bool)  # named the other way round from the tracker
     if carried:
         _swap_names(per_view, carried)
+        for j, k, start, stop, c in carried:
+            swapped[c, start:stop, [j, k]] ^= True
         first = solve(flat_pixels)
     # Where one joint of a colour was named afresh beside its followed twin, both keep their names (right or wrong).
     renamed = renamings(joints_of(first), fresh, colour_joints)
@@ -288,7 +291,6 @@ def _mend_names(
         # Two balls of a colour passing, followed onto each other in every camera midway through a run.
         lambda: [(*run, slice(None)) for run in passed_stretches(joints_of(first), colour_joints)],
     )
-    swapped = np.zeros((count_c, frame_count, len(JOINTS)), bool)  # named the other way round from the tracker
     for find in finders:  # each judges the names as the ones before it left them
         runs = _uncorrected(find(), corrected)
         if runs:
