@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from chromocap.core.camera import ring_layout
+from chromocap.core.camera import Rig, ring_layout
 from chromocap.core.triangulation import triangulate
 
 LENS = np.array([-0.18, 0.04, 0.001, -0.001, 0.0])
@@ -70,3 +70,31 @@ def test_a_hopeless_first_guess_does_not_stop_the_others():
     start = np.array([[8385.987875759707, 7667.714196990135, 581.9901129075988]])
     refined = _refine(Rig.of(cameras), pixels, np.array([[1.0], [0.0], [1.0]]), start)
     assert refined.shape == (1, 3) and np.isfinite(refined).all()
+
+
+def test_a_wrong_view_whose_miss_the_point_spreads_over_every_view_is_dropped(rng, monkeypatch):
+    """Three views, one another ball's 6-9 px off: the point, pulled between them, may miss every view by less
+    than `OUTLIER_PX`, by 2 px or more between them; left out, the wrong view leaves the others fitting their
+    point far better than any other left out. Views all right, under noise, are never left out so."""
+    from chromocap.core import triangulation
+    from chromocap.core.triangulation import OUTLIER_PX, SPREAD_RMS_PX, _view_errors
+
+    cameras, points, pixels = scene(rng, 2000)
+    noisy = pixels + rng.normal(0, 0.3, pixels.shape)
+    angle = rng.uniform(0, 2 * np.pi, 1000)
+    noisy[1, :1000] += rng.uniform(6, 9, 1000)[:, None] * np.stack([np.cos(angle), np.sin(angle)], -1)
+    with monkeypatch.context() as patched:
+        patched.setattr(triangulation, "SPREAD_RMS_PX", np.inf)
+        kept = triangulate(cameras, noisy, outlier_px=np.inf)  # every view kept
+    assert kept.views.all()
+    miss = _view_errors(Rig.of(cameras), noisy, kept.points)
+    spread = (miss.max(axis=0) < OUTLIER_PX) & (kept.errors > SPREAD_RMS_PX)
+    assert spread[:1000].sum() >= 50 and not spread[1000:].any()
+    result = triangulate(cameras, noisy)
+    dropped = ~result.views[:1000][spread[:1000]]  # (n, 3)
+    # The rest: no other left out is far worse. Rarely (2.7 % over three draws) a right view fits worse.
+    assert dropped[:, 1].mean() > 0.6 and dropped[:, [0, 2]].any(axis=1).mean() < 0.05
+    assert result.views[1000:].all()
+    err = np.linalg.norm(result.points - points, axis=-1)[:1000][spread[:1000]]
+    before = np.linalg.norm(kept.points - points, axis=-1)[:1000][spread[:1000]]
+    assert np.median(err) < 0.3 * np.median(before)

@@ -18,6 +18,13 @@ from chromocap.core.linalg import solve_symmetric_3x3
 
 OUTLIER_PX = 4.0
 """A view is an outlier candidate when its reprojection error exceeds this."""
+SPREAD_RMS_PX = 2.0
+"""Three or more views missing their point by this much (RMS), none by `OUTLIER_PX`: one of them may be another
+ball's, the point pulled off between them (a hidden wrist's view given the hip ball in front of it: 2.0-3.1 px,
+the point 18-29 mm off) ..."""
+SPREAD_CLEAR = 3.0
+"""... and it is left out where the others, without it, miss their point this many times less than the views
+left when any other is left out."""
 
 
 @dataclass(frozen=True)
@@ -109,13 +116,19 @@ def _drop_outlier_views(
     cameras: Sequence[Camera], rig: Rig, pixels: np.ndarray, views: np.ndarray, weights: np.ndarray,
     points: np.ndarray, outlier_px: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Leave-one-out: drop the one view that explains a large reprojection error."""
+    """Leave-one-out: drop the one view that explains a large reprojection error, or a moderate one spread over
+    all views (`SPREAD_RMS_PX`) where leaving that view out fits far better than leaving out any other."""
     err = np.where(views, _view_errors(rig, pixels, points), 0.0)
-    suspect = (views.sum(0) >= 3) & (err.max(0) > outlier_px)
+    many = views.sum(0) >= 3
+    large = many & (err.max(0) > outlier_px)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        spread = many & ~large & (np.sqrt((err**2).sum(0) / views.sum(0)) > SPREAD_RMS_PX)
+    suspect = large | spread
     if not suspect.any():
         return points, views
     idx = np.nonzero(suspect)[0]
     best_err = np.full(len(idx), np.inf)
+    second_err = np.full(len(idx), np.inf)
     best_cam = np.full(len(idx), -1)
     best_points = points[idx].copy()
     for c in range(len(cameras)):
@@ -129,10 +142,12 @@ def _drop_outlier_views(
         trial = _solve(cameras, rig, trial_pixels, trial_views, weights[:, idx])
         trial_err = np.where(trial_views, _view_errors(rig, trial_pixels, trial), 0.0).max(0)
         better = can & (trial_err < best_err)
+        second_err = np.where(better, best_err, np.where(can, np.minimum(second_err, trial_err), second_err))
         best_err[better] = trial_err[better]
         best_cam[better] = c
         best_points[better] = trial[better]
     accept = (best_cam >= 0) & (best_err <= outlier_px)
+    accept &= large[idx] | (best_err * SPREAD_CLEAR <= second_err)
     points = points.copy()
     views = views.copy()
     points[idx[accept]] = best_points[accept]
