@@ -28,8 +28,10 @@ RANDOM_TAKES = {
     # A walk into a fall, then lying and sitting up while travelling 2.2 m, one camera far off. Found lying with
     # its left side unknown, a green ball at the ankle was named as the wrist, which nothing near it denied, and
     # the whole side was named upside down from it (72.5 % right, RMS 273 mm): a wrist cannot be 1.4 m from the
-    # other shoulder, and the reach between joints now tells.
-    10: {"words": "walk2falldown+sit2stand lying across 2.2 m", "swap": 3, "recall": 0.9, "rms": 14.0},
+    # other shoulder, and the reach between joints now tells. An elbow given a knee's ball by two cameras, its
+    # shoulder unseen and its wrist an end joint, was then blamed on neither segment end (RMS 10.5 mm, worst
+    # 167 mm); both are blamed now, and the elbow's path tells (RMS 4.6 mm as this take is drawn).
+    10: {"words": "walk2falldown+sit2stand lying across 2.2 m", "swap": 3, "recall": 0.9, "rms": 7.0},
     # A skip, the right elbow and hip of one colour: one camera followed the elbow onto the hip's ball for 14
     # frames, the hip seen by no second camera. Its three segments, unmeasured either way, held the exchange in
     # that camera too near the misfit as named (98.47 % right, RMS 34.6 mm); they are now left out of both.
