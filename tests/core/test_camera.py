@@ -49,6 +49,18 @@ def test_undistort_inverts_distortion_across_the_image(distortion, rng):
     assert np.allclose(cam.distort_normalized(normalised), pixels, atol=1e-4)
 
 
+@pytest.mark.parametrize("distortion", LENSES)
+def test_the_ray_through_a_balls_image_passes_through_the_ball(distortion, rng):
+    cam = random_camera(rng, distortion)
+    points = rng.uniform([-800, -800, 100], [800, 800, 1900], (50, 3))
+    directions = cam.ray_directions(cam.undistort_points(cam.project(points)))
+    assert np.allclose(np.linalg.norm(directions, axis=1), 1.0)
+    offsets = points - cam.position
+    along = (offsets * directions).sum(axis=1)
+    assert (along > 0).all()  # in front of the camera, not behind it
+    assert np.abs(np.linalg.norm(offsets - along[:, None] * directions, axis=1)).max() < 1e-3  # mm
+
+
 def test_rodrigues_agrees_with_opencv(rng):
     for _ in range(50):
         rvec = rng.normal(0, 1.2, 3)

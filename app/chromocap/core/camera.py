@@ -176,6 +176,12 @@ class Camera:
                 break
         return np.stack([x, y], -1)
 
+    def ray_directions(self, normalized: np.ndarray) -> np.ndarray:
+        """(N, 3) unit vectors in the world frame along the rays through (N, 2) ideal normalised
+        coordinates (`undistort_points`); each ray starts at `position`."""
+        rays = np.concatenate([normalized, np.ones((len(normalized), 1))], axis=1) @ self.rotation_matrix
+        return rays / np.linalg.norm(rays, axis=1, keepdims=True)
+
     def frustum(self, depth_mm: float = 600.0) -> np.ndarray:
         """(16, 3) world millimetres: 8 line segments (start, end pairs) outlining what the camera
         sees out to `depth_mm`: from its centre to the image corners, and the corners' rectangle."""

@@ -361,9 +361,8 @@ def _ray_misfit(cam: Camera, pixel: np.ndarray, joint: int, pose: np.ndarray, le
     segments = [(s, n) for s, n in segments if np.isfinite(pose[n]).all()]
     if not segments:
         return None
-    x, y = cam.undistort_points(np.asarray(pixel, float)[None])[0]
-    direction = cam.rotation_matrix.T @ np.array([x, y, 1.0])
-    along = cam.position + _RAY_DEPTHS_MM[:, None] * (direction / np.linalg.norm(direction))
+    direction = cam.ray_directions(cam.undistort_points(np.asarray(pixel, float)[None]))[0]
+    along = cam.position + _RAY_DEPTHS_MM[:, None] * direction
     neighbours = pose[[n for _, n in segments]]  # (N, 3)
     distance = np.linalg.norm(along[:, None] - neighbours[None], axis=-1)  # (D, N)
     misses = np.abs(np.log(np.maximum(distance, 1.0) / lengths[[s for s, _ in segments]]))

@@ -22,7 +22,7 @@ from chromocap.core.camera import Camera, Rig
 from chromocap.core.labelling import true_runs
 from chromocap.core.linalg import solve_symmetric_3x3
 from chromocap.core.medians import nan_median
-from chromocap.core.skeleton import BONE_INDEX, BONE_LENGTHS_MM, JOINTS, segment_lengths
+from chromocap.core.skeleton import BONE_INDEX, BONE_LENGTHS_MM, JOINT_INDEX, JOINTS, segment_lengths
 from chromocap.core.tracking import (
     SWAP_BOTH_SEEN,
     SWAP_GAIN,
@@ -832,15 +832,14 @@ def chirality(points: np.ndarray) -> np.ndarray:
     """(F,) millimetres by which the knees sit ahead of the line from hip to ankle and the elbows behind the line
     from shoulder to wrist, along the way the body faces (averaged over the limbs known): positive as a body
     bends, negative for its mirror image; NaN without the trunk or any limb. points : (F, 12, 3) mm."""
-    index = {name: j for j, name in enumerate(JOINTS)}
-    shoulders = (points[:, index["LSHO"]] + points[:, index["RSHO"]]) / 2
-    spine = shoulders - (points[:, index["LHIP"]] + points[:, index["RHIP"]]) / 2
-    facing = {"HIP": _facing(points, index["LHIP"], index["RHIP"], spine),
-              "SHO": _facing(points, index["LSHO"], index["RSHO"], spine)}
+    shoulders = (points[:, JOINT_INDEX["LSHO"]] + points[:, JOINT_INDEX["RSHO"]]) / 2
+    spine = shoulders - (points[:, JOINT_INDEX["LHIP"]] + points[:, JOINT_INDEX["RHIP"]]) / 2
+    facing = {"HIP": _facing(points, JOINT_INDEX["LHIP"], JOINT_INDEX["RHIP"], spine),
+              "SHO": _facing(points, JOINT_INDEX["LSHO"], JOINT_INDEX["RSHO"], spine)}
     terms = []
     for root, middle, end, sign in (("HIP", "KNE", "ANK", 1.0), ("SHO", "ELB", "WRI", -1.0)):
         for side in "LR":
-            a, m, b = (points[:, index[side + part]] for part in (root, middle, end))
+            a, m, b = (points[:, JOINT_INDEX[side + part]] for part in (root, middle, end))
             terms.append(sign * np.einsum("fk,fk->f", m - (a + b) / 2, facing[root]))
     terms = np.stack(terms, axis=1)
     known = np.isfinite(terms)
@@ -896,8 +895,7 @@ def _on_ray(camera: Camera, normalized: np.ndarray, poses: np.ndarray, joint: in
     (n, 2), ideal normalised coordinates, at the depth (`RAY_DEPTHS_MM`) whose segments fit `lengths` best."""
     touching = _segments_but(joint, leave_out)
     others = np.where(BONE_INDEX[touching, 0] == joint, BONE_INDEX[touching, 1], BONE_INDEX[touching, 0])
-    directions = np.concatenate([normalized, np.ones((len(normalized), 1))], axis=1) @ camera.rotation_matrix
-    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    directions = camera.ray_directions(normalized)
     out = np.full((len(poses), len(touching)), np.nan)
     for first in range(0, len(poses), _RAY_CHUNK):  # (chunk, depths, segments) at a time: a long run's stay small
         part = slice(first, first + _RAY_CHUNK)

@@ -254,10 +254,14 @@ def _mend_names(
                                        colour_joints)
     carried = _uncorrected([(*run, slice(None)) for run in carried], corrected)
     swapped = np.zeros((count_c, frame_count, len(JOINTS)), bool)  # named the other way round from the tracker
-    if carried:
-        _swap_names(per_view, carried)
-        for j, k, start, stop, c in carried:
+
+    def exchange(runs: list[tuple[int, int, int, int, int | slice]]) -> None:
+        _swap_names(per_view, runs)
+        for j, k, start, stop, c in runs:
             swapped[c, start:stop, [j, k]] ^= True
+
+    if carried:
+        exchange(carried)
         first = solve(flat_pixels)
     # Where one joint of a colour was named afresh beside its followed twin, both keep their names (right or wrong).
     renamed = renamings(joints_of(first), fresh, colour_joints)
@@ -294,9 +298,7 @@ def _mend_names(
     for find in finders:  # each judges the names as the ones before it left them
         runs = _uncorrected(find(), corrected)
         if runs:
-            _swap_names(per_view, runs)
-            for j, k, start, stop, c in runs:
-                swapped[c, start:stop, [j, k]] ^= True
+            exchange(runs)
             first = solve(flat_pixels)
     # A short run between two swapped runs of its colour in a camera was too short to show it: swapped too; and so
     # was a take's short first run, before a swapped run, whose ball goes on in it under the twin's name.
@@ -340,9 +342,7 @@ def _lone_rays(cameras: Sequence[Camera], pixels: np.ndarray) -> tuple[np.ndarra
     directions = np.full_like(origins, np.nan)
     for c, cam in enumerate(cameras):
         if lone[c].any():
-            xy = cam.undistort_points(pixels[c][lone[c]])
-            ray = np.c_[xy, np.ones(len(xy))] @ cam.rotation_matrix  # R.T @ (x, y, 1) for each row
-            directions[lone[c]] = ray / np.linalg.norm(ray, axis=1, keepdims=True)
+            directions[lone[c]] = cam.ray_directions(cam.undistort_points(pixels[c][lone[c]]))
             origins[lone[c]] = cam.position
     return origins, directions
 
