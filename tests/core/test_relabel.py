@@ -17,6 +17,7 @@ from chromocap.core.relabel import (
     run_misfit,
     steadier_camera_swaps,
     take_lengths,
+    twin_paired_views,
 )
 from chromocap.core.skeleton import JOINT_INDEX
 from chromocap.core.triangulation import triangulate
@@ -569,3 +570,37 @@ def test_a_body_named_as_its_mirror_image_is_found_where_every_colour_is_on_twin
     for j, k in MIRROR_PAIRS:
         parts[45:, [j, k]] = walk[45:, [k, j]]
     assert sorted(mirrored_body_runs(parts, twins)) == sorted((j, k, 45, len(walk)) for j, k in MIRROR_PAIRS)
+
+
+def _paired_views_found(cams, pixels: np.ndarray, pair: dict) -> list:
+    """twin_paired_views on `pixels` (C, F, 12, 2), their points triangulated."""
+    solved = triangulate(cams, pixels.reshape(len(cams), -1, 2))
+    frames = pixels.shape[1]
+    return twin_paired_views(cams, pixels, solved.points.reshape(frames, 12, 3), solved.errors.reshape(frames, 12),
+                             solved.views.reshape(frames, 12, len(cams)), pair)
+
+
+def test_a_view_of_the_twins_ball_under_a_two_view_joints_name_goes_to_the_twin():
+    """Found on lying takes of the random rigs (99.0 % and 99.0 % right): a shoulder one camera alone saw, its twin
+    the hip, and a second camera naming the hip's ball as the shoulder. The shoulder's two views make a point off
+    them both, the hip keeps one view; that camera's view and the hip's make one point: it is the hip's."""
+    shoulder, hip = JOINT_INDEX["LSHO"], JOINT_INDEX["LHIP"]
+    cams, pixels = seated_views()
+    pair = {1: (shoulder, hip)}
+    assert _paired_views_found(cams, pixels, pair) == []  # every ball named right
+    named = pixels.copy()
+    named[2, 20:40, shoulder] = np.nan  # the shoulder seen by camera 1 alone there ...
+    named[[0, 1], 20:40, hip] = np.nan  # ... the hip by camera 2 ...
+    named[0, 20:40, shoulder] = pixels[0, 20:40, hip]  # ... and camera 0 names the hip's ball as the shoulder
+    assert _paired_views_found(cams, named, pair) == [(shoulder, hip, 20, 40, 0)]
+    # Two frames pair no more than any two balls may by chance.
+    brief = pixels.copy()
+    brief[:, 20:22] = named[:, 20:22]
+    assert _paired_views_found(cams, brief, pair) == []
+    # Where the hip's view is camera 1's, which named the two the other way round, and camera 0's is the shoulder's,
+    # the ball their views share fits the shoulder: camera 1 is the one to swap.
+    crossed = pixels.copy()
+    crossed[2, 20:40, [shoulder, hip]] = np.nan
+    crossed[0, 20:40, hip] = np.nan
+    crossed[1, 20:40, shoulder], crossed[1, 20:40, hip] = pixels[1, 20:40, hip], pixels[1, 20:40, shoulder]
+    assert _paired_views_found(cams, crossed, pair) == [(shoulder, hip, 20, 40, 1)]

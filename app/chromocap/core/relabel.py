@@ -935,3 +935,75 @@ def _ray_judgement(camera: Camera, normalized: np.ndarray, run: np.ndarray, join
     if fit_others <= RAY_FIT and fit_odd - fit_others >= RAY_GAIN and fit_odd >= RAY_RATIO * fit_others:
         return False
     return None
+
+
+PAIRED_MISS_PX = 1.0
+"""A joint seen by two cameras whose views miss their point by this much (RMS) ..."""
+PAIRED_SHARE = 1 / 3
+"""... while one of them, given to the twin, makes a point with the twin's views that misses by at most this share of
+it ..."""
+PAIRED_MIN_FRAMES = 3
+"""... over at least this many frames in a row, the twin's new point moving smoothly (`JUMP_MM` a frame)."""
+
+
+def twin_paired_views(
+    cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, errors: np.ndarray, views: np.ndarray,
+    colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int, int]]:
+    """Runs where one camera named the ball of a colour's other joint as this joint, which two cameras see, while
+    the twin's own views pair with that view: it is the twin's ball (or, where the twin's view is in the joint's
+    other camera, the two named the other way round there: the body tells which).
+
+    A lying actor's shoulder seen by one camera alone, its twin the hip seen by two, one of which names the hip's
+    ball as the shoulder: the shoulder's two views are two rays of two balls meeting by chance, a point a pixel or
+    more off its views that still fits the body (a hundred millimetres off along a ray), and the hip is left with
+    one view. The hip's view and that camera's ball are one ball: their point misses by a fraction of that.
+    A single frame can pair by chance too, so only runs of them count; and the ball the two views share is the
+    twin's only where its point fits the twin's segments by `FIX_GAIN` better than the joint's. Where it fits
+    the joint's better and the twin's view is in the camera of the joint's other view, that camera named the two
+    the other way round: they are swapped there. Elsewhere nothing is.
+
+    pixels : (C, F, 12, 2) named views; points : (F, 12, 3) their points, millimetres; errors : (F, 12) RMS
+    reprojection errors of those, pixels; views : (F, 12, C) the cameras each was solved from. Returns (joint,
+    twin, first frame, stop frame, camera) for each run whose names to swap in that camera.
+    """
+    seen = np.isfinite(pixels[..., 0])  # (C, F, 12)
+    lengths = take_lengths(points)
+    out: list[tuple[int, int, int, int, int]] = []
+    for joints in colour_joints.values():
+        if len(joints) != 2:
+            continue
+        for j, k in (joints, joints[::-1]):
+            two_views = views[:, j].sum(axis=1) == 2
+            with np.errstate(invalid="ignore"):
+                missing = two_views & (errors[:, j] >= PAIRED_MISS_PX) & (seen[:, :, k].sum(axis=0) == 1)
+            for c in range(len(cameras)):
+                frames = np.flatnonzero(missing & views[:, j, c] & ~seen[c, :, k])
+                if len(frames) < PAIRED_MIN_FRAMES:
+                    continue
+                trial = pixels[:, frames, k].copy()
+                trial[c] = pixels[c, frames, j]
+                paired = triangulate(cameras, trial)
+                with np.errstate(invalid="ignore"):
+                    pairs = paired.errors <= PAIRED_SHARE * errors[frames, j]
+                candidate = np.zeros(len(points), bool)
+                candidate[frames[pairs]] = True
+                at = np.full((len(points), 3), np.nan)
+                at[frames] = paired.points
+                for start, stop in true_runs(candidate):
+                    steps = np.linalg.norm(np.diff(at[start:stop], axis=0), axis=1)
+                    if stop - start < PAIRED_MIN_FRAMES or (steps > JUMP_MM).any():
+                        continue
+                    other = views[start:stop, j].copy()  # (n, C): the joint's other view's camera
+                    other[:, c] = False
+                    as_twin, as_joint = points[start:stop].copy(), points[start:stop].copy()
+                    as_twin[:, k], as_twin[:, j] = at[start:stop], np.nan
+                    as_joint[:, j], as_joint[:, k] = at[start:stop], np.nan
+                    twin_misfit, joint_misfit = (m.mean() for m in compared_misfits(as_twin, as_joint, (j, k), lengths))
+                    d = np.flatnonzero(other.any(axis=0))
+                    if twin_misfit + FIX_GAIN <= joint_misfit:
+                        out.append((j, k, start, stop, c))
+                    elif (joint_misfit + FIX_GAIN <= twin_misfit and len(d) == 1 and other[:, d[0]].all()
+                          and seen[d[0], start:stop, k].all()):
+                        out.append((j, k, start, stop, int(d[0])))
+    return sorted(out)

@@ -46,6 +46,7 @@ from chromocap.core.relabel import (
     steadier_camera_swaps,
     strays,
     take_lengths,
+    twin_paired_views,
 )
 from chromocap.core.silhouette import refit_centres, silhouette_shapes
 from chromocap.core.skeleton import BONE_LENGTHS_MM, JOINTS, joint_colours
@@ -294,6 +295,9 @@ def _mend_names(
         lambda: [(*run, slice(None)) for run in steadier_runs(joints_of(first), fresh, colour_joints)],
         # Two balls of a colour passing, followed onto each other in every camera midway through a run.
         lambda: [(*run, slice(None)) for run in passed_stretches(joints_of(first), colour_joints)],
+        # A camera naming the twin's ball as a joint two cameras see: its view pairs with the twin's, not the joint's.
+        lambda: twin_paired_views(cameras, pixels, joints_of(first), first.errors.reshape(frame_count, len(JOINTS)),
+                                  first.views.reshape(frame_count, len(JOINTS), count_c), colour_joints),
     )
     for find in finders:  # each judges the names as the ones before it left them
         runs = _uncorrected(find(), corrected)
@@ -773,6 +777,17 @@ def _finish(
                           blob_radii.reshape(len(tracks), -1))
     result = solve(flat_pixels, np.clip(share, 0.05, 1.0) ** 2)
     if labelling != "paper":
+        # A camera naming the twin's ball as a joint two cameras see (the twin's views named last, by elimination,
+        # say): that view pairs with the twin's, not with the joint's.
+        paired = _uncorrected(twin_paired_views(
+            opened.cameras, pixels, result.points.reshape(frame_count, len(JOINTS), 3),
+            result.errors.reshape(frame_count, len(JOINTS)), result.views.reshape(frame_count, len(JOINTS), count_c),
+            colour_joints), corrected)
+        if paired:
+            _swap_names((pixels, blob_areas, blob_radii, centroids, moments), paired)
+            share = visible_share(opened.cameras, result.points, blob_areas.reshape(len(tracks), -1),
+                                  blob_radii.reshape(len(tracks), -1))
+            result = solve(flat_pixels, np.clip(share, 0.05, 1.0) ** 2)
         result = _drop_late_strays((pixels, blob_areas, blob_radii, centroids, moments), result, corrected)
         # The triangulation left these out, and they cannot be its ball: their names go (the points stay).
         elsewhere = _views_of_other_balls(opened.cameras, result, flat_pixels, blob_radii.reshape(count_c, -1),
