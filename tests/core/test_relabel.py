@@ -10,6 +10,7 @@ from chromocap.core.relabel import (
     SUSPECT,
     camera_swaps,
     compared_misfits,
+    crossed_view_runs,
     disagreeing_runs,
     lone_view_runs,
     odd_camera_runs,
@@ -604,3 +605,32 @@ def test_a_view_of_the_twins_ball_under_a_two_view_joints_name_goes_to_the_twin(
     crossed[0, 20:40, hip] = np.nan
     crossed[1, 20:40, shoulder], crossed[1, 20:40, hip] = pixels[1, 20:40, hip], pixels[1, 20:40, shoulder]
     assert _paired_views_found(cams, crossed, pair) == [(shoulder, hip, 20, 40, 1)]
+
+
+def _crossed_runs_found(cams, pixels: np.ndarray, pair: dict) -> list:
+    """crossed_view_runs on `pixels` (C, F, 12, 2), their points triangulated, every ball 5 px in radius."""
+    solved = triangulate(cams, pixels.reshape(len(cams), -1, 2))
+    frames = pixels.shape[1]
+    return crossed_view_runs(pixels, np.full(pixels.shape[:3], 5.0), solved.errors.reshape(frames, 12),
+                             solved.views.reshape(frames, 12, len(cams)), pair)
+
+
+def test_balls_one_camera_alone_named_the_other_way_round_are_swapped_where_their_names_cross():
+    """Found at the start of three random-rig takes (99.3 %, 99.0 % and 99.3 % right): a wrist and hip of one colour
+    that camera 1 alone saw, named by elimination the other way round, until a second camera saw them; there, in
+    camera 1's image, each name jumps onto the other ball, and the frames after are borne out by the others."""
+    wrist, hip = JOINT_INDEX["LWRI"], JOINT_INDEX["LHIP"]
+    cams, pixels = seated_views()
+    pair = {2: (wrist, hip)}
+    assert _crossed_runs_found(cams, pixels, pair) == []
+    alone = pixels.copy()
+    alone[[0, 2], :10, wrist] = alone[[0, 2], :10, hip] = np.nan  # camera 1 alone sees the two in the first frames
+    assert _crossed_runs_found(cams, alone, pair) == []  # named right there: nothing crosses
+    crossed = alone.copy()
+    crossed[1, :10, wrist], crossed[1, :10, hip] = alone[1, :10, hip], alone[1, :10, wrist]
+    assert _crossed_runs_found(cams, crossed, pair) == [(wrist, hip, 0, 10, 1)]
+    # Longer than `CROSSED_FRAMES` unconfirmed, the run is more than a start named wrong: left alone.
+    long = pixels.copy()
+    long[[0, 2], :40, wrist] = long[[0, 2], :40, hip] = np.nan
+    long[1, :40, wrist], long[1, :40, hip] = pixels[1, :40, hip], pixels[1, :40, wrist]
+    assert _crossed_runs_found(cams, long, pair) == []

@@ -1007,3 +1007,80 @@ def twin_paired_views(
                           and seen[d[0], start:stop, k].all()):
                         out.append((j, k, start, stop, int(d[0])))
     return sorted(out)
+
+
+CROSS_SHARE = 0.25
+"""A camera's two views of a colour cross from one frame to the next where, named the other way round, they would
+move at most this share of what they move as named ..."""
+CROSS_RADII = 3.0
+"""... which is at least this many ball radii (two balls a camera sees near each other can be named either way)."""
+CONFIRM_PX = 1.0
+"""A view is borne out where its joint's point, made with it and another camera's view, misses them by at most this."""
+UNCONFIRMED_SHARE = 0.25
+"""Views across a crossing are swapped where at most this share of them is borne out ..."""
+CONFIRMED_SHARE = 0.6
+"""... and at least this share of the views on the crossing's other side is."""
+CROSSED_FRAMES = 30
+"""Runs swapped so are at most this long."""
+
+
+def crossed_view_runs(
+    pixels: np.ndarray, radii: np.ndarray, errors: np.ndarray, views: np.ndarray,
+    colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int, int]]:
+    """Runs where one camera named a colour's two balls the other way round, seen where the camera's views of the
+    two cross at the run's ends: from the frame before to the first (or from the last to the frame after), the
+    view named one joint goes on as the other's a fraction of a pixel away (`CROSS_SHARE`, `CROSS_RADII`).
+
+    Balls one camera alone sees are named by elimination, frame by frame; where the actor starts with a wrist and
+    hip of one colour seen by one camera only, the two can be named the other way round until a second camera
+    sees them, and there, in that camera's image, each name jumps onto the other ball. Of the two sides of such a
+    crossing, the side whose views the other cameras bear out (`CONFIRM_PX`, `CONFIRMED_SHARE`) keeps its names
+    and the other, hardly borne out (`UNCONFIRMED_SHARE`, at most `CROSSED_FRAMES` long), is swapped.
+
+    pixels : (C, F, 12, 2) named views; radii : (C, F, 12) their blobs' radii, pixels; errors : (F, 12) RMS
+    reprojection errors of the joints' points; views : (F, 12, C) the cameras each was solved from.
+    Returns (joint, twin, first frame, stop frame, camera) for each run to swap in that camera.
+    """
+    count_c, frame_count = pixels.shape[:2]
+    with np.errstate(invalid="ignore"):
+        borne_out = (np.moveaxis(views, -1, 0) & (views.sum(axis=-1) >= 2)[None]
+                     & (errors <= CONFIRM_PX)[None])  # (C, F, 12)
+    out: list[tuple[int, int, int, int, int]] = []
+    for joints in colour_joints.values():
+        if len(joints) != 2:
+            continue
+        j, k = joints
+        for c in range(count_c):
+            a, b = pixels[c, :, j], pixels[c, :, k]  # (F, 2)
+            named = np.isfinite(a[:, 0]) | np.isfinite(b[:, 0])
+            if named.sum() < 2:
+                continue
+            with np.errstate(invalid="ignore"):
+                kept = np.stack([np.linalg.norm(a[1:] - a[:-1], axis=1), np.linalg.norm(b[1:] - b[:-1], axis=1)])
+                crossed = np.stack([np.linalg.norm(a[1:] - b[:-1], axis=1), np.linalg.norm(b[1:] - a[:-1], axis=1)])
+                radius = np.fmax(radii[c, :, j], radii[c, :, k])  # (F,)
+                moved, swapped = _mean_of_known(kept), _mean_of_known(crossed)
+                crossing = (swapped <= CROSS_SHARE * moved) & (moved >= CROSS_RADII * radius[1:])
+            events = (np.flatnonzero(crossing) + 1).tolist()  # first frames after a crossing
+            if not events:
+                continue
+            bounds = [0, *events, frame_count]
+            confirmed = borne_out[c, :, j] | borne_out[c, :, k]
+            shares = [confirmed[s:e][named[s:e]].mean() if named[s:e].any() else np.nan
+                      for s, e in zip(bounds[:-1], bounds[1:], strict=True)]
+            for number, (start, stop) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):
+                if not shares[number] <= UNCONFIRMED_SHARE or stop - start > CROSSED_FRAMES:
+                    continue
+                # Its crossings' other sides: each borne out, and none left unknown where the run has two.
+                sides = [shares[n] for n in (number - 1, number + 1) if 0 <= n < len(shares)]
+                if sides and all(side >= CONFIRMED_SHARE for side in sides):
+                    out.append((j, k, start, stop, c))
+    return sorted(out)
+
+
+def _mean_of_known(values: np.ndarray) -> np.ndarray:
+    """(N,) the mean of each column of (R, N) `values` over its finite entries, NaN where none (no warning)."""
+    known = np.isfinite(values)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(known, values, 0.0).sum(axis=0) / known.sum(axis=0)

@@ -36,6 +36,7 @@ from chromocap.core.plausibility import blind_camera_warnings, check_plausibilit
 from chromocap.core.relabel import (
     Solve,
     camera_swaps,
+    crossed_view_runs,
     disagreeing_runs,
     doubtful_joints,
     expected_position,
@@ -783,6 +784,10 @@ def _finish(
             opened.cameras, pixels, result.points.reshape(frame_count, len(JOINTS), 3),
             result.errors.reshape(frame_count, len(JOINTS)), result.views.reshape(frame_count, len(JOINTS), count_c),
             colour_joints), corrected)
+        # Balls one camera alone sees, named by elimination the other way round: their names cross in its image.
+        paired += _uncorrected(crossed_view_runs(pixels, blob_radii, result.errors.reshape(frame_count, len(JOINTS)),
+                                                 result.views.reshape(frame_count, len(JOINTS), count_c),
+                                                 colour_joints), corrected)
         if paired:
             _swap_names((pixels, blob_areas, blob_radii, centroids, moments), paired)
             share = visible_share(opened.cameras, result.points, blob_areas.reshape(len(tracks), -1),
