@@ -84,8 +84,9 @@ def score(result: ProcessResult, truth: GroundTruth, colour_of_joint: np.ndarray
     rows = np.arange(len(j_idx))
     # A ball hidden behind its twin of one colour (less than `VISIBLE_SHARE` of it seen) makes no blob of its
     # own: where the two project nearly onto each other, the blob is the one in front, whichever is nearer.
-    nearest_seen = np.argmin(np.where(visible[c_idx, f_idx], dist, np.inf), axis=1)
-    shown = np.where(dist[rows, nearest_seen] <= allowed, nearest_seen, np.argmin(dist, axis=1))
+    seen_dist = np.where(visible[c_idx, f_idx], dist, np.inf)
+    nearest_seen = np.argmin(seen_dist, axis=1)  # joint 0 where none is seen: judged by `seen_dist`, not `dist`
+    shown = np.where(seen_dist[rows, nearest_seen] <= allowed, nearest_seen, np.argmin(dist, axis=1))
     right = (shown == j_idx) & (dist[rows, j_idx] <= allowed)
     accuracy = float(right.mean()) if len(right) else float("nan")
     wrong = np.zeros(labelled.shape, bool)
