@@ -937,7 +937,7 @@ def _ray_judgement(camera: Camera, normalized: np.ndarray, run: np.ndarray, join
     return None
 
 
-PAIRED_MISS_PX = 1.0
+PAIRED_MISS_PX = 0.5
 """A joint seen by two cameras whose views miss their point by this much (RMS) ..."""
 PAIRED_SHARE = 1 / 3
 """... while one of them, given to the twin, makes a point with the twin's views that misses by at most this share of
@@ -955,7 +955,7 @@ def twin_paired_views(
     other camera, the two named the other way round there: the body tells which).
 
     A lying actor's shoulder seen by one camera alone, its twin the hip seen by two, one of which names the hip's
-    ball as the shoulder: the shoulder's two views are two rays of two balls meeting by chance, a point a pixel or
+    ball as the shoulder: the shoulder's two views are two rays of two balls meeting by chance, a point half a pixel or
     more off its views that still fits the body (a hundred millimetres off along a ray), and the hip is left with
     one view. The hip's view and that camera's ball are one ball: their point misses by a fraction of that.
     A single frame can pair by chance too, so only runs of them count; and the ball the two views share is the
