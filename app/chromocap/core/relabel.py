@@ -1000,12 +1000,13 @@ def twin_paired_views(
                     as_twin[:, k], as_twin[:, j] = at[start:stop], np.nan
                     as_joint[:, j], as_joint[:, k] = at[start:stop], np.nan
                     twin_misfit, joint_misfit = (m.mean() for m in compared_misfits(as_twin, as_joint, (j, k), lengths))
-                    d = np.flatnonzero(other.any(axis=0))
                     if twin_misfit + FIX_GAIN <= joint_misfit:
                         out.append((j, k, start, stop, c))
-                    elif (joint_misfit + FIX_GAIN <= twin_misfit and len(d) == 1 and other[:, d[0]].all()
-                          and seen[d[0], start:stop, k].all()):
-                        out.append((j, k, start, stop, int(d[0])))
+                        continue
+                    other_cameras = np.flatnonzero(other.any(axis=0))
+                    if (joint_misfit + FIX_GAIN <= twin_misfit and len(other_cameras) == 1
+                            and other[:, other_cameras[0]].all() and seen[other_cameras[0], start:stop, k].all()):
+                        out.append((j, k, start, stop, int(other_cameras[0])))
     return sorted(out)
 
 

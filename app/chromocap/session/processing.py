@@ -230,6 +230,13 @@ def _uncorrected(runs: list[tuple[int, int, int, int, int | slice]],
     return [(j, k, start, stop, c) for j, k, start, stop, c in runs if not corrected[c, start:stop][..., [j, k]].any()]
 
 
+def _same_views(run: tuple[int, int, int, int, int | slice], other: tuple[int, int, int, int, int | slice]) -> bool:
+    """Whether two runs (joint, twin, start, stop, camera) swap some of the same views (exchanging them twice
+    would undo both)."""
+    (j, k, start, stop, c), (j2, k2, start2, stop2, c2) = run, other
+    return {j, k} == {j2, k2} and c == c2 and start < stop2 and start2 < stop
+
+
 def _mend_names(
     cameras: list[Camera], per_view: tuple[np.ndarray, ...], first: Triangulation, fresh: np.ndarray,
     colour_joints: dict[int, tuple[int, ...]], corrected: np.ndarray, solve: Solve,
@@ -778,18 +785,16 @@ def _finish(
                           blob_radii.reshape(len(tracks), -1))
     result = solve(flat_pixels, np.clip(share, 0.05, 1.0) ** 2)
     if labelling != "paper":
+        solved = (result.errors.reshape(frame_count, len(JOINTS)), result.views.reshape(frame_count, len(JOINTS), -1))
+        so_far = result.points.reshape(frame_count, len(JOINTS), 3)
         # A camera naming the twin's ball as a joint two cameras see (the twin's views named last, by elimination,
         # say): that view pairs with the twin's, not with the joint's.
-        paired = _uncorrected(twin_paired_views(
-            opened.cameras, pixels, result.points.reshape(frame_count, len(JOINTS), 3),
-            result.errors.reshape(frame_count, len(JOINTS)), result.views.reshape(frame_count, len(JOINTS), count_c),
-            colour_joints), corrected)
+        paired = _uncorrected(twin_paired_views(opened.cameras, pixels, so_far, *solved, colour_joints), corrected)
         # Balls one camera alone sees, named by elimination the other way round: their names cross in its image.
-        paired += _uncorrected(crossed_view_runs(pixels, blob_radii, result.errors.reshape(frame_count, len(JOINTS)),
-                                                 result.views.reshape(frame_count, len(JOINTS), count_c),
-                                                 colour_joints), corrected)
-        if paired:
-            _swap_names((pixels, blob_areas, blob_radii, centroids, moments), paired)
+        crossed = _uncorrected(crossed_view_runs(pixels, blob_radii, *solved, colour_joints), corrected)
+        exchanged = paired + [run for run in crossed if not any(_same_views(run, other) for other in paired)]
+        if exchanged:
+            _swap_names((pixels, blob_areas, blob_radii, centroids, moments), exchanged)
             share = visible_share(opened.cameras, result.points, blob_areas.reshape(len(tracks), -1),
                                   blob_radii.reshape(len(tracks), -1))
             result = solve(flat_pixels, np.clip(share, 0.05, 1.0) ** 2)
