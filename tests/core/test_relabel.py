@@ -438,6 +438,20 @@ def test_a_stretch_every_camera_followed_onto_the_other_ball_is_found_midway_thr
     assert passed_stretches(short, {4: (elbow, hip)}) == []
 
 
+def test_a_passed_stretch_takes_in_the_frames_beside_it_that_fit_better_exchanged():
+    """Found on a random-rig fall (98.58 % right): a wrist and the knee of its colour followed onto each other's
+    balls for 20 frames, the first ten with the wrist unknown and the knee's neighbours unseen. Three segments
+    unmeasured there keep those frames under `SUSPECT`, yet exchanged they fit better: they go with the stretch."""
+    wrist, knee = JOINT_INDEX["RWRI"], JOINT_INDEX["LKNE"]
+    walk = swinging_walk(90)
+    points = walk.copy()
+    points[30:60, [wrist, knee]] = walk[30:60, [knee, wrist]]
+    assert passed_stretches(points, {4: (wrist, knee)}) == [(wrist, knee, 30, 60)]
+    points[26:30, knee], points[26:30, wrist] = walk[26:30, wrist], np.nan  # the wrist's ball named as the knee
+    points[26:30, [JOINT_INDEX["LHIP"], JOINT_INDEX["LANK"]]] = np.nan
+    assert passed_stretches(points, {4: (wrist, knee)}) == [(wrist, knee, 26, 60)]
+
+
 def test_a_camera_that_followed_the_twins_ball_under_the_one_name_misses_the_others_point():
     """Found on two sit-to-stands of the pairing sweep (95.5 % and 88.3 % right): the tracker named one joint of a
     colour only, and one camera had followed the twin's ball under that name. The seated actor's knee, hidden

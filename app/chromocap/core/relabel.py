@@ -223,6 +223,8 @@ def steadier_camera_swaps(
     return out
 
 
+PASSED_GROW_GAIN = 0.1
+"""A stretch found passed takes in the frames beside it that fit by this much better exchanged (summed |log ratio|)."""
 PASSED_SHARE = 0.6
 """A stretch is exchanged in every camera where that leaves at most this share of its misfit (and lowers it by
 `FIX_GAIN`): an elbow and the hip of its colour passing in a hop, followed onto each other for 20 frames, 1.06
@@ -247,13 +249,33 @@ def passed_stretches(
         if len(joints) != 2:
             continue
         j, k = joints
-        for start, stop in true_runs(frame_misfits(points, (j, k), lengths) >= SUSPECT):
+        as_named = frame_misfits(points, (j, k), lengths)
+        as_exchanged = frame_misfits(run_and_swapped(points, j, k, 0, len(points))[1], (j, k), lengths)
+        better_exchanged = as_exchanged + PASSED_GROW_GAIN <= as_named
+        for start, stop in true_runs(as_named >= SUSPECT):
             if stop - start < min_frames:
                 continue
             run, exchanged = run_and_swapped(points, j, k, start, stop)
             named, misfit = run_misfit(run, (j, k), lengths), run_misfit(exchanged, (j, k), lengths)
             if misfit <= PASSED_SHARE * named and named - misfit >= FIX_GAIN:
+                # The frames either side that fit better exchanged too, though too many of their segments go
+                # unmeasured to look suspect, passed with it.
+                while start > 0 and better_exchanged[start - 1]:
+                    start -= 1
+                while stop < len(points) and better_exchanged[stop]:
+                    stop += 1
                 out.append((j, k, start, stop))
+    return _joined(out)
+
+
+def _joined(stretches: list[tuple[int, int, int, int]]) -> list[tuple[int, int, int, int]]:
+    """Stretches (joint, other joint, start, stop) with those of one pair that overlap or touch made one."""
+    out: list[tuple[int, int, int, int]] = []
+    for j, k, start, stop in sorted(stretches):
+        if out and out[-1][:2] == (j, k) and start <= out[-1][3]:
+            out[-1] = (j, k, out[-1][2], max(stop, out[-1][3]))
+        else:
+            out.append((j, k, start, stop))
     return out
 
 
