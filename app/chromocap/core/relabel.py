@@ -252,11 +252,11 @@ def passed_stretches(
         as_named = frame_misfits(points, (j, k), lengths)
         as_exchanged = frame_misfits(run_and_swapped(points, j, k, 0, len(points))[1], (j, k), lengths)
         better_exchanged = as_exchanged + PASSED_GROW_GAIN <= as_named
+        passed = np.zeros(len(points), bool)
         for start, stop in true_runs(as_named >= SUSPECT):
             if stop - start < min_frames:
                 continue
-            run, exchanged = run_and_swapped(points, j, k, start, stop)
-            named, misfit = run_misfit(run, (j, k), lengths), run_misfit(exchanged, (j, k), lengths)
+            named, misfit = as_named[start:stop].mean(), as_exchanged[start:stop].mean()
             if misfit <= PASSED_SHARE * named and named - misfit >= FIX_GAIN:
                 # The frames either side that fit better exchanged too, though too many of their segments go
                 # unmeasured to look suspect, passed with it.
@@ -264,19 +264,9 @@ def passed_stretches(
                     start -= 1
                 while stop < len(points) and better_exchanged[stop]:
                     stop += 1
-                out.append((j, k, start, stop))
-    return _joined(out)
-
-
-def _joined(stretches: list[tuple[int, int, int, int]]) -> list[tuple[int, int, int, int]]:
-    """Stretches (joint, other joint, start, stop) with those of one pair that overlap or touch made one."""
-    out: list[tuple[int, int, int, int]] = []
-    for j, k, start, stop in sorted(stretches):
-        if out and out[-1][:2] == (j, k) and start <= out[-1][3]:
-            out[-1] = (j, k, out[-1][2], max(stop, out[-1][3]))
-        else:
-            out.append((j, k, start, stop))
-    return out
+                passed[start:stop] = True
+        out += [(j, k, start, stop) for start, stop in true_runs(passed)]  # stretches grown into one another are one
+    return sorted(out)
 
 
 def _exchanged_in_each_camera(views: np.ndarray) -> Iterator[tuple[int, np.ndarray]]:
@@ -863,10 +853,7 @@ def chirality(points: np.ndarray) -> np.ndarray:
         for side in "LR":
             a, m, b = (points[:, JOINT_INDEX[side + part]] for part in (root, middle, end))
             terms.append(sign * np.einsum("fk,fk->f", m - (a + b) / 2, facing[root]))
-    terms = np.stack(terms, axis=1)
-    known = np.isfinite(terms)
-    with np.errstate(invalid="ignore"):
-        return np.where(known.any(axis=1), np.where(known, terms, 0.0).sum(axis=1) / known.sum(axis=1), np.nan)
+    return _mean_of_known(np.stack(terms))
 
 
 def mirrored_body_runs(points: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
@@ -1016,8 +1003,6 @@ def twin_paired_views(
                     steps = np.linalg.norm(np.diff(at[start:stop], axis=0), axis=1)
                     if stop - start < PAIRED_MIN_FRAMES or (steps > JUMP_MM).any():
                         continue
-                    other = views[start:stop, j].copy()  # (n, C): the joint's other view's camera
-                    other[:, c] = False
                     as_twin, as_joint = points[start:stop].copy(), points[start:stop].copy()
                     as_twin[:, k], as_twin[:, j] = at[start:stop], np.nan
                     as_joint[:, j], as_joint[:, k] = at[start:stop], np.nan
@@ -1025,6 +1010,8 @@ def twin_paired_views(
                     if twin_misfit + FIX_GAIN <= joint_misfit:
                         out.append((j, k, start, stop, c))
                         continue
+                    other = views[start:stop, j].copy()  # (n, C): the joint's other view's camera
+                    other[:, c] = False
                     other_cameras = np.flatnonzero(other.any(axis=0))
                     if (joint_misfit + FIX_GAIN <= twin_misfit and len(other_cameras) == 1
                             and other[:, other_cameras[0]].all() and seen[other_cameras[0], start:stop, k].all()):

@@ -726,6 +726,7 @@ def _finish(
     # arrays of their own: a long take's copies of them would be tens of megabytes more at the peak.
     tracks = tuple(replace(t, points=pixels[c], areas=blob_areas[c], radii=blob_radii[c], flags=view_flags[c],
                            centroids=centroids[c], moments=moments[c]) for c, t in enumerate(tracks))
+    per_view = (pixels, blob_areas, blob_radii, centroids, moments)  # the named views, changed in place below
     if labelling != "paper":
         own = pixels.copy()
         label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints)
@@ -735,17 +736,14 @@ def _finish(
     first = solve(flat_pixels)
     if labelling != "paper":
         # A colour's other ball, unnamed in every camera, where the tracker named only one of its joints.
-        if name_twins_from_spares(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments),
-                                  [t.spare for t in tracks], colour_joints,
+        if name_twins_from_spares(opened.cameras, per_view, [t.spare for t in tracks], colour_joints,
                                   first.points.reshape(frame_count, len(JOINTS), 3), (view_flags & CORRECTED) > 0):
             first = solve(flat_pixels)
         # What the user corrected by hand stays as they left it.
         corrected = (view_flags & CORRECTED) > 0  # (C, F, 12)
-        first, freed = _mend_names(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments), first,
-                                   tracked.fresh, colour_joints, corrected, solve)
+        first, freed = _mend_names(opened.cameras, per_view, first, tracked.fresh, colour_joints, corrected, solve)
         # A blob the twin holds in one camera where the joint's other views point: the two trade there.
-        trade_with_twins(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments),
-                         [t.spare for t in tracks], colour_joints, corrected, taken=freed)
+        trade_with_twins(opened.cameras, per_view, [t.spare for t in tracks], colour_joints, corrected, taken=freed)
         # Balls only one camera sees, named by elimination: they add no 3D, but they are those joints.
         lone = pixels.copy()
         label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
@@ -755,7 +753,7 @@ def _finish(
                                                  first.points.reshape(frame_count, len(JOINTS), 3), tracked.fresh,
                                                  colour_joints), corrected)
         if lone_swaps:
-            _swap_names((pixels, blob_areas, blob_radii, centroids, moments), lone_swaps)
+            _swap_names(per_view, lone_swaps)
         # A colour neither of whose joints is known, each ball seen by one camera alone: the rays tell which.
         label_lone_pairs(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
                          first.points.reshape(frame_count, len(JOINTS), 3), _lengths_or_typical(first.points),
@@ -764,7 +762,7 @@ def _finish(
         label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
                              fixed=corrected)
         # A twin's ball in front of a joint's, named as that joint in the one camera: the twin's.
-        give_to_front_twins(opened.cameras, (pixels, blob_areas, blob_radii, centroids, moments), colour_joints,
+        give_to_front_twins(opened.cameras, per_view, colour_joints,
                             first.points.reshape(frame_count, len(JOINTS), 3), corrected)
         moments[~(pixels == lone).all(axis=-1)] = np.nan
     radius_mm, note = _ball_radius(opened, first.points, blob_areas.reshape(count_c, -1),
@@ -772,7 +770,7 @@ def _finish(
     if note:
         warnings.append(note)
     if labelling != "paper":
-        _split_merged_views(opened, detected, (pixels, blob_areas, blob_radii, centroids, moments), view_flags,
+        _split_merged_views(opened, detected, per_view, view_flags,
                             first.points.reshape(frame_count, len(JOINTS), 3), radius_mm, colour_joints, corrected)
     free_centres = flat_pixels.copy()
     for done in range(1, KNOWN_OUTLINE_PASSES + 1):
@@ -781,9 +779,14 @@ def _finish(
                                           moments.reshape(count_c, -1, len(OUTLINE_MOMENTS)), radius_mm)
         if done < KNOWN_OUTLINE_PASSES:  # the last round's depths serve the weights below as they are
             first = solve(flat_pixels)
-    share = visible_share(opened.cameras, first.points, blob_areas.reshape(len(tracks), -1),
-                          blob_radii.reshape(len(tracks), -1))
-    result = solve(flat_pixels, np.clip(share, 0.05, 1.0) ** 2)
+
+    def solve_weighted(points: np.ndarray) -> tuple[np.ndarray, Triangulation]:
+        """Each view's visible share (C, F * 12) with the balls at `points` (F * 12, 3), and the views
+        triangulated weighted by it."""
+        share = visible_share(opened.cameras, points, blob_areas.reshape(count_c, -1), blob_radii.reshape(count_c, -1))
+        return share, solve(flat_pixels, np.clip(share, 0.05, 1.0) ** 2)
+
+    share, result = solve_weighted(first.points)
     if labelling != "paper":
         solved = (result.errors.reshape(frame_count, len(JOINTS)), result.views.reshape(frame_count, len(JOINTS), -1))
         so_far = result.points.reshape(frame_count, len(JOINTS), 3)
@@ -794,15 +797,13 @@ def _finish(
         crossed = _uncorrected(crossed_view_runs(pixels, blob_radii, *solved, colour_joints), corrected)
         exchanged = paired + [run for run in crossed if not any(_same_views(run, other) for other in paired)]
         if exchanged:
-            _swap_names((pixels, blob_areas, blob_radii, centroids, moments), exchanged)
-            share = visible_share(opened.cameras, result.points, blob_areas.reshape(len(tracks), -1),
-                                  blob_radii.reshape(len(tracks), -1))
-            result = solve(flat_pixels, np.clip(share, 0.05, 1.0) ** 2)
-        result = _drop_late_strays((pixels, blob_areas, blob_radii, centroids, moments), result, corrected)
+            _swap_names(per_view, exchanged)
+            share, result = solve_weighted(result.points)
+        result = _drop_late_strays(per_view, result, corrected)
         # The triangulation left these out, and they cannot be its ball: their names go (the points stay).
         elsewhere = _views_of_other_balls(opened.cameras, result, flat_pixels, blob_radii.reshape(count_c, -1),
                                           (blob_areas.reshape(count_c, -1), share))
-        _unname((pixels, blob_areas, blob_radii, centroids, moments), elsewhere & ~corrected.reshape(count_c, -1))
+        _unname(per_view, elsewhere & ~corrected.reshape(count_c, -1))
     cleaned = clean(result.points.reshape(frame_count, len(JOINTS), 3), session.fps, cleanup,
                     _lone_rays(opened.cameras, pixels))
     track = JointTrack(np.arange(frame_count), cleaned.joints, session.fps)
