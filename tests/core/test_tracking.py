@@ -11,6 +11,7 @@ from chromocap.core.skeleton import JOINT_INDEX, REACH_MM
 from chromocap.core.tracking import (
     AMBIGUITY_PX,
     AMBIGUOUS,
+    LONE_SEEN,
     MERGED,
     MIRROR_MARGIN,
     ORDER_WEIGHT,
@@ -512,6 +513,27 @@ def test_a_lone_ball_with_no_segment_under_its_name_is_named_by_the_actors_own_l
     stretched = misnamed.copy()
     stretched[:15, hip] = take[:15, elbow] + 1.5 * (take[:15, shoulder] - take[:15, elbow])
     assert swapped_runs(stretched, fresh, pair) == []
+
+
+def test_a_lone_ball_last_seen_well_before_its_run_ends_is_judged_over_the_frames_it_was_seen():
+    """Found on a random rig (seed 105): a lying actor's hip ball, named the shoulder of its colour from the
+    take's first frame, was last seen 12 frames before the colour was named afresh, neither joint seen between.
+    Over the whole run the ball is seen in under `LONE_SEEN` of the frames; over the frames from its first
+    sighting to its last, always: named the hip, its segments have the actor's own lengths."""
+    shoulder, hip = JOINT_INDEX["LSHO"], JOINT_INDEX["LHIP"]
+    take = swinging_walk(40)
+    take[:16, [JOINT_INDEX["LELB"], JOINT_INDEX["RSHO"]]] = np.nan  # the shoulder's neighbours unseen
+    right = take.copy()
+    right[:16, shoulder] = np.nan  # hidden
+    right[11:16, hip] = np.nan  # and then the hip too, until both are named afresh at frame 16
+    misnamed = right.copy()
+    misnamed[:16, shoulder], misnamed[:16, hip] = right[:16, hip], np.nan
+    fresh = np.zeros((40, 12), bool)
+    fresh[0, shoulder] = fresh[16, hip] = fresh[16, shoulder] = True
+    pair = {1: (shoulder, hip)}
+    assert np.isfinite(misnamed[:16, shoulder, 0]).mean() < LONE_SEEN
+    assert swapped_runs(misnamed, fresh, pair) == [(shoulder, hip, 0, 16)]
+    assert swapped_runs(right, fresh, pair) == []
 
 
 def wrist_followed_as_its_hip(offset_mm: list[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1700,7 +1700,14 @@ def lone_swap_gain(
     the two joints' points exchanged); None where not enough. own_lengths() : (12,) the actor's segment
     lengths over the rest of the take (NaN where never measured), which judge a ball with no segment
     measured under one of the two names (`LONE_OWN_FIT`, `LONE_OWN_MISS`); asked for only then."""
-    seen = np.isfinite(run[:, list(joints)]).all(axis=2).mean(axis=0)
+    known = np.isfinite(run[:, list(joints)]).all(axis=2)  # (n, 2)
+    either = np.flatnonzero(known.any(axis=1))
+    if not len(either):
+        return None
+    # Judged from the first frame that sees either to the last: a run's frames after its ball was last seen
+    # (left, its name unused, until the colour is named afresh) tell nothing of which joint that ball was.
+    seen_span = slice(either[0], either[-1] + 1)
+    run, swapped, seen = run[seen_span], swapped[seen_span], known[seen_span].mean(axis=0)
     if not (seen.max() >= LONE_SEEN and seen.min() <= 1 - LONE_SEEN):
         return None
     keep, swap = _length_misfit(run, joints), _length_misfit(swapped, joints)
