@@ -407,3 +407,64 @@ def test_a_colours_other_ball_unnamed_everywhere_is_named_as_the_joint_that_does
     assert name_twins_from_spares(cams, per_view, spares, {5: (elbow, hip)}, poses) == 3 * frames
     assert np.allclose(per_view[0][:, :, elbow], image[:, :, elbow])
     assert np.allclose(per_view[0][:, :, hip], image[:, :, hip])
+
+
+def test_a_joint_named_on_two_balls_is_parted_where_one_view_pairs_with_a_spare():
+    """A seated actor's elbow 250 mm from the hip of its colour. From frame 3 camera 0 sees both balls and camera 1
+    one of them, and the tracker names the hip in both cameras, on two balls: a point several pixels from either
+    view. Camera 1's view and camera 0's spare blob make a point within a hair: one ball. Where camera 1 sees the
+    elbow, that ball is the elbow's (named as the hip it would leap 250 mm from frame 2 to 3), the hip keeping its
+    view in camera 0; where camera 1 sees the hip, the spare is the hip's and the hip's view in camera 0 the
+    elbow's. Not where the two views are of one ball, nor where the user named them."""
+    from chromocap.core.camera import ring_layout
+    from chromocap.core.labelling import SpareBlobs, part_mixed_pairs
+    from chromocap.core.triangulation import triangulate
+
+    cams = ring_layout(560, aim_height_mm=950)
+    elbow, hip = J["RELB"], J["RHIP"]
+    frames, since = 10, 3
+    balls = np.full((frames, 12, 3), np.nan)
+    balls[:, elbow] = [[5.0 * f, 0.0, 700.0] for f in range(frames)]
+    balls[:, hip] = balls[:, elbow] + [0.0, 250.0, -100.0]
+    image = np.stack([np.stack([cam.project(balls[f]) for f in range(frames)]) for cam in cams])  # (3, F, 12, 2)
+
+    def take(seen_by_1: int) -> tuple:
+        """Both joints named right in cameras 0 and 1 before `since`; from then on the hip named on camera 0's ball
+        of the joint camera 1 does not see and on camera 1's `seen_by_1`, camera 0's ball of `seen_by_1` spare."""
+        other = hip if seen_by_1 == elbow else elbow
+        points = np.full((3, frames, 12, 2), np.nan)
+        points[:2, :since, [elbow, hip]] = image[:2, :since, [elbow, hip]]
+        points[0, since:, hip] = image[0, since:, other]
+        points[1, since:, hip] = image[1, since:, seen_by_1]
+        n = frames - since
+        spares = [SpareBlobs(np.arange(since, frames), np.full(n, 5, np.uint8), image[0, since:, seen_by_1],
+                             np.full(n, 70.0), np.full(n, 5.0))]
+        spares += [SpareBlobs(*(np.zeros((0, *a.shape[1:]), a.dtype) for a in (
+            spares[0].frames, spares[0].colours, spares[0].centres, spares[0].areas, spares[0].radii)))] * 2
+        poses = balls.copy()
+        poses[since:, elbow] = np.nan
+        poses[:, hip] = triangulate(cams, points[:, :, hip], outlier_px=np.inf).points
+        per_view = (points, np.where(np.isfinite(points[..., 0]), 60, 0), np.full((3, frames, 12), 5.0),
+                    points.copy())
+        return per_view, spares, poses
+
+    per_view, spares, poses = take(seen_by_1=elbow)
+    named_by_hand = np.zeros((3, frames, 12), bool)
+    named_by_hand[1, since:, hip] = True
+    assert part_mixed_pairs(cams, per_view, spares, {5: (elbow, hip)}, poses, named_by_hand) == []
+    assert part_mixed_pairs(cams, per_view, spares, {5: (elbow, hip)}, poses) == [(hip, elbow, since, frames)]
+    points, areas, radii, centroids = per_view
+    assert np.allclose(points[:2, since:, elbow], image[:2, since:, elbow])  # camera 1's view and camera 0's spare
+    assert np.allclose(points[0, since:, hip], image[0, since:, hip]) and np.isnan(points[1, since:, hip]).all()
+    assert areas[0, since, elbow] == 70.0 and areas[1, since, elbow] == 60 and areas[1, since, hip] == 0
+    assert np.isnan(centroids[0, since:, elbow]).all()
+
+    per_view, spares, poses = take(seen_by_1=hip)
+    assert part_mixed_pairs(cams, per_view, spares, {5: (elbow, hip)}, poses) == [(hip, elbow, since, frames)]
+    points = per_view[0]
+    assert np.allclose(points[:2, since:, hip], image[:2, since:, hip])  # the spare is the hip's
+    assert np.allclose(points[0, since:, elbow], image[0, since:, elbow]) and np.isnan(points[1, since:, elbow]).all()
+
+    per_view, spares, poses = take(seen_by_1=elbow)
+    per_view[0][0, since:, hip] = image[0, since:, elbow]  # both views on the elbow's ball: one ball, nothing to part
+    assert part_mixed_pairs(cams, per_view, spares, {5: (elbow, hip)}, poses) == []

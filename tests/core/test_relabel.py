@@ -12,6 +12,7 @@ from chromocap.core.relabel import (
     compared_misfits,
     crossed_view_runs,
     disagreeing_runs,
+    lone_pair_runs,
     lone_view_runs,
     odd_camera_runs,
     passed_stretches,
@@ -648,3 +649,26 @@ def test_balls_one_camera_alone_named_the_other_way_round_are_swapped_where_thei
     long[[0, 2], :40, wrist] = long[[0, 2], :40, hip] = np.nan
     long[1, :40, wrist], long[1, :40, hip] = pixels[1, :40, hip], pixels[1, :40, wrist]
     assert _crossed_runs_found(cams, long, pair) == []
+
+
+def test_both_balls_of_a_colour_one_camera_alone_sees_named_the_other_way_round_are_swapped_by_their_rays():
+    """Found at the start of a random rig's lying take (98.75 % right): the shoulder and the knee of one colour,
+    seen by camera 1 alone for the first frames and named by it the other way round. Nothing places either in 3D,
+    but the other cameras place their neighbours: the shoulder's ray as named passes nowhere near the other
+    shoulder, the elbow and the hip; named the other way round, each ball's ray passes where its joint's segments
+    keep their lengths."""
+    shoulder, knee = JOINT_INDEX["LSHO"], JOINT_INDEX["LKNE"]
+    cams, pixels = seated_views()
+    pair = {2: (shoulder, knee)}
+    alone = pixels.copy()
+    alone[[0, 2], :15, shoulder] = alone[[0, 2], :15, knee] = np.nan  # camera 1 alone sees the two at first
+    runs = finder_on_views(lambda cams, views, points, fresh, pair: lone_pair_runs(cams, views, points, pair),
+                           cams, pair, 60)
+    assert runs(alone) == []
+    swapped = alone.copy()
+    swapped[1, :15, shoulder], swapped[1, :15, knee] = alone[1, :15, knee], alone[1, :15, shoulder]
+    assert runs(swapped) == [(shoulder, knee, 0, 15, 1)]
+    # With no neighbour of either placed while camera 1 alone sees them, nothing tells.
+    bare = swapped.copy()
+    bare[:, :15, [JOINT_INDEX[n] for n in ("RSHO", "LELB", "LHIP", "LANK")]] = np.nan
+    assert runs(bare) == []

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from itertools import permutations
+from itertools import permutations, product
 
 import numpy as np
 
@@ -575,6 +575,25 @@ def _typical_misfit(run: np.ndarray, joints: tuple[int, int]) -> float:
     return float(np.mean(np.log(nan_median(lengths[:, measured], axis=0) / BONE_LENGTHS_MM[touching[measured]]) ** 2))
 
 
+def _which_naming(poses: np.ndarray, as_k: np.ndarray, as_j: np.ndarray, start: int,
+                  joints: tuple[int, int]) -> bool | None:
+    """Which of two namings of the frames (n, 12, 3) from `start` of `poses` (F, 12, 3) is right, the point in
+    question placed as the colour's other joint k (`as_k`) or as the joint j (`as_j`) of `joints` (j, k): True for
+    `as_j`, None where neither the joints' leaps beside the run (`TWIN_LEAP_MM`, `TWIN_LEAP_SHARE`) nor a typical
+    adult's lengths (`TWIN_LENGTH_GAIN`, `TWIN_LENGTH_FIT`) tell."""
+    leap_k, told_k = _leap_mm(poses, as_k, start, joints)
+    leap_j, told_j = _leap_mm(poses, as_j, start, joints)
+    if told_k and told_j and max(leap_k, leap_j) >= TWIN_LEAP_MM \
+            and min(leap_k, leap_j) <= TWIN_LEAP_SHARE * max(leap_k, leap_j):
+        return bool(leap_j < leap_k)
+    fit_k, fit_j = _typical_misfit(as_k, joints), _typical_misfit(as_j, joints)
+    if fit_k <= TWIN_LENGTH_FIT and fit_j - fit_k >= TWIN_LENGTH_GAIN:
+        return False
+    if fit_j <= TWIN_LENGTH_FIT and fit_k - fit_j >= TWIN_LENGTH_GAIN:
+        return True
+    return None
+
+
 def name_twins_from_spares(
     cameras: Sequence[Camera], per_view: Sequence[np.ndarray], spares: Sequence[SpareBlobs],
     colour_joints: Mapping[int, Sequence[int]], poses: np.ndarray, fixed: np.ndarray | None = None,
@@ -631,17 +650,8 @@ def name_twins_from_spares(
                 as_k[:, k] = point[start:stop]
                 as_j = as_k.copy()
                 as_j[:, [j, k]] = as_k[:, [k, j]]
-                leap_k, told_k = _leap_mm(poses, as_k, start, (j, k))
-                leap_j, told_j = _leap_mm(poses, as_j, start, (j, k))
-                fit_k, fit_j = _typical_misfit(as_k, (j, k)), _typical_misfit(as_j, (j, k))
-                if told_k and told_j and max(leap_k, leap_j) >= TWIN_LEAP_MM \
-                        and min(leap_k, leap_j) <= TWIN_LEAP_SHARE * max(leap_k, leap_j):
-                    rename = leap_j < leap_k
-                elif fit_k <= TWIN_LENGTH_FIT and fit_j - fit_k >= TWIN_LENGTH_GAIN:
-                    rename = False
-                elif fit_j <= TWIN_LENGTH_FIT and fit_k - fit_j >= TWIN_LENGTH_GAIN:
-                    rename = True
-                else:
+                rename = _which_naming(poses, as_k, as_j, start, (j, k))
+                if rename is None:
                     continue
                 if rename:  # j's views are k's ball's
                     for array, blank in zip(per_view, UNNAMED_VIEW, strict=False):
@@ -655,6 +665,122 @@ def name_twins_from_spares(
                             if n < 3 else np.nan
                     done += len(f)
     return done
+
+
+MIXED_PAIR_PX = 1.5
+"""A joint named in two cameras alone whose views miss the point they make by this much (the worse of the two) ..."""
+SPARE_PAIR_PX = 0.5
+"""... while one of them makes a point within this, and within `SPARE_PAIR_SHARE` of that miss, with the one spare
+blob of its colour in the other camera ..."""
+SPARE_PAIR_SHARE = 1 / 3
+MIXED_MIN_FRAMES = 3
+"""... in this many frames of a run of such misses, is named on two balls at once (`part_mixed_pairs`)."""
+STAYED_SHARE = 1 / 3
+"""Where the run begins or ends beside a frame whose views of the joint make one point, the camera whose view
+moves into the run this share as far as the other's, or less, stayed on the joint's ball."""
+
+
+def _pair_miss(cameras: Sequence[Camera], cams: tuple[int, int], views: np.ndarray, others: np.ndarray) -> np.ndarray:
+    """(n,) `_worst_reprojection` of views (n, 2) in camera cams[0] and `others` (n, 2) in cams[1], together."""
+    pair = np.full((len(cameras), len(views), 2), np.nan)
+    pair[cams[0]], pair[cams[1]] = views, others
+    return _worst_reprojection(cameras, pair)
+
+
+def _stayed_on(cameras: Sequence[Camera], pixels: np.ndarray, cams: tuple[int, int], joint: int, start: int,
+               stop: int) -> int | None:
+    """Which of the two cameras `cams` kept its view of `joint` on the joint's ball through the run start..stop of
+    two-ball frames: the one whose view moves least (`STAYED_SHARE`) between the run's ends and the frames beside
+    it where the two views make one point (within `MIXED_PAIR_PX`), both ends agreeing; None where they do not
+    tell. pixels : (C, F, 12, 2) named views."""
+    told = set()
+    for inside, beside in ((start, start - 1), (stop - 1, stop)):
+        if not 0 <= beside < pixels.shape[1]:
+            continue
+        views = pixels[list(cams), beside, joint]  # (2, 2)
+        if not np.isfinite(views).all() or _pair_miss(cameras, cams, views[:1], views[1:])[0] >= MIXED_PAIR_PX:
+            continue
+        steps = [float(np.linalg.norm(pixels[c, inside, joint] - pixels[c, beside, joint])) for c in cams]
+        for n in (0, 1):
+            if steps[n] <= STAYED_SHARE * steps[1 - n]:
+                told.add(cams[n])
+    return told.pop() if len(told) == 1 else None
+
+
+def part_mixed_pairs(
+    cameras: Sequence[Camera], per_view: Sequence[np.ndarray], spares: Sequence[SpareBlobs],
+    colour_joints: Mapping[int, Sequence[int]], poses: np.ndarray, fixed: np.ndarray | None = None,
+) -> list[tuple[int, int, int, int]]:
+    """Part the two views of a joint that are of two balls, where one of them and a spare blob of the colour in the
+    other camera are one ball.
+
+    A seated actor's elbow beside the hip of its colour, one camera seeing both and the other the elbow alone: the
+    tracker may name the hip in both, on the hip's ball in the first and on the elbow's in the second, a point
+    2-14 px from either view and hundreds of millimetres off, the elbow named nowhere and its ball in the first
+    camera spare. A run of such frames: joint j named in cameras c and d alone, its colour's other joint k named
+    nowhere, j's views missing by `MIXED_PAIR_PX` or more, and in `MIXED_MIN_FRAMES` of them or more j's view in c
+    making a point with d's one spare blob of the colour (`SPARE_PAIR_PX`, `SPARE_PAIR_SHARE`). Over the run, the
+    camera whose view stayed on j's ball where the run begins or ends (`_stayed_on`) keeps it, and the other
+    camera's view is named k; where the spare pairs with c's view, it is named as c's view is. Where the run's
+    ends do not tell, a typical adult's lengths may (`_which_naming`); else the views stay as they are.
+
+    per_view, spares, fixed : as in `name_twins_from_spares`, per_view changed in place; poses : (F, 12, 3) mm,
+    the joints' points as triangulated so far. Returns (joint, twin, first frame, stop frame) of each run parted.
+    """
+    pixels = per_view[0]
+    count_c, frame_count = pixels.shape[:2]
+    parted = []
+    for colour, joints in colour_joints.items():
+        if len(joints) != 2:
+            continue
+        for (j, k), (c, d) in product((joints, joints[::-1]), permutations(range(count_c), 2)):
+            named = np.isfinite(pixels[..., 0])  # as the runs parted so far left them
+            alone = (named[c, :, j] & named[d, :, j] & (named[:, :, j].sum(axis=0) == 2)
+                     & ~named[:, :, k].any(axis=0))  # (F,) j named by c and d alone, k by none
+            if fixed is not None:
+                alone &= ~fixed[:, :, [j, k]].any(axis=(0, 2))
+            if alone.sum() < MIXED_MIN_FRAMES:
+                continue
+            blob = _one_free_blob(spares[d], ~_named_since(pixels[d], spares[d]), colour, frame_count)
+            with_spare = np.flatnonzero(alone & (blob >= 0))
+            if len(with_spare) < MIXED_MIN_FRAMES:
+                continue
+            index = np.flatnonzero(alone)
+            miss, spare_miss = np.zeros(frame_count), np.full(frame_count, np.inf)
+            miss[index] = _pair_miss(cameras, (c, d), pixels[c, index, j], pixels[d, index, j])
+            spare_miss[with_spare] = _pair_miss(cameras, (c, d), pixels[c, with_spare, j],
+                                                spares[d].centres[blob[with_spare]])
+            two_balls = alone & (miss >= MIXED_PAIR_PX)
+            one_with_spare = two_balls & (spare_miss <= SPARE_PAIR_PX) & (spare_miss <= SPARE_PAIR_SHARE * miss)
+            if one_with_spare.sum() < MIXED_MIN_FRAMES:
+                continue
+            for start, stop in true_runs(two_balls):
+                run, spared = slice(start, stop), start + np.flatnonzero(one_with_spare[start:stop])
+                if len(spared) < MIXED_MIN_FRAMES:
+                    continue
+                kept = _stayed_on(cameras, pixels, (c, d), j, start, stop)
+                if kept is None:
+                    as_k = poses[run].copy()
+                    as_k[:, [j, k]] = np.nan
+                    views = np.full((count_c, len(spared), 2), np.nan)  # c's view and the spare: one ball
+                    views[c], views[d] = pixels[c, spared, j], spares[d].centres[blob[spared]]
+                    as_k[spared - start, k] = triangulate(cameras, views, outlier_px=np.inf).points
+                    as_j = as_k.copy()
+                    as_j[:, [j, k]] = as_k[:, [k, j]]
+                    by_lengths = _which_naming(poses, as_k, as_j, start, (j, k))
+                    if by_lengths is None:
+                        continue
+                    kept = c if by_lengths else d
+                moved = d if kept == c else c
+                chosen = blob[spared]
+                spare_view = (spares[d].centres[chosen], spares[d].areas[chosen], spares[d].radii[chosen])
+                for n, (array, blank) in enumerate(zip(per_view, UNNAMED_VIEW, strict=False)):
+                    array[moved, run, k] = array[moved, run, j]
+                    array[moved, run, j] = blank
+                    # The spare is the ball c sees: named as c's view now is.
+                    array[d, spared, j if kept == c else k] = spare_view[n] if n < 3 else np.nan
+                parted.append((j, k, start, stop))
+    return parted
 
 
 def _own_lengths(poses: np.ndarray) -> np.ndarray:

@@ -946,6 +946,50 @@ def _ray_judgement(camera: Camera, normalized: np.ndarray, run: np.ndarray, join
     return None
 
 
+def lone_pair_runs(
+    cameras: Sequence[Camera], pixels: np.ndarray, points: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int, int]]:
+    """Runs where one camera alone sees both balls of a colour and named them the other way round, which their
+    rays tell.
+
+    A lying actor's shoulder and the knee of its colour, seen by one camera only at the take's start: nothing
+    places either in 3D, and the camera named them by elimination, frame by frame. Each ball's ray is judged as
+    in `_ray_judgement` (each joint at the depth along its ray whose segments, to the neighbours the other cameras
+    place, fit the actor's lengths outside the run best): where the two named the other way round fit clearly
+    better (`RAY_GAIN`, `RAY_FIT`, `RAY_RATIO`), they are swapped in that camera over the run. A run is the frames,
+    `ODD_MIN_FRAMES` or more in a row, where that camera names both and no other camera either.
+
+    cameras, pixels : as in `camera_swaps`; points : (F, 12, 3) the joints triangulated from the named views.
+    Returns (joint, twin, first frame, stop frame, camera) for each run to swap in that camera.
+    """
+    named = np.isfinite(pixels[..., 0])  # (C, F, 12)
+    out: list[tuple[int, int, int, int, int]] = []
+    for joints in colour_joints.values():
+        if len(joints) != 2:
+            continue
+        j, k = joints
+        for c, camera in enumerate(cameras):
+            elsewhere = np.delete(named, c, axis=0)[..., [j, k]].any(axis=(0, 2))
+            alone = named[c, :, j] & named[c, :, k] & ~elsewhere
+            for start, stop in true_runs(alone):
+                if stop - start < ODD_MIN_FRAMES:
+                    continue
+                run = points[start:stop]
+                seen_j, seen_k = (camera.undistort_points(pixels[c, start:stop, n]) for n in (j, k))
+                lengths = _mirrored(lengths_outside(points, start, stop))
+                as_named = np.concatenate([_on_ray(camera, seen_j, run, j, lengths, k),
+                                           _on_ray(camera, seen_k, run, k, lengths, j)], axis=1)
+                as_swapped = np.concatenate([_on_ray(camera, seen_k, run, j, lengths, k),
+                                             _on_ray(camera, seen_j, run, k, lengths, j)], axis=1)
+                if np.isfinite(as_named).sum() < len(run):
+                    continue  # too few neighbours placed to judge by (one can: the ray may pass nowhere near it)
+                fit_named, fit_swapped = float(np.nanmean(as_named)), float(np.nanmean(as_swapped))
+                if (fit_swapped <= RAY_FIT and fit_named - fit_swapped >= RAY_GAIN
+                        and fit_named >= RAY_RATIO * fit_swapped):
+                    out.append((j, k, start, stop, c))
+    return out
+
+
 PAIRED_MISS_PX = 0.5
 """A joint seen by two cameras whose views miss their point by this much (RMS) ..."""
 PAIRED_SHARE = 1 / 3

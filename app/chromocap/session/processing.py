@@ -29,6 +29,7 @@ from chromocap.core.labelling import (
     label_lone_balls,
     label_lone_pairs,
     name_twins_from_spares,
+    part_mixed_pairs,
     trade_with_twins,
 )
 from chromocap.core.medians import nan_median
@@ -40,6 +41,7 @@ from chromocap.core.relabel import (
     disagreeing_runs,
     doubtful_joints,
     expected_position,
+    lone_pair_runs,
     lone_view_runs,
     mirrored_body_runs,
     odd_camera_runs,
@@ -735,13 +737,23 @@ def _finish(
     flat_pixels = pixels.reshape(count_c, -1, 2)
     first = solve(flat_pixels)
     if labelling != "paper":
+        # A joint named on two balls, one camera's view and a spare blob of its colour in the other one ball.
+        fresh = tracked.fresh.copy()
+        parted = part_mixed_pairs(opened.cameras, per_view, [t.spare for t in tracks], colour_joints,
+                                  first.points.reshape(frame_count, len(JOINTS), 3), (view_flags & CORRECTED) > 0)
+        if parted:
+            first = solve(flat_pixels)
+        for j, k, start, stop in parted:  # the two named afresh over the run, as the tracker marks a naming
+            fresh[start, [j, k]] = True
+            if stop < frame_count:
+                fresh[stop, [j, k]] = True
         # A colour's other ball, unnamed in every camera, where the tracker named only one of its joints.
         if name_twins_from_spares(opened.cameras, per_view, [t.spare for t in tracks], colour_joints,
                                   first.points.reshape(frame_count, len(JOINTS), 3), (view_flags & CORRECTED) > 0):
             first = solve(flat_pixels)
         # What the user corrected by hand stays as they left it.
         corrected = (view_flags & CORRECTED) > 0  # (C, F, 12)
-        first, freed = _mend_names(opened.cameras, per_view, first, tracked.fresh, colour_joints, corrected, solve)
+        first, freed = _mend_names(opened.cameras, per_view, first, fresh, colour_joints, corrected, solve)
         # A blob the twin holds in one camera where the joint's other views point: the two trade there.
         trade_with_twins(opened.cameras, per_view, [t.spare for t in tracks], colour_joints, corrected, taken=freed)
         # Balls only one camera sees, named by elimination: they add no 3D, but they are those joints.
@@ -750,7 +762,7 @@ def _finish(
                          first.points.reshape(frame_count, len(JOINTS), 3), corrected)
         # A twin named now by elimination, by one camera alone, and both named the other way round everywhere.
         lone_swaps = _uncorrected(lone_view_runs(opened.cameras, pixels,
-                                                 first.points.reshape(frame_count, len(JOINTS), 3), tracked.fresh,
+                                                 first.points.reshape(frame_count, len(JOINTS), 3), fresh,
                                                  colour_joints), corrected)
         if lone_swaps:
             _swap_names(per_view, lone_swaps)
@@ -795,7 +807,12 @@ def _finish(
         paired = _uncorrected(twin_paired_views(opened.cameras, pixels, so_far, *solved, colour_joints), corrected)
         # Balls one camera alone sees, named by elimination the other way round: their names cross in its image.
         crossed = _uncorrected(crossed_view_runs(pixels, blob_radii, *solved, colour_joints), corrected)
-        exchanged = paired + [run for run in crossed if not any(_same_views(run, other) for other in paired)]
+        # Both balls of a colour seen by one camera alone, named the other way round: their rays tell.
+        lone_pairs = _uncorrected(lone_pair_runs(opened.cameras, pixels, so_far, colour_joints), corrected)
+        exchanged = list(paired)
+        for run in crossed + lone_pairs:
+            if not any(_same_views(run, other) for other in exchanged):  # swapped twice, views go back
+                exchanged.append(run)
         if exchanged:
             _swap_names(per_view, exchanged)
             share, result = solve_weighted(result.points)
