@@ -918,7 +918,7 @@ def test_a_lone_ball_of_an_actor_no_typical_adult_fits_is_named_by_the_actors_ow
     pair = {3: (shoulder, hip)}
     assert swapped_runs(misnamed, fresh, pair) == [(shoulder, hip, 0, 20)]
     assert swapped_runs(right, fresh, pair) == []
-    fresh[[5, 10, 15], hip] = True  # in runs too short to say
+    fresh[[4, 8, 12, 16], hip] = True  # in runs too short to say (`LONE_OWN_MIN_FRAMES`)
     assert swapped_runs(misnamed, fresh, pair) == []
 
 

@@ -737,10 +737,12 @@ def _finish(
     flat_pixels = pixels.reshape(count_c, -1, 2)
     first = solve(flat_pixels)
     if labelling != "paper":
+        # What the user corrected by hand stays as they left it.
+        corrected = (view_flags & CORRECTED) > 0  # (C, F, 12)
         # A joint named on two balls, one camera's view and a spare blob of its colour in the other one ball.
         fresh = tracked.fresh.copy()
         parted = part_mixed_pairs(opened.cameras, per_view, [t.spare for t in tracks], colour_joints,
-                                  first.points.reshape(frame_count, len(JOINTS), 3), (view_flags & CORRECTED) > 0)
+                                  first.points.reshape(frame_count, len(JOINTS), 3), corrected)
         if parted:
             first = solve(flat_pixels)
         for j, k, start, stop in parted:  # the two named afresh over the run, as the tracker marks a naming
@@ -749,10 +751,8 @@ def _finish(
                 fresh[stop, [j, k]] = True
         # A colour's other ball, unnamed in every camera, where the tracker named only one of its joints.
         if name_twins_from_spares(opened.cameras, per_view, [t.spare for t in tracks], colour_joints,
-                                  first.points.reshape(frame_count, len(JOINTS), 3), (view_flags & CORRECTED) > 0):
+                                  first.points.reshape(frame_count, len(JOINTS), 3), corrected):
             first = solve(flat_pixels)
-        # What the user corrected by hand stays as they left it.
-        corrected = (view_flags & CORRECTED) > 0  # (C, F, 12)
         first, freed = _mend_names(opened.cameras, per_view, first, fresh, colour_joints, corrected, solve)
         # A blob the twin holds in one camera where the joint's other views point: the two trade there.
         trade_with_twins(opened.cameras, per_view, [t.spare for t in tracks], colour_joints, corrected, taken=freed)
