@@ -667,9 +667,8 @@ def name_twins_from_spares(
     return done
 
 
-MIXED_PAIR_PX = 0.8
-"""A joint named in two cameras alone whose views miss the point they make by this much (the worse of the two; a
-lying actor's shoulder hidden from one camera, named there on the hip's ball, 0.87-1.30 px) ..."""
+MIXED_PAIR_PX = 1.5
+"""A joint named in two cameras alone whose views miss the point they make by this much (the worse of the two) ..."""
 SPARE_PAIR_PX = 0.5
 """... while one of them makes a point within this, and within `SPARE_PAIR_SHARE` of that miss, with the one spare
 blob of its colour in the other camera ..."""

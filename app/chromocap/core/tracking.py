@@ -1671,8 +1671,8 @@ frames: 0.17, its other segments further off; every run over the pairing sweeps 
 
 LONE_OWN_MIN_FRAMES = 5
 """Where a human's proportions cannot tell (an actor of other build), a run of at least this many frames (at 8, a
-hip followed onto the wrist's ball for 7 frames kept its name, though the actor's own lengths fit the ball 120
-times better as the wrist; the pairing sweeps' takes name nothing differently at 5) ..."""
+falling actor's wrist followed as the ankle of its colour for 6 frames, and an elbow two cameras named as the hip
+of its colour for 7, kept those names; the pairing sweeps' takes are named the same at 5) ..."""
 LONE_OWN_GAIN = 0.08
 """... is named the other way round where that brings the seen ball's segments this much nearer the actor's own
 lengths (measured over the rest of the take), and to within `LONE_OWN_FIT` of them. Over the pairing sweeps,
