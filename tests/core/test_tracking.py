@@ -28,6 +28,7 @@ from chromocap.core.tracking import (
     _proportioned_swaps,
     _swap_gain,
     _swaps_one_at_a_time,
+    carried_lone_frames,
     fresh_runs,
     human_trunk,
     inverted_runs,
@@ -1092,3 +1093,25 @@ def test_a_body_that_fits_a_human_only_upside_down_keeps_the_names_its_heights_v
     fresh[0] = True
     assert _proportioned_swaps(actor, list(pairs.values())) == (1,) * 6
     assert misproportioned_colours(actor, fresh, pairs) == []
+
+
+def test_a_joint_placed_for_one_frame_on_the_ball_its_twin_goes_on_with_is_named_as_the_twin():
+    """Found on a random rig's sprint (RMS 5.6 -> 17.9 mm from one frame): where the tracker named the colour afresh,
+    the wrist's ball was named the hip for one frame, the hip placed nowhere else near it and the wrist unplaced
+    there; from the next frame the wrist goes on with that ball. A ball cannot change joints between two frames."""
+    wrist, hip = JOINT_INDEX["RWRI"], JOINT_INDEX["LHIP"]
+    pair = {1: (wrist, hip)}
+    walk = swinging_walk(20)
+    walk[5:15, hip] = np.nan  # the hip hidden around the frame
+    named = walk.copy()
+    named[10, hip], named[10, wrist] = walk[10, wrist], np.nan
+    assert carried_lone_frames(named, pair) == [(hip, wrist, 10, 11)]
+    assert carried_lone_frames(walk, pair) == []
+    # Nowhere near where the wrist goes on (200 mm off): a ball of its own.
+    apart = named.copy()
+    apart[10, hip] = walk[10, wrist] + [0.0, 200.0, 0.0]
+    assert carried_lone_frames(apart, pair) == []
+    # The hip placed in the frame before too: not one frame alone.
+    held = named.copy()
+    held[9, hip] = walk[9, wrist]
+    assert carried_lone_frames(held, pair) == []

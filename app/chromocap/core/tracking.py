@@ -1014,6 +1014,41 @@ def _carried(points: np.ndarray, known: np.ndarray, n: int, m: int, joints: tupl
                for f, other in ((f0, joints[joints[0] == n]), (f1, joints[joints[0] == m])))
 
 
+def carried_lone_frames(
+    points: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int]]:
+    """Single frames where a colour's joint is placed with no point of its own in the frame before or after, on the
+    ball its twin goes on with in the next frame (or came from in the frame before), the twin unplaced there: a
+    ball cannot change joints from one frame to the next, so the two were named the other way round in that frame
+    (a sprinter's wrist named as the hip of its colour for one frame where the tracker named the colour afresh,
+    453 mm from the hip). The twin's point beside it, carried one frame by its velocity where the frame beyond
+    places it too, must land within `CARRY_MM`.
+
+    points : (F, 12, 3) triangulated joints. Returns (joint, twin, frame, frame + 1) for each frame to swap.
+    """
+    frame_count = len(points)
+    known = np.isfinite(points[..., 0])
+    out = []
+    for joints in colour_joints.values():
+        if len(joints) != 2:
+            continue
+        for j, k in (joints, joints[::-1]):
+            alone = known[:, j] & ~known[:, k]
+            alone[1:] &= ~known[:-1, j]
+            alone[:-1] &= ~known[1:, j]
+            for f in np.flatnonzero(alone).tolist():
+                for side in (1, -1):
+                    beside, beyond = f + side, f + 2 * side
+                    if not 0 <= beside < frame_count or not known[beside, k]:
+                        continue
+                    step = (points[beside, k] - points[beyond, k]
+                            if 0 <= beyond < frame_count and known[beyond, k] else np.zeros(3))
+                    if np.linalg.norm(points[f, j] - (points[beside, k] + step)) <= CARRY_MM:
+                        out.append((j, k, f, f + 1))
+                        break
+    return out
+
+
 CARRY_LEAP_MM = 300.0
 """A name that leaps this far across a fresh naming, its colour's other joint unseen on either side, was on the
 other ball before it or after it: a colour has two (see `_leaps`)."""

@@ -58,6 +58,7 @@ from chromocap.core.tracking import (
     MERGE_MARGIN_PX,
     MERGED,
     LabelTracker,
+    carried_lone_frames,
     carried_over_runs,
     handed_over_runs,
     inverted_runs,
@@ -305,6 +306,8 @@ def _mend_names(
         lambda: [(*run, slice(None)) for run in steadier_runs(joints_of(first), fresh, colour_joints)],
         # Two balls of a colour passing, followed onto each other in every camera midway through a run.
         lambda: [(*run, slice(None)) for run in passed_stretches(joints_of(first), colour_joints)],
+        # A joint placed for one frame alone on the ball its twin goes on with: the two named the other way round there.
+        lambda: [(*run, slice(None)) for run in carried_lone_frames(joints_of(first), colour_joints)],
         # A camera naming the twin's ball as a joint two cameras see: its view pairs with the twin's, not the joint's.
         lambda: twin_paired_views(cameras, pixels, joints_of(first), first.errors.reshape(frame_count, len(JOINTS)),
                                   first.views.reshape(frame_count, len(JOINTS), count_c), colour_joints),
