@@ -680,11 +680,16 @@ STAYED_SHARE = 1 / 3
 moves into the run this share as far as the other's, or less, stayed on the joint's ball."""
 
 
+def _pair(count_c: int, cams: tuple[int, int], views: np.ndarray, others: np.ndarray) -> np.ndarray:
+    """(C, n, 2) views (n, 2) in camera cams[0] and `others` (n, 2) in cams[1], NaN in every other camera."""
+    pair = np.full((count_c, len(views), 2), np.nan)
+    pair[cams[0]], pair[cams[1]] = views, others
+    return pair
+
+
 def _pair_miss(cameras: Sequence[Camera], cams: tuple[int, int], views: np.ndarray, others: np.ndarray) -> np.ndarray:
     """(n,) `_worst_reprojection` of views (n, 2) in camera cams[0] and `others` (n, 2) in cams[1], together."""
-    pair = np.full((len(cameras), len(views), 2), np.nan)
-    pair[cams[0]], pair[cams[1]] = views, others
-    return _worst_reprojection(cameras, pair)
+    return _worst_reprojection(cameras, _pair(len(cameras), cams, views, others))
 
 
 def _stayed_on(cameras: Sequence[Camera], pixels: np.ndarray, cams: tuple[int, int], joint: int, start: int,
@@ -762,9 +767,8 @@ def part_mixed_pairs(
                 if kept is None:
                     as_k = poses[run].copy()
                     as_k[:, [j, k]] = np.nan
-                    views = np.full((count_c, len(spared), 2), np.nan)  # c's view and the spare: one ball
-                    views[c], views[d] = pixels[c, spared, j], spares[d].centres[blob[spared]]
-                    as_k[spared - start, k] = triangulate(cameras, views, outlier_px=np.inf).points
+                    one_ball = _pair(count_c, (c, d), pixels[c, spared, j], spares[d].centres[blob[spared]])
+                    as_k[spared - start, k] = triangulate(cameras, one_ball, outlier_px=np.inf).points
                     as_j = as_k.copy()
                     as_j[:, [j, k]] = as_k[:, [k, j]]
                     by_lengths = _which_naming(poses, as_k, as_j, start, (j, k))

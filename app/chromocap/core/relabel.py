@@ -939,11 +939,17 @@ def _ray_judgement(camera: Camera, normalized: np.ndarray, run: np.ndarray, join
     if min(np.isfinite(odd_is_twin).sum(), np.isfinite(others_are_twin).sum()) < 2 * len(run):
         return None
     fit_odd, fit_others = float(np.nanmean(odd_is_twin)), float(np.nanmean(others_are_twin))
-    if fit_odd <= RAY_FIT and fit_others - fit_odd >= RAY_GAIN and fit_others >= RAY_RATIO * fit_odd:
+    if _clearly_nearer(fit_odd, fit_others):
         return True
-    if fit_others <= RAY_FIT and fit_odd - fit_others >= RAY_GAIN and fit_odd >= RAY_RATIO * fit_others:
+    if _clearly_nearer(fit_others, fit_odd):
         return False
     return None
+
+
+def _clearly_nearer(fit: float, other: float) -> bool:
+    """Whether a naming whose rays fit the lengths to `fit` (mean squared log ratio) is clearly better than one that
+    fits to `other` (`RAY_FIT`, `RAY_GAIN`, `RAY_RATIO`)."""
+    return fit <= RAY_FIT and other - fit >= RAY_GAIN and other >= RAY_RATIO * fit
 
 
 def lone_pair_runs(
@@ -983,9 +989,7 @@ def lone_pair_runs(
                                              _on_ray(camera, seen_j, run, k, lengths, j)], axis=1)
                 if np.isfinite(as_named).sum() < len(run):
                     continue  # too few neighbours placed to judge by (one can: the ray may pass nowhere near it)
-                fit_named, fit_swapped = float(np.nanmean(as_named)), float(np.nanmean(as_swapped))
-                if (fit_swapped <= RAY_FIT and fit_named - fit_swapped >= RAY_GAIN
-                        and fit_named >= RAY_RATIO * fit_swapped):
+                if _clearly_nearer(float(np.nanmean(as_swapped)), float(np.nanmean(as_named))):
                     out.append((j, k, start, stop, c))
     return out
 
