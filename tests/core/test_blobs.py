@@ -59,13 +59,15 @@ def test_noise_threshold_drops_small_blobs():
     assert blobs.areas.tolist() == [36]
 
 
-def shaded_balls(centres, radius, bgr, light, ambient, blur, rng, size=(480, 640)):
-    """Supersampled Lambertian balls on a dark background, with sensor noise."""
+def shaded_balls(centres, radius, bgr, light, ambient, blur, rng, size=(480, 640), cuts=None):
+    """Supersampled Lambertian balls on a dark background, with sensor noise. With `cuts`, (angle, offset)
+    per ball: a dark occluder in front of it hides the ball beyond the line `offset` radii from its centre,
+    across the direction `angle` (radians)."""
     h, w = size
     image = np.zeros((h, w, 3))
     light = np.asarray(light, float) / np.linalg.norm(light)
     ss = 5
-    for cx, cy in centres:
+    for n, (cx, cy) in enumerate(centres):
         x0, x1 = int(cx - radius - 3), int(cx + radius + 4)
         y0, y1 = int(cy - radius - 3), int(cy + radius + 4)
         gy, gx = np.mgrid[y0:y1:1 / ss, x0:x1:1 / ss]
@@ -75,6 +77,9 @@ def shaded_balls(centres, radius, bgr, light, ambient, blur, rng, size=(480, 640
         nz = np.sqrt(np.clip(1 - rr, 0, 1))
         shade = np.clip(dx * light[0] + dy * light[1] + nz * light[2], 0, None)
         value = np.where(rr < 1, ambient + (1 - ambient) * shade, 0.0)
+        if cuts is not None:
+            angle, offset = cuts[n]
+            value = np.where(dx * np.cos(angle) + dy * np.sin(angle) > offset, 0.0, value)
         image[y0:y1, x0:x1] += value.reshape(y1 - y0, ss, x1 - x0, ss).mean(axis=(1, 3))[..., None] * bgr
     if blur:
         image = cv2.GaussianBlur(image, (0, 0), blur)

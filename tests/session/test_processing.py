@@ -96,7 +96,7 @@ def test_a_batch_of_blobs_crosses_to_the_main_process_whole(demo_session):
     found = detect_blobs_in_frames(frames, session.detection)
     found[1] = Blobs.empty()
     found[2] = Blobs(*(getattr(found[2], name) for name in ("centres", "centroids", "areas", "colours", "bboxes",
-                                                             "radii")))  # no moments kept
+                                                             "radii")))  # no moments or outlines kept
     back = _unpack(_pack(found))
     assert len(back) == len(found) and len(back[1]) == 0
     for sent, got in zip(found, back, strict=True):
@@ -108,6 +108,39 @@ def test_a_batch_of_blobs_crosses_to_the_main_process_whole(demo_session):
             assert np.isnan(got.moments).all()
         else:
             assert np.array_equal(got.moments, sent.moments, equal_nan=True)
+        if sent.outlines is None:
+            assert got.outlines.counts.tolist() == [0] * len(sent) and not len(got.outlines.points)
+        else:
+            for name in ("counts", "points", "weights"):
+                assert np.array_equal(getattr(got.outlines, name), getattr(sent.outlines, name))
+    assert sum(len(b.outlines.points) for b in back) > 0
+
+
+def test_each_view_gets_the_outline_of_the_blob_it_is_the_centre_of(demo_session):
+    from chromocap.session.processing import _views_outlines
+    from chromocap.session.video import VideoSource
+
+    with VideoSource(demo_session.video_path(0)) as video:
+        frames = [frame for _, (_, frame) in zip(range(3), video.frames(), strict=False)]
+    found = detect_blobs_in_frames(frames, demo_session.detection)
+    blobs = [found[0], None, found[2]]
+    centres = np.full((3, 12, 2), np.nan)
+    centres[0, 4], centres[0, 7] = found[0].centres[1], found[0].centres[0]
+    centres[2, 0] = found[2].centres[len(found[2]) - 1]
+    centres[2, 1] = found[2].centres[0] + 0.25  # no blob's centre: a view placed otherwise
+    points, weights, counts = _views_outlines(blobs, centres)
+
+    def outline(b: Blobs, k: int) -> tuple[np.ndarray, np.ndarray]:
+        start = int(b.outlines.counts[:k].sum())
+        stop = start + int(b.outlines.counts[k])
+        return b.outlines.points[start:stop], b.outlines.weights[start:stop] / 255
+
+    expected = [outline(found[0], 1), outline(found[0], 0), outline(found[2], len(found[2]) - 1)]
+    assert counts.reshape(3, 12)[[0, 0, 2, 2], [4, 7, 0, 1]].tolist() == [len(p) for p, _ in expected] + [0]
+    assert counts.sum() == sum(len(p) for p, _ in expected)
+    # Views in order: frame 0's joints 4 and 7, then frame 2's joint 0.
+    assert np.array_equal(points, np.concatenate([p for p, _ in expected]))
+    assert np.allclose(weights, np.concatenate([w for _, w in expected]))
 
 
 def test_a_view_with_its_point_behind_the_camera_has_no_visible_share():

@@ -34,6 +34,37 @@ OUTLINE_MOMENTS = ("1", "u", "v", "uu", "uv", "vv", "uuu", "uuv", "uvv", "vvv")
 
 
 @dataclass(frozen=True)
+class Outlines:
+    """The outline points of several blobs, blob after blob, kept compact (a take holds millions).
+
+    counts : (N,) int32 points of each blob; points : (P, 2) float16 u v, pixels from the blob's
+    centroid (a thousandth of a pixel apart at a ball's size); weights : (P,) uint8, how sharp a
+    silhouette edge each point is (0-255), 0 where the edge's profile showed no fall.
+    """
+
+    counts: np.ndarray
+    points: np.ndarray
+    weights: np.ndarray
+
+    @classmethod
+    def empty(cls, blobs: int = 0) -> Outlines:
+        """`blobs` blobs with no outline points."""
+        return cls(np.zeros(blobs, np.int32), np.empty((0, 2), np.float16), np.empty(0, np.uint8))
+
+    @classmethod
+    def join(cls, parts: Sequence[Outlines]) -> Outlines:
+        """The outlines of several lists of blobs as one list."""
+        return cls(*(np.concatenate([getattr(part, name) for part in parts])
+                     for name in ("counts", "points", "weights")))
+
+    def pieces(self, cuts: Sequence[int]) -> list[Outlines]:
+        """The outlines of blobs cuts[i] to cuts[i + 1] (blob indices, increasing), one Outlines each."""
+        ends = np.concatenate([[0], np.cumsum(self.counts)])
+        return [Outlines(self.counts[a:b], self.points[ends[a]:ends[b]], self.weights[ends[a]:ends[b]])
+                for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
+
+
+@dataclass(frozen=True)
 class Blobs:
     """The blobs of one frame, largest first within no particular colour order.
 
@@ -46,6 +77,8 @@ class Blobs:
     moments : (N, 10) float64 weighted moments of the silhouette's outline points about the
         centroid (see `OUTLINE_MOMENTS`), for fitting the ball's outline again once its size in
         the image is known (`core.silhouette`); NaN where there was no fit. None when not kept.
+    outlines : every blob's outline points (`Outlines`), for fitting a partly hidden ball's outline
+        once its size in the image is known; None when not kept.
     """
 
     centres: np.ndarray
@@ -55,6 +88,7 @@ class Blobs:
     bboxes: np.ndarray
     radii: np.ndarray
     moments: np.ndarray | None = None
+    outlines: Outlines | None = None
 
     def __len__(self) -> int:
         return len(self.areas)
@@ -65,11 +99,12 @@ class Blobs:
         return cls(
             np.empty((0, 2)), np.empty((0, 2)), np.empty(0, np.int64),
             np.empty(0, np.uint8), np.empty((0, 4), np.int32), np.empty(0), np.empty((0, len(OUTLINE_MOMENTS))),
+            Outlines.empty(),
         )
 
 
 BLOB_FIELDS = ("centres", "centroids", "areas", "colours", "bboxes", "radii", "moments")
-"""The arrays of `Blobs`, in order."""
+"""The arrays of `Blobs` with one row per blob, in order (then `outlines`)."""
 
 
 def join_blob_arrays(found: Sequence[Blobs]) -> list[np.ndarray]:
@@ -393,10 +428,13 @@ def _find_blobs_in_batch(pixels: PixelsOfFrames, min_area: float, frames: Sequen
     centres = np.where(fitted[:, None], centroids + offsets, centroids)
     radii = np.where(fitted, radii, area_radius)
     moments = np.where(fitted[:, None], outline.moments(silhouette, n_blobs), np.nan)
+    outlines = Outlines(np.bincount(outline.blob, minlength=n_blobs).astype(np.int32),
+                        np.stack([outline.u, outline.v], -1).astype(np.float16),
+                        np.round(outline.weight * 255).astype(np.uint8))
     cuts = np.searchsorted(blob_frame, np.arange(pixels.count + 1))
     return [
-        Blobs(centres[a:b], centroids[a:b], areas[a:b], colours[a:b], bboxes[a:b], radii[a:b], moments[a:b])
-        for a, b in zip(cuts[:-1], cuts[1:], strict=True)
+        Blobs(centres[a:b], centroids[a:b], areas[a:b], colours[a:b], bboxes[a:b], radii[a:b], moments[a:b], lines)
+        for a, b, lines in zip(cuts[:-1], cuts[1:], outlines.pieces(cuts), strict=True)
     ]
 
 

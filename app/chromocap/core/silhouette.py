@@ -8,14 +8,20 @@ a sphere of the balls' physical size seen from that camera, an ellipse
 (elongated away from the image centre) bent by the lens. Fitting only the
 position of that known outline to the blob's outline points removes the slide.
 
-The outline points are not kept; each blob keeps the weighted moments of its
-silhouette points up to third order (`blobs.OUTLINE_MOMENTS`), which is all
-the algebraic fit of a known conic needs.
+Each blob keeps the weighted moments of its silhouette points up to third
+order (`blobs.OUTLINE_MOMENTS`), which is all the algebraic fit of a known
+conic needs, and its outline points (`blobs.Outlines`): where part of a ball
+is hidden, behind a limb, another ball or the image's edge, the edge of what
+hides it is as sharp as the silhouette and pulls that fit off the centre by
+a good part of a radius. `fit_hidden_outlines` fits the known outline to the
+silhouette alone: points inside the outline cost little, points outside
+much.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -179,3 +185,189 @@ def refit_centres(
         near = np.linalg.norm(refit - free_centres, axis=-1) < radius_px / 3
     keep = near & np.isfinite(refit).all(axis=-1)
     return np.where(keep[..., None], refit, free_centres)
+
+
+HIDDEN_EDGE_PX = 1.0
+"""An outline point this far inside a ball's known outline is no part of its silhouette (an occluder's edge,
+a shading terminator): it costs the fit no more however far inside it lies."""
+CONTAINED_PX = 1.0
+"""A blob's outline reaches at most this far outside its ball's outline (a pixel's edge, blur); beyond, it
+pushes the outline out."""
+PRIOR_PULL = 0.02
+"""How hard the triangulated point's image holds the fitted outline, per unit of outline weight, per squared
+pixel: enough to choose between the two sides a sliver of a ball could be the edge of, too little to move a
+well-seen outline."""
+SEARCH_STEPS = np.linspace(-1.0, 1.0, 9)
+"""Starting centres tried for a partly hidden ball's outline, across its blob's short axis, in ball radii
+from the blob's middle: a sliver of a ball fits an outline either side of it (five starts on each of three
+lines across the blob were too few: a take's RMS 4.5 mm against 3.6)."""
+SEARCH_HIDDEN = 0.1
+"""The starts are tried where this share of the outline's weight or more lies inside the outline first fitted."""
+AMBIGUOUS_REACH = 0.5
+AMBIGUOUS_COST = 1.0
+"""A fit that a start `AMBIGUOUS_REACH` ball radii away or more matches within this cost (about a sharp outline
+point's worth) is not taken: on ten takes the 116 views (of 21,000) so fitted erred by 2.7 px RMS, by 2.4 px as
+they were."""
+_ROBUST_STEPS = 10
+SETTLED_PX = 1e-3
+"""A fit has settled once its step is this short, pixels."""
+
+
+@dataclass(frozen=True)
+class _ViewOutlines:
+    """Several views' outline points and each point's view's known outline, point by point (numpy's gathers
+    per point cost more than the arithmetic, so they are made once).
+
+    u, v : (P,) pixels from the blob's centroid; weights : (P,); a, b, d : (P,) the view's Q; radius : (P,)
+    the view's outline radius, pixels; counts : (M,) points per view; starts : (M,) each view's first point.
+    """
+
+    u: np.ndarray
+    v: np.ndarray
+    weights: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    d: np.ndarray
+    radius: np.ndarray
+    counts: np.ndarray
+    starts: np.ndarray
+
+    @classmethod
+    def of(cls, points: np.ndarray, weights: np.ndarray, counts: np.ndarray, shapes: np.ndarray,
+           radii: np.ndarray) -> _ViewOutlines:
+        def each(values: np.ndarray) -> np.ndarray:
+            return np.repeat(values, counts)
+
+        # Single precision: a thousandth of a pixel is far below what the fit needs, and half the memory to stream.
+        return cls(*(np.asarray(a, np.float32) for a in (points[:, 0], points[:, 1], weights, each(shapes[:, 0, 0]),
+                                                          each(shapes[:, 0, 1]), each(shapes[:, 1, 1]), each(radii))),
+                   counts, np.concatenate([[0], np.cumsum(counts)[:-1]]))
+
+    def part(self, views: np.ndarray) -> _ViewOutlines:
+        """The outlines of `views` (M' increasing indices) alone."""
+        chosen = np.zeros(len(self.counts), bool)
+        chosen[views] = True
+        keep = np.repeat(chosen, self.counts)
+        counts = self.counts[views]
+        return _ViewOutlines(*(getattr(self, name)[keep] for name in ("u", "v", "weights", "a", "b", "d", "radius")),
+                             counts, np.concatenate([[0], np.cumsum(counts)[:-1]]))
+
+    def sums(self, values: np.ndarray) -> np.ndarray:
+        """(M,) each view's sum of per-point `values`."""
+        return np.add.reduceat(values, self.starts)
+
+    def offsets(self, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Each point's offset (du, dv) from its view's centre `centres` (M, 2), Q (p - c) as (qu, qv)."""
+        here = centres.astype(np.float32)
+        du = self.u - np.repeat(here[:, 0], self.counts)
+        dv = self.v - np.repeat(here[:, 1], self.counts)
+        return du, dv, self.a * du + self.b * dv, self.b * du + self.d * dv
+
+    def distances(self, centres: np.ndarray) -> np.ndarray:
+        """Each point's distance outside its view's known outline centred at `centres` (M, 2), pixels
+        (negative inside)."""
+        du, dv, qu, qv = self.offsets(centres)
+        return (np.sqrt(np.maximum(du * qu + dv * qv, 0.0)) - 1.0) * self.radius
+
+    def costs(self, centres: np.ndarray, prior: np.ndarray, pull: np.ndarray) -> np.ndarray:
+        """(M,) the fit's cost of each view's known outline centred at `centres`, held to `prior` (M, 2) by
+        `pull` (M,) per squared pixel."""
+        off = self.distances(centres)
+        out = np.maximum(off - CONTAINED_PX, 0.0)
+        squared = off * off
+        fit = np.where(off > -HIDDEN_EDGE_PX, squared, HIDDEN_EDGE_PX**2)
+        return self.sums(fit * self.weights + out * out) + pull * ((centres - prior) ** 2).sum(axis=1)
+
+
+def fit_hidden_outlines(
+    points: np.ndarray, weights: np.ndarray, counts: np.ndarray, shapes: np.ndarray, start: np.ndarray,
+    prior: np.ndarray,
+) -> np.ndarray:
+    """Where each ball's outline of known shape sits, from its blob's outline points, where part of the ball
+    may be hidden (behind a limb, another ball, the image's edge) or in shadow.
+
+    The outline points on the ball's silhouette lie on the known outline; the others (the edge of what hides
+    it, a shading terminator) lie inside it, and no point of the blob lies outside it. So a point inside the
+    outline costs its squared distance up to `HIDDEN_EDGE_PX` and no more; a point outside costs its squared
+    distance, and beyond `CONTAINED_PX` more still, whatever its weight; and the triangulated point's image
+    holds the outline gently (`PRIOR_PULL`). Where much of the outline lies inside the one fitted from
+    `start` (`SEARCH_HIDDEN`), starts across the blob are tried (`SEARCH_STEPS`) and the cheapest is fitted.
+
+    points : (P, 2) pixels from each blob's centroid, view after view; weights : (P,) 0-1 (`Outlines`);
+    counts : (M,) points per view, at least 3; shapes : (M, 2, 2) the outlines' Q in pixels
+    (`silhouette_shapes`); start, prior : (M, 2) the outline's centre as fitted before and as the
+    triangulated point images it, pixels from the centroid.
+    Returns (M, 2) outline centres from the centroid, NaN where the fit did not settle.
+    """
+    radii = np.sqrt(2.0 / (shapes[:, 0, 0] + shapes[:, 1, 1]))  # the outline's mean radius, pixels
+    lines = _ViewOutlines.of(points, weights, counts, shapes, radii)
+    pull = PRIOR_PULL * lines.sums(lines.weights)
+    centres, settled = _settle(lines, start, prior, pull)
+    inside = lines.sums(lines.weights * (lines.distances(centres) <= -HIDDEN_EDGE_PX))
+    chosen = np.nonzero((inside >= SEARCH_HIDDEN * lines.sums(lines.weights)) | ~settled)[0]
+    if not len(chosen):
+        return np.where(settled[:, None], centres, np.nan)
+    some, chosen_prior, chosen_pull = lines.part(chosen), prior[chosen], pull[chosen]
+    trials = [np.where(settled[chosen, None], centres[chosen], start[chosen]), chosen_prior,
+              *_starts_across(some, radii[chosen])]
+    costs = np.stack([some.costs(trial, chosen_prior, chosen_pull) for trial in trials])  # (T, M')
+    trials = np.stack(trials)  # (T, M', 2)
+    best = trials[np.argmin(costs, axis=0), np.arange(len(chosen))]
+    fitted, fitted_settled = _settle(some, best, chosen_prior, chosen_pull)
+    # Where a start far from the fit costs hardly more than the fit, the blob does not tell which side of it
+    # the ball is: the centre so far, between the two, stands.
+    far = np.linalg.norm(trials - fitted[None], axis=-1) > AMBIGUOUS_REACH * radii[chosen][None]
+    rival = np.where(far, costs, np.inf).min(axis=0)
+    clear = rival - some.costs(fitted, chosen_prior, chosen_pull) >= AMBIGUOUS_COST
+    centres[chosen], settled[chosen] = fitted, fitted_settled & clear
+    return np.where(settled[:, None], centres, np.nan)
+
+
+def _starts_across(lines: _ViewOutlines, radii: np.ndarray) -> list[np.ndarray]:
+    """Centres (M, 2) to start from, `SEARCH_STEPS` ball radii (`radii`, M) from each blob's middle along its
+    short axis (the outline points' spread)."""
+    middle = np.stack([lines.sums(lines.u), lines.sums(lines.v)], -1) / lines.counts[:, None]
+    du = lines.u - np.repeat(middle[:, 0], lines.counts)
+    dv = lines.v - np.repeat(middle[:, 1], lines.counts)
+    along = 0.5 * np.arctan2(2 * lines.sums(du * dv), lines.sums(du * du) - lines.sums(dv * dv))  # the long axis
+    across = np.stack([-np.sin(along), np.cos(along)], -1) * radii[:, None]
+    return [middle + t * across for t in SEARCH_STEPS]
+
+
+def _settle(lines: _ViewOutlines, start: np.ndarray, prior: np.ndarray, pull: np.ndarray,
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Newton from `start` (M, 2) on the points that cost their squared distance (`fit_hidden_outlines`):
+    the centres (M, 2), and whether each settled (moved less than `SETTLED_PX` in its last step)."""
+    centres = start.copy()
+    settled = np.zeros(len(start), bool)
+    todo = np.arange(len(start))  # the views still moving, whose outlines are `lines`
+    prior, pull = prior.copy(), pull.copy()
+    for _ in range(_ROBUST_STEPS):
+        here = centres[todo]
+        du, dv, qu, qv = lines.offsets(here)
+        level = np.sqrt(np.maximum(du * qu + dv * qv, np.float32(1e-12)))
+        off = (level - np.float32(1.0)) * lines.radius
+        fit = lines.weights * (off > -HIDDEN_EDGE_PX)
+        out = off > CONTAINED_PX
+        both = fit + out
+        scale = -lines.radius / level  # d off / d centre = -radius (Q d) / level
+        ju, jv = scale * qu, scale * qv
+        a00 = lines.sums(both * ju * ju) + pull
+        a01 = lines.sums(both * ju * jv)
+        a11 = lines.sums(both * jv * jv) + pull
+        residual = fit * off + out * (off - CONTAINED_PX)
+        g0 = lines.sums(residual * ju) + pull * (here[:, 0] - prior[:, 0])
+        g1 = lines.sums(residual * jv) + pull * (here[:, 1] - prior[:, 1])
+        det = a00 * a11 - a01 * a01
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.stack([(a11 * g0 - a01 * g1) / det, (a00 * g1 - a01 * g0) / det], -1)
+        step = np.where(np.isfinite(step), step, 0.0)
+        centres[todo] = here - step
+        still = np.abs(step).max(axis=1) >= SETTLED_PX
+        settled[todo[~still]] = True
+        if not still.any():
+            break
+        if still.mean() < 0.5:  # the settled views' points cost the rest's rounds no more
+            lines, prior, pull = lines.part(np.nonzero(still)[0]), prior[still], pull[still]
+            todo = todo[still]
+    return centres, settled

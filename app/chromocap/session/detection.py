@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import cv2
 import numpy as np
 
-from chromocap.core.blobs import Blobs, detect_blobs_in_frames, join_blob_arrays
+from chromocap.core.blobs import BLOB_FIELDS, Blobs, Outlines, detect_blobs_in_frames, join_blob_arrays
 from chromocap.core.camera import Camera
 from chromocap.core.colour import bright_bytes
 from chromocap.errors import ChromocapError, SessionError, VideoError
@@ -281,15 +281,19 @@ def _init_worker(queue: Any, halt: Any, positions: Any, fresh: bool) -> None:
 
 
 def _pack(found: list[Blobs]) -> tuple[np.ndarray, list[np.ndarray]]:
-    """A batch's Blobs as their counts and seven arrays: one pickle of a few arrays costs
-    a tenth of pickling sixteen small objects of seven arrays each."""
-    return np.array([len(b) for b in found]), join_blob_arrays(found)
+    """A batch's Blobs as their counts and ten arrays: one pickle of a few arrays costs
+    a tenth of pickling sixteen small objects of ten arrays each."""
+    outlines = Outlines.join([b.outlines if b.outlines is not None else Outlines.empty(len(b)) for b in found])
+    return np.array([len(b) for b in found]), [*join_blob_arrays(found), outlines.counts, outlines.points,
+                                               outlines.weights]
 
 
 def _unpack(packed: tuple[np.ndarray, list[np.ndarray]]) -> list[Blobs]:
     counts, arrays = packed
     cuts = np.concatenate([[0], np.cumsum(counts)]).tolist()
-    return [Blobs(*(a[start:stop] for a in arrays)) for start, stop in zip(cuts[:-1], cuts[1:], strict=True)]
+    per_blob, outlines = arrays[:len(BLOB_FIELDS)], Outlines(*arrays[len(BLOB_FIELDS):])
+    return [Blobs(*(a[start:stop] for a in per_blob), lines)
+            for start, stop, lines in zip(cuts[:-1], cuts[1:], outlines.pieces(cuts), strict=True)]
 
 
 def _deliver_from_worker(index: int, frames: list[int] | None, payload: list[Any]) -> None:

@@ -15,7 +15,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, blob_outline, join_blob_arrays
+from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, Outlines, blob_outline, join_blob_arrays
 from chromocap.core.camera import Camera, Rig
 from chromocap.core.choices import LABELLINGS
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
@@ -51,7 +51,7 @@ from chromocap.core.relabel import (
     take_lengths,
     twin_paired_views,
 )
-from chromocap.core.silhouette import refit_centres, silhouette_shapes
+from chromocap.core.silhouette import fit_hidden_outlines, refit_centres, silhouette_shapes
 from chromocap.core.skeleton import BONE_LENGTHS_MM, JOINTS, joint_colours
 from chromocap.core.split import SPLIT, split_blob
 from chromocap.core.tracking import (
@@ -651,6 +651,94 @@ def _refit_centres(spare: SpareWorkers | None, cameras: list[Camera], points: np
                       lambda a, b: np.concatenate([a, b], axis=1))
 
 
+HIDDEN_FIT_FRAMES = 256
+"""Session frames whose views' outlines are fitted at a time (`_fit_hidden_balls`): a long take's outline points,
+gathered at once, would take hundreds of megabytes."""
+MIN_OUTLINE_POINTS = 5
+"""Outline points a blob needs for its ball's outline to be fitted to them."""
+SLIVER_SHARE = 0.2
+"""A blob showing less of its ball's disk than this is a sliver, and which side of it the ball lies on its outline
+seldom tells: its centre so far, between the two, stands. On ten takes the 110 slivers' fits erred by 5.1 px RMS
+against 5.6 px as they were, but 12 by more than 6 px against 3."""
+
+
+def _views_outlines(blobs: list[Blobs | None], centres: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The outline points of the blob each view is the centre of, in one camera.
+
+    blobs : the camera's Blobs for each of F frames (None where no image); centres : (F, 12, 2) the views'
+    blob centres (NaN where none). Returns points (P, 2) float16 pixels from each blob's centroid and weights
+    (P,) float32 0-1, view after view, and counts (F * 12,) points per view (0 where the view is no blob's
+    centre, or its blob kept no outline).
+    """
+    frames, joints = centres.shape[:2]
+    per_frame = np.array([0 if b is None or b.outlines is None else len(b) for b in blobs])
+    counts = np.zeros((frames, joints), np.int64)
+    if not per_frame.any():
+        return np.empty((0, 2), np.float16), np.empty(0, np.float32), counts.reshape(-1)
+    kept = [b for b in blobs if b is not None and b.outlines is not None]
+    lines = Outlines.join([b.outlines for b in kept])
+    # Each frame's blob centres side by side (NaN beyond its last), to find each view's blob among them.
+    own = np.arange(per_frame.max())[None] < per_frame[:, None]  # (F, B)
+    padded = np.full((*own.shape, 2), np.nan)
+    padded[own] = np.concatenate([b.centres for b in kept])
+    same = (padded[:, None] == centres[:, :, None]).all(axis=-1)  # (F, 12, B)
+    found = same.any(axis=-1)
+    blob = (np.cumsum(per_frame) - per_frame)[:, None] + same.argmax(axis=-1)  # (F, 12) into the joined list
+    counts[found] = lines.counts[blob[found]]
+    first = (np.cumsum(lines.counts) - lines.counts)[blob[found]]  # each found view's first point
+    index = np.arange(counts.sum()) + np.repeat(first - (np.cumsum(counts[found]) - counts[found]), counts[found])
+    return lines.points[index], lines.weights[index] / np.float32(255), counts.reshape(-1)
+
+
+def _fit_hidden_balls(
+    spare: SpareWorkers, cameras: list[Camera], detected: list[list[Blobs | None]], points: np.ndarray,
+    free_centres: np.ndarray, centres: np.ndarray, centroids: np.ndarray, areas: np.ndarray, eligible: np.ndarray,
+    radius_mm: float,
+) -> np.ndarray:
+    """Ball centres in every view from the outline of each ball's known size fitted to its blob's outline points,
+    where part of it may be hidden (`silhouette.fit_hidden_outlines`): `HIDDEN_FIT_FRAMES` at a time, each
+    camera's but the last in a spare worker meanwhile.
+
+    detected : each camera's Blobs per session frame; points : (F * 12, 3) triangulated joints, millimetres,
+    whose images hold the outlines (`silhouette.PRIOR_PULL`); free_centres : (C, F * 12, 2) the views' blob
+    centres; centres : (C, F * 12, 2) the centres so far (the start); centroids : (C, F * 12, 2); areas :
+    (C, F * 12) the blobs' pixels; eligible : (C, F * 12) the views whose blobs may be fitted.
+    Returns (C, F * 12, 2): the fitted centres where the fit settled within a ball's radius of the start and
+    the blob is no sliver (`SLIVER_SHARE`), the centres so far elsewhere.
+    """
+    frame_count = len(detected[0])
+    out = centres.copy()
+    bounds = np.linspace(0, frame_count, -(-frame_count // HIDDEN_FIT_FRAMES) + 1).astype(int)
+    for begin, end in zip(bounds[:-1], bounds[1:], strict=True):
+        part = slice(begin * len(JOINTS), end * len(JOINTS))
+        shapes, outline_centres, shifts = silhouette_shapes(cameras, points[part], radius_mm)
+        fits = []  # per camera: its views, where an outline centred on their centroids puts the ball, the fit's inputs
+        for c in range(len(cameras)):
+            gathered, weights, counts = _views_outlines(
+                detected[c][begin:end], free_centres[c, part].reshape(end - begin, len(JOINTS), 2))
+            usable = (eligible[c, part] & (counts >= MIN_OUTLINE_POINTS) & np.isfinite(shapes[c]).all(axis=(1, 2))
+                      & np.isfinite(outline_centres[c]).all(axis=1) & np.isfinite(centres[c, part]).all(axis=1))
+            if not usable.any():
+                continue
+            which = np.nonzero(usable)[0]
+            keep = np.repeat(usable, counts)
+            middle = centroids[c, part][which] + shifts[c, which]
+            args = (gathered[keep], weights[keep], counts[which], shapes[c, which], centres[c, part][which] - middle,
+                    outline_centres[c, which] + shifts[c, which] - middle)
+            fits.append((c, which, middle, args))
+        pending = [spare.beside(fit_hidden_outlines, *args) for *_, args in fits[:-1]]
+        last = [fit_hidden_outlines(*fits[-1][3])] if fits else []  # here, while the spare workers fit the others
+        for (c, which, middle, args), fitted in zip(fits, [answer() for answer in pending] + last, strict=True):
+            placed = middle + fitted
+            so_far = centres[c, part][which]
+            radius_px = np.sqrt(2.0 / (args[3][:, 0, 0] + args[3][:, 1, 1]))
+            with np.errstate(invalid="ignore"):
+                taken = ((np.linalg.norm(placed - so_far, axis=1) < radius_px)
+                         & (areas[c, part][which] >= SLIVER_SHARE * np.pi * radius_px**2))
+            out[c, part.start + which[taken]] = placed[taken]
+    return out
+
+
 def process_session(
     opened: OpenedSession, progress: ProgressCallback | None = None, stop: threading.Event | None = None,
     use_processes: bool = True, start_method: str | None = None, labelling: str = "tracking",
@@ -794,6 +882,10 @@ def _finish(
                                           moments.reshape(count_c, -1, len(OUTLINE_MOMENTS)), radius_mm)
         if done < KNOWN_OUTLINE_PASSES:  # the last round's depths serve the weights below as they are
             first = solve(flat_pixels)
+    flat_pixels[...] = _fit_hidden_balls(spare, opened.cameras, detected, first.points, free_centres, flat_pixels,
+                                         centroids.reshape(count_c, -1, 2), blob_areas.reshape(count_c, -1),
+                                         np.isfinite(moments.reshape(count_c, -1, len(OUTLINE_MOMENTS))).all(axis=-1),
+                                         radius_mm)
 
     def solve_weighted(points: np.ndarray) -> tuple[np.ndarray, Triangulation]:
         """Each view's visible share (C, F * 12) with the balls at `points` (F * 12, 3), and the views
