@@ -141,10 +141,12 @@ class Previewer:
     def _processed_labels(self, camera: int, frame: int, blobs: Blobs) -> np.ndarray | None:
         """The processed take's labels for these blobs, or None when there is no take.
 
-        A joint is given the blob sitting where processing found it (within a
-        pixel, or a third of the ball's radius: processing fits the ball's known
-        outline, which may move its centre a little from this blob's own fit);
-        blobs that moved, with other detection settings, get none.
+        A joint is given the nearest blob to where processing found it, within a
+        pixel or a third more than the ball's radius: processing fits the ball's
+        known outline, which may move its centre from this blob's own fit by a
+        third of its radius, and a partly hidden ball's by its radius more
+        (`processing._fit_hidden_balls`). Blobs that moved, with other detection
+        settings, get none.
         """
         if self.result is None or not 0 <= frame < len(self.result.track.frames):
             return None
@@ -154,7 +156,7 @@ class Previewer:
             return labels
         dist = np.linalg.norm(blobs.centres[None, :, :] - known[:, None, :], axis=-1)  # (12, B)
         nearest = np.argmin(np.where(np.isfinite(dist), dist, np.inf), axis=1)
-        reach = np.maximum(1.0, blobs.radii[nearest] / 3)
+        reach = np.maximum(1.0, blobs.radii[nearest] * 4 / 3)
         close = np.take_along_axis(dist, nearest[:, None], axis=1)[:, 0] < reach
         labels[close] = nearest[close]
         return labels

@@ -720,6 +720,13 @@ def _fit_hidden_balls(
                       & np.isfinite(outline_centres[c]).all(axis=1) & np.isfinite(centres[c, part]).all(axis=1))
             if not usable.any():
                 continue
+            # Where the point's image lies farther than the ball's radius from the view (another ball's, or the
+            # rig is off), the triangulation says nothing of where on its blob the ball lies.
+            with np.errstate(invalid="ignore"):
+                usable &= (np.linalg.norm(outline_centres[c] + shifts[c] - centres[c, part], axis=1)
+                           < np.sqrt(2.0 / (shapes[c, :, 0, 0] + shapes[c, :, 1, 1])))
+            if not usable.any():
+                continue
             which = np.nonzero(usable)[0]
             keep = np.repeat(usable, counts)
             middle = centroids[c, part][which] + shifts[c, which]
