@@ -209,8 +209,8 @@ AMBIGUOUS_COST = 1.0
 point's worth) is not taken: on ten takes the 116 views (of 21,000) so fitted erred by 2.7 px RMS, by 2.4 px as
 they were."""
 _ROBUST_STEPS = 10
-SETTLED_PX = 1e-3
-"""A fit has settled once its step is this short, pixels."""
+SETTLED_PX = 1e-2
+"""A fit has settled once its step is this short, pixels (a hundredth of a pixel: the centres' errors are tenths)."""
 
 
 @dataclass(frozen=True)

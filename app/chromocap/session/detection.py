@@ -332,6 +332,11 @@ class SpareWorkers:
     def __init__(self, executor: Executor | ForkedWorkers | None) -> None:
         self._executor = executor
 
+    @property
+    def there(self) -> bool:
+        """Whether there are workers to run calls beside this process (else `beside` calls wait to be asked)."""
+        return self._executor is not None
+
     def beside(self, call: Callable[..., Result], *args: Any, **kwargs: Any) -> Callable[[], Result]:
         """Start call(*args, **kwargs) in a spare worker process; the function returned waits for its
         result and gives it (or raises its error). Where no worker can take it, the call is made here

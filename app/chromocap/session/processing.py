@@ -697,7 +697,7 @@ def _fit_hidden_balls(
 ) -> np.ndarray:
     """Ball centres in every view from the outline of each ball's known size fitted to its blob's outline points,
     where part of it may be hidden (`silhouette.fit_hidden_outlines`): `HIDDEN_FIT_FRAMES` at a time, each
-    camera's but the last in a spare worker meanwhile.
+    camera's in a spare worker while this process gathers the next (or here, one at a time, with none).
 
     detected : each camera's Blobs per session frame; points : (F * 12, 3) triangulated joints, millimetres,
     whose images hold the outlines (`silhouette.PRIOR_PULL`); free_centres : (C, F * 12, 2) the views' blob
@@ -708,11 +708,11 @@ def _fit_hidden_balls(
     """
     frame_count = len(detected[0])
     out = centres.copy()
+    fits = []  # per camera and stretch: its views, where an outline centred on their centroids puts the ball, the fit
     bounds = np.linspace(0, frame_count, -(-frame_count // HIDDEN_FIT_FRAMES) + 1).astype(int)
     for begin, end in zip(bounds[:-1], bounds[1:], strict=True):
         part = slice(begin * len(JOINTS), end * len(JOINTS))
         shapes, outline_centres, shifts = silhouette_shapes(cameras, points[part], radius_mm)
-        fits = []  # per camera: its views, where an outline centred on their centroids puts the ball, the fit's inputs
         for c in range(len(cameras)):
             gathered, weights, counts = _views_outlines(
                 detected[c][begin:end], free_centres[c, part].reshape(end - begin, len(JOINTS), 2))
@@ -732,17 +732,15 @@ def _fit_hidden_balls(
             middle = centroids[c, part][which] + shifts[c, which]
             args = (gathered[keep], weights[keep], counts[which], shapes[c, which], centres[c, part][which] - middle,
                     outline_centres[c, which] + shifts[c, which] - middle)
-            fits.append((c, which, middle, args))
-        pending = [spare.beside(fit_hidden_outlines, *args) for *_, args in fits[:-1]]
-        last = [fit_hidden_outlines(*fits[-1][3])] if fits else []  # here, while the spare workers fit the others
-        for (c, which, middle, args), fitted in zip(fits, [answer() for answer in pending] + last, strict=True):
-            placed = middle + fitted
-            so_far = centres[c, part][which]
-            radius_px = np.sqrt(2.0 / (args[3][:, 0, 0] + args[3][:, 1, 1]))
-            with np.errstate(invalid="ignore"):
-                taken = ((np.linalg.norm(placed - so_far, axis=1) < radius_px)
-                         & (areas[c, part][which] >= SLIVER_SHARE * np.pi * radius_px**2))
-            out[c, part.start + which[taken]] = placed[taken]
+            fitted = spare.beside(fit_hidden_outlines, *args)
+            fits.append((c, part.start + which, middle, shapes[c, which], fitted if spare.there else fitted()))
+    for c, views, middle, shapes, fitted in fits:
+        placed = middle + (fitted() if callable(fitted) else fitted)
+        radius_px = np.sqrt(2.0 / (shapes[:, 0, 0] + shapes[:, 1, 1]))
+        with np.errstate(invalid="ignore"):
+            taken = ((np.linalg.norm(placed - centres[c, views], axis=1) < radius_px)
+                     & (areas[c, views] >= SLIVER_SHARE * np.pi * radius_px**2))
+        out[c, views[taken]] = placed[taken]
     return out
 
 
