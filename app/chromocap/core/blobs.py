@@ -38,8 +38,8 @@ class Outlines:
     """The outline points of several blobs, blob after blob, kept compact (a take holds millions).
 
     counts : (N,) int32 points of each blob; points : (P, 2) float16 u v, pixels from the blob's
-    centroid (a thousandth of a pixel apart at a ball's size); weights : (P,) uint8, how sharp a
-    silhouette edge each point is (0-255), 0 where the edge's profile showed no fall.
+    centroid (to a hundredth of a pixel or finer within 16 px of it); weights : (P,) uint8, how
+    sharp a silhouette edge each point is (0-255), 0 where the edge's profile showed no fall.
     """
 
     counts: np.ndarray
