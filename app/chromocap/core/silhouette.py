@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -213,13 +214,18 @@ SETTLED_PX = 1e-2
 """A fit has settled once its step is this short, pixels (a hundredth of a pixel: the centres' errors are tenths)."""
 
 
+def outline_radii(shapes: np.ndarray) -> np.ndarray:
+    """(M,) the mean radius in pixels of each outline (M, 2, 2) Q (`silhouette_shapes`)."""
+    return np.sqrt(2.0 / (shapes[:, 0, 0] + shapes[:, 1, 1]))
+
+
 @dataclass(frozen=True)
 class _ViewOutlines:
     """Several views' outline points and each point's view's known outline, point by point (numpy's gathers
     per point cost more than the arithmetic, so they are made once).
 
     u, v : (P,) pixels from the blob's centroid; weights : (P,); a, b, d : (P,) the view's Q; radius : (P,)
-    the view's outline radius, pixels; counts : (M,) points per view; starts : (M,) each view's first point.
+    the view's outline radius, pixels; counts : (M,) points per view.
     """
 
     u: np.ndarray
@@ -230,7 +236,6 @@ class _ViewOutlines:
     d: np.ndarray
     radius: np.ndarray
     counts: np.ndarray
-    starts: np.ndarray
 
     @classmethod
     def of(cls, points: np.ndarray, weights: np.ndarray, counts: np.ndarray, shapes: np.ndarray,
@@ -241,16 +246,20 @@ class _ViewOutlines:
         # Single precision: a thousandth of a pixel is far below what the fit needs, and half the memory to stream.
         return cls(*(np.asarray(a, np.float32) for a in (points[:, 0], points[:, 1], weights, each(shapes[:, 0, 0]),
                                                           each(shapes[:, 0, 1]), each(shapes[:, 1, 1]), each(radii))),
-                   counts, np.concatenate([[0], np.cumsum(counts)[:-1]]))
+                   counts)
 
     def part(self, views: np.ndarray) -> _ViewOutlines:
         """The outlines of `views` (M' increasing indices) alone."""
         chosen = np.zeros(len(self.counts), bool)
         chosen[views] = True
         keep = np.repeat(chosen, self.counts)
-        counts = self.counts[views]
         return _ViewOutlines(*(getattr(self, name)[keep] for name in ("u", "v", "weights", "a", "b", "d", "radius")),
-                             counts, np.concatenate([[0], np.cumsum(counts)[:-1]]))
+                             self.counts[views])
+
+    @cached_property
+    def starts(self) -> np.ndarray:
+        """(M,) each view's first point."""
+        return np.cumsum(self.counts) - self.counts
 
     def sums(self, values: np.ndarray) -> np.ndarray:
         """(M,) each view's sum of per-point `values`."""
@@ -299,7 +308,7 @@ def fit_hidden_outlines(
     triangulated point images it, pixels from the centroid.
     Returns (M, 2) outline centres from the centroid, NaN where the fit did not settle.
     """
-    radii = np.sqrt(2.0 / (shapes[:, 0, 0] + shapes[:, 1, 1]))  # the outline's mean radius, pixels
+    radii = outline_radii(shapes)
     lines = _ViewOutlines.of(points, weights, counts, shapes, radii)
     pull = PRIOR_PULL * lines.sums(lines.weights)
     centres, settled = _settle(lines, start, prior, pull)
@@ -341,7 +350,6 @@ def _settle(lines: _ViewOutlines, start: np.ndarray, prior: np.ndarray, pull: np
     centres = start.copy()
     settled = np.zeros(len(start), bool)
     todo = np.arange(len(start))  # the views still moving, whose outlines are `lines`
-    prior, pull = prior.copy(), pull.copy()
     for _ in range(_ROBUST_STEPS):
         here = centres[todo]
         du, dv, qu, qv = lines.offsets(here)

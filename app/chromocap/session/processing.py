@@ -51,7 +51,7 @@ from chromocap.core.relabel import (
     take_lengths,
     twin_paired_views,
 )
-from chromocap.core.silhouette import fit_hidden_outlines, refit_centres, silhouette_shapes
+from chromocap.core.silhouette import fit_hidden_outlines, outline_radii, refit_centres, silhouette_shapes
 from chromocap.core.skeleton import BONE_LENGTHS_MM, JOINTS, joint_colours
 from chromocap.core.split import SPLIT, split_blob
 from chromocap.core.tracking import (
@@ -716,15 +716,13 @@ def _fit_hidden_balls(
         for c in range(len(cameras)):
             gathered, weights, counts = _views_outlines(
                 detected[c][begin:end], free_centres[c, part].reshape(end - begin, len(JOINTS), 2))
-            usable = (eligible[c, part] & (counts >= MIN_OUTLINE_POINTS) & np.isfinite(shapes[c]).all(axis=(1, 2))
-                      & np.isfinite(outline_centres[c]).all(axis=1) & np.isfinite(centres[c, part]).all(axis=1))
-            if not usable.any():
-                continue
             # Where the point's image lies farther than the ball's radius from the view (another ball's, or the
             # rig is off), the triangulation says nothing of where on its blob the ball lies.
             with np.errstate(invalid="ignore"):
-                usable &= (np.linalg.norm(outline_centres[c] + shifts[c] - centres[c, part], axis=1)
-                           < np.sqrt(2.0 / (shapes[c, :, 0, 0] + shapes[c, :, 1, 1])))
+                usable = (eligible[c, part] & (counts >= MIN_OUTLINE_POINTS) & np.isfinite(shapes[c]).all(axis=(1, 2))
+                          & np.isfinite(outline_centres[c]).all(axis=1) & np.isfinite(centres[c, part]).all(axis=1)
+                          & (np.linalg.norm(outline_centres[c] + shifts[c] - centres[c, part], axis=1)
+                             < outline_radii(shapes[c])))
             if not usable.any():
                 continue
             which = np.nonzero(usable)[0]
@@ -733,10 +731,10 @@ def _fit_hidden_balls(
             args = (gathered[keep], weights[keep], counts[which], shapes[c, which], centres[c, part][which] - middle,
                     outline_centres[c, which] + shifts[c, which] - middle)
             fitted = spare.beside(fit_hidden_outlines, *args)
-            fits.append((c, part.start + which, middle, shapes[c, which], fitted if spare.there else fitted()))
-    for c, views, middle, shapes, fitted in fits:
+            fits.append((c, part.start + which, middle, outline_radii(shapes[c, which]),
+                         fitted if spare.there else fitted()))
+    for c, views, middle, radius_px, fitted in fits:
         placed = middle + (fitted() if callable(fitted) else fitted)
-        radius_px = np.sqrt(2.0 / (shapes[:, 0, 0] + shapes[:, 1, 1]))
         with np.errstate(invalid="ignore"):
             taken = ((np.linalg.norm(placed - centres[c, views], axis=1) < radius_px)
                      & (areas[c, views] >= SLIVER_SHARE * np.pi * radius_px**2))
