@@ -672,3 +672,25 @@ def test_both_balls_of_a_colour_one_camera_alone_sees_named_the_other_way_round_
     bare = swapped.copy()
     bare[:, :15, [JOINT_INDEX[n] for n in ("RSHO", "LELB", "LHIP", "LANK")]] = np.nan
     assert runs(bare) == []
+
+
+def test_one_wildly_wandering_segment_does_not_make_a_swap_look_steadier():
+    """An elbow and a hip of one colour named right, their four steady segments spreading 1-5 %, beside a
+    hip-to-hip segment that wanders wildly because the other hip sits on some other ball (153 %). Swapped in
+    one camera, the four wander (5-35 %) while the hip-to-hip one happens to settle (10 %): the swap is not far
+    steadier (with the whole spread of that one segment counted it was: a sprint's elbow, named right, was swapped)."""
+    from chromocap.core.relabel import _far_steadier
+    from chromocap.core.tracking import _rigidity
+
+    rng = np.random.default_rng(5)
+    frames = 80
+
+    def wandering(spreads: list[float], median: float = 400.0) -> np.ndarray:
+        return np.array([median * (1 + s * rng.standard_normal(frames)) for s in spreads]).clip(1.0)
+
+    as_named = wandering([1.53, 0.03, 0.014, 0.047, 0.031])
+    swapped = wandering([0.1, 0.175, 0.35, 0.075, 0.046])
+    assert not _far_steadier(_rigidity(swapped), _rigidity(as_named))
+    # A swap that steadies every segment still shows.
+    wrong = wandering([0.3, 0.25, 0.4, 0.2, 0.1])
+    assert _far_steadier(_rigidity(wandering([0.02, 0.03, 0.014, 0.047, 0.031])), _rigidity(wrong))

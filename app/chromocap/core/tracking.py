@@ -925,10 +925,16 @@ def _seen_together(points: np.ndarray, joints: tuple[int, int]) -> np.ndarray:
     return np.isfinite(points[:, list(joints)]).all(axis=(1, 2))
 
 
+SPREAD_CAP = 0.3
+"""A segment counts at most this relative spread in `_rigidity`: one that wanders wildly, a neighbour placed on
+some other ball, would else outweigh all the others (a sprinter's elbow and hip named right, 0.03-0.05 each,
+swapped in one camera for a hip whose other end was 425 mm off: 1.53 as named for that segment alone)."""
+
+
 def _rigidity(lengths: np.ndarray) -> float:
-    """Summed relative spread (`_relative_spreads`) of segment lengths (S, F) over frames, NaN where
-    unmeasured; a segment measured in fewer than 3 frames counts nothing."""
-    return float(np.nan_to_num(_relative_spreads(lengths, 3)).sum())
+    """Summed relative spread (`_relative_spreads`, each at most `SPREAD_CAP`) of segment lengths (S, F) over
+    frames, NaN where unmeasured; a segment measured in fewer than 3 frames counts nothing."""
+    return float(np.minimum(np.nan_to_num(_relative_spreads(lengths, 3)), SPREAD_CAP).sum())
 
 
 def _relative_spreads(lengths: np.ndarray, min_frames: int) -> np.ndarray:
