@@ -105,6 +105,40 @@ def test_a_ball_only_one_camera_sees_is_named_by_elimination():
     assert label_lone_balls(cams, points, areas, radii, spares, {5: (elbow, hip)}, solved) == 0
 
 
+def test_a_speck_whose_ray_misses_where_the_joint_could_be_is_not_named_by_elimination():
+    """A camera that alone sees the elbow's colour, and in it one small blob: the elbow's ball is named the elbow;
+    a speck of that colour across the image, whose ray passes nowhere within reach of the shoulder and the wrist
+    placed in 3D, is not (it was, a dim camera's specks named as a hidden hip 170-440 px from its ball)."""
+    from chromocap.core.camera import Rig, ring_layout
+    from chromocap.core.labelling import SpareBlobs, label_lone_balls
+    from chromocap.core.skeleton import BONE_LENGTHS_MM, JOINT_INDEX
+
+    cams = ring_layout(560, aim_height_mm=950)
+    shoulder, elbow, wrist, hip = (JOINT_INDEX[j] for j in ("RSHO", "RELB", "RWRI", "LHIP"))
+    balls = np.full((1, 12, 3), np.nan)
+    balls[0, shoulder] = [0.0, -250.0, 1460.0]
+    balls[0, elbow] = [0.0, -250.0, 1170.0]
+    balls[0, wrist] = [0.0, -250.0, 910.0]
+    balls[0, hip] = [0.0, 125.0, 950.0]
+    seen = Rig.of(cams).project(balls[0])  # (3, 12, 2)
+    solved = balls.copy()
+    solved[0, elbow] = np.nan  # the elbow's ball seen by the third camera alone
+
+    def named(centre: np.ndarray, lengths: np.ndarray | None) -> bool:
+        points = np.full((3, 1, 12, 2), np.nan)
+        points[:2, 0, hip] = seen[:2, hip]
+        spares = [SpareBlobs(np.zeros(0, int), np.zeros(0, np.uint8), np.empty((0, 2)), np.zeros(0), np.zeros(0))] * 2
+        spares.append(SpareBlobs(np.zeros(1, int), np.full(1, 5, np.uint8), centre[None], np.full(1, 14),
+                                 np.full(1, 2.1)))
+        return label_lone_balls(cams, points, np.zeros((3, 1, 12)), np.zeros((3, 1, 12)), spares, {5: (elbow, hip)},
+                                solved, lengths=lengths) == 1 and np.allclose(points[2, 0, elbow], centre)
+
+    speck = np.array([30.0, 450.0])
+    assert named(seen[2, elbow], BONE_LENGTHS_MM)
+    assert not named(speck, BONE_LENGTHS_MM)
+    assert named(speck, None)  # unchecked, as before
+
+
 def test_a_blob_named_from_the_other_views_is_not_named_again_by_elimination():
     """A hip hidden behind the elbow of its colour in one camera: the elbow's blob, named from the other
     views, is not the hip's too (it was, 37 views of a seated take, each 2-6 px off the hidden hip)."""

@@ -296,7 +296,7 @@ def trade_with_twins(
 def label_lone_balls(
     cameras: Sequence[Camera], points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
     spares: Sequence[SpareBlobs], colour_joints: Mapping[int, Sequence[int]], solved: np.ndarray,
-    fixed: np.ndarray | None = None, gate_share: float = 0.06,
+    fixed: np.ndarray | None = None, gate_share: float = 0.06, lengths: np.ndarray | None = None,
 ) -> int:
     """Name a ball that only one camera sees, by elimination.
 
@@ -306,11 +306,14 @@ def label_lone_balls(
     from the other views to somewhere in c's image farther than `gate_share`
     of its width from the blob (so it is not this ball). A ball near one
     camera, or the only one of its pair that camera sees, is then named
-    although nothing can follow it in 3D.
+    although nothing can follow it in 3D. Not a blob whose ray comes nowhere
+    near where the joint could be, by its neighbours placed in 3D (`RAY_MISS`,
+    with `lengths`): a speck of the colour, or a stray reflection.
 
     points, areas, radii : (C, F, 12, ...) as in `label_by_other_views`, filled in place;
     solved : (F, 12, 3) the joints triangulated from the named views, NaN where not;
-    fixed : (C, F, 12) bool, views not to name (the user cleared them by hand).
+    fixed : (C, F, 12) bool, views not to name (the user cleared them by hand);
+    lengths : (S,) the actor's segment lengths, millimetres (None: the rays are not checked).
     Returns the number of blobs named.
     """
     named = 0
@@ -339,6 +342,9 @@ def label_lone_balls(
                 open_.append(j)
             if len(open_) == 1 and len(joints) > 1:
                 j = open_[0]
+                miss = None if lengths is None else _ray_misfit(cam, spare.centres[s], j, solved[f], lengths)
+                if miss is not None and miss > RAY_MISS:
+                    continue  # no point on its ray could be this joint
                 points[c, f, j] = spare.centres[s]
                 areas[c, f, j] = spare.areas[s]
                 radii[c, f, j] = spare.radii[s]

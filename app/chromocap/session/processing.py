@@ -852,8 +852,9 @@ def _finish(
         trade_with_twins(opened.cameras, per_view, [t.spare for t in tracks], colour_joints, corrected, taken=freed)
         # Balls only one camera sees, named by elimination: they add no 3D, but they are those joints.
         lone = pixels.copy()
+        lengths = _lengths_or_typical(first.points)
         label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
-                         first.points.reshape(frame_count, len(JOINTS), 3), corrected)
+                         first.points.reshape(frame_count, len(JOINTS), 3), corrected, lengths=lengths)
         # A twin named now by elimination, by one camera alone, and both named the other way round everywhere.
         lone_swaps = _uncorrected(lone_view_runs(opened.cameras, pixels,
                                                  first.points.reshape(frame_count, len(JOINTS), 3), fresh,
@@ -862,7 +863,7 @@ def _finish(
             _swap_names(per_view, lone_swaps)
         # A colour neither of whose joints is known, each ball seen by one camera alone: the rays tell which.
         label_lone_pairs(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
-                         first.points.reshape(frame_count, len(JOINTS), 3), _lengths_or_typical(first.points),
+                         first.points.reshape(frame_count, len(JOINTS), 3), lengths,
                          corrected)
         # Views of joints named only now (the tracker refused them beside a joint it had named wrongly).
         label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
