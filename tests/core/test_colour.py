@@ -129,3 +129,18 @@ def test_min_area_scales_with_image_area():
     assert settings.min_area_for(640, 480) == 30
     assert settings.min_area_for(1280, 960) == 120
     assert settings.min_area_for(320, 240) == 7.5
+
+
+def test_a_camera_showing_its_balls_dim_gets_gates_lowered_in_proportion():
+    """Balls at about 210 or 120 of 255 keep the session's gates; at 75 both gates are halved; darker still,
+    they go no lower than `MIN_GATE_SCALE` of them; a handful of blobs tells nothing."""
+    from chromocap.core.colour import DIM_MIN_BLOBS, MIN_GATE_SCALE, gates_for_exposure
+
+    settings = DetectionSettings(min_chroma=40, min_value=50, min_area=12.0)
+    assert gates_for_exposure(settings, np.full(40, 210)) is settings
+    assert gates_for_exposure(settings, np.full(40, 120)) is settings
+    halved = gates_for_exposure(settings, np.r_[np.full(30, 75), np.full(10, 40)])
+    assert (halved.min_value, halved.min_chroma, halved.min_area) == (25, 20, 12.0)
+    darkest = gates_for_exposure(settings, np.full(40, 20))
+    assert (darkest.min_value, darkest.min_chroma) == (round(50 * MIN_GATE_SCALE), round(40 * MIN_GATE_SCALE))
+    assert gates_for_exposure(settings, np.full(DIM_MIN_BLOBS - 1, 60)) is settings

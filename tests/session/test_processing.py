@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from chromocap.core.blobs import Blobs, detect_blobs_in_frames
+from chromocap.core.colour import DetectionSettings
 from chromocap.session.detection import (
     CAMERA_LEAD,
     DETECTION_BATCH,
@@ -380,7 +381,7 @@ def test_a_ball_hidden_behind_its_twin_leaves_the_one_blob_to_the_ball_in_front(
     guessed = np.zeros((frame_count, 12), bool)
     splitter = _ViewSplitter(None, per_view, flags, np.zeros((frame_count, 12, 3)), images,
                              np.full((count_c, frame_count, 12), 5.0), 25.0, np.zeros(flags.shape, bool), depth,
-                             guessed)
+                             guessed, [DetectionSettings()] * count_c)
     one_ball = Blobs(np.array([[300.2, 200.1]]), np.array([[300.0, 200.0]]), np.array([78]), np.array([3], np.uint8),
                      np.zeros((1, 4), np.int32), np.array([5.0]), np.zeros((1, len(OUTLINE_MOMENTS))))
     assert splitter.split(None, 0, 0, one_ball, 3, (elbow, hip)) == 1
@@ -466,6 +467,69 @@ def test_a_camera_too_dark_to_show_a_ball_is_named(demo_session, tmp_path):
     assert np.isfinite(result.track.joints).all(axis=-1).mean() > 0.5  # where the other two cameras both see a joint
     right = process_session(open_session(demo_session), use_processes=False)
     assert not [w for w in right.warnings if w.startswith("detection:")]
+
+
+def _with_camera_exposed(demo_session, folder, camera: str, gain: float):
+    """A copy of the demo session in `folder` whose `camera` filmed at `gain` times the exposure, loaded."""
+    import shutil
+
+    from chromocap.session.session import load_session
+    from chromocap.session.video import open_capture, write_video
+
+    shutil.copytree(demo_session.folder, folder)
+    capture = open_capture(folder / f"{camera}.avi")
+    frames = []
+    while (read := capture.read())[0]:
+        frames.append((read[1] * gain).astype(np.uint8))
+    capture.release()
+    write_video(folder / f"{camera}.avi", frames, demo_session.fps)
+    return load_session(folder)
+
+
+def test_a_dim_camera_has_its_gates_lowered_and_finds_its_balls(demo_session, tmp_path, monkeypatch, report):
+    """Camera 2 filmed at 0.45 of the exposure shows its balls at about 80 of 255: the session's gates leave a
+    third of each ball's disk or less, and small or partly hidden balls nothing. Its gates are lowered for it,
+    its balls are found as in the other cameras, and a note names the camera and the gates it got."""
+    from chromocap.core import colour
+    from chromocap.core.skeleton import COLOURS, JOINTS
+    from chromocap.session.demo import GroundTruth
+    from chromocap.session.preview import Previewer, PreviewRequest
+    from chromocap.session.results import load_outputs, write_outputs
+    from tests.evaluation import score
+
+    session = _with_camera_exposed(demo_session, tmp_path / "dim", "cam2", 0.45)
+    truth = GroundTruth.load(session.folder)
+    colours = np.array([COLOURS.index(session.markers[j]) + 1 for j in JOINTS])
+    index = [c.name for c in session.cameras].index("cam2")
+    visible = truth.visible[index] >= 0.5
+
+    def found_in_dim_camera(result) -> float:
+        return float((np.linalg.norm(result.cameras[index].points - truth.pixels[index], axis=-1)[visible] <= 6).mean())
+
+    result = process_session(open_session(session), use_processes=False)
+    scored = score(result, truth, colours)
+    notes = [w for w in result.warnings if "dim" in w]
+    assert len(notes) == 1 and "'cam2'" in notes[0] and "min_value 2" in notes[0], result.warnings
+    assert found_in_dim_camera(result) >= 0.97
+    assert scored.label_accuracy >= 0.995 and scored.recall >= 0.97 and scored.rms_mm <= 3.0
+    # The preview lowers the camera's gates too, and shows the processed names on its blobs, as saved and loaded.
+    opened = open_session(session)
+    write_outputs(result, session, tmp_path / "out")
+    loaded = load_outputs(session, opened.frame_counts, tmp_path / "out")
+    assert loaded.gates == result.gates and loaded.gates[index].min_value < session.detection.min_value
+    assert loaded.gates[0] == session.detection
+    previewer = Previewer(session, opened.cameras)
+    previewer.result = loaded
+    for frame in (5, 40, 80):
+        view = previewer.analyse(PreviewRequest(frame, frame, session.offsets, session.detection)).cameras[index]
+        named = np.isfinite(result.cameras[index].points[frame, :, 0])
+        assert np.array_equal(view.labels >= 0, named) and named.sum() >= 6
+    previewer.close()
+    monkeypatch.setattr(colour, "DIM_SHARE", 0.0)  # the session's gates kept
+    kept = process_session(open_session(session), use_processes=False)
+    assert found_in_dim_camera(kept) < 0.6 and not [w for w in kept.warnings if "dim" in w]
+    report(f"camera at 0.45 exposure: {100 * found_in_dim_camera(result):.1f} % of its visible balls found "
+           f"(gates lowered), {100 * found_in_dim_camera(kept):.1f} % (gates kept); take: {scored.summary()}")
 
 
 def test_a_markers_table_that_gives_the_shoulders_each_others_colours_is_called_wrong(demo_session, tmp_path):

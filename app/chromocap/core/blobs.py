@@ -486,6 +486,14 @@ def detect_blobs(frame: np.ndarray, settings: DetectionSettings) -> Blobs:
     return detect_blobs_in_frames([frame], settings)[0]
 
 
+def blob_peaks(frames: Sequence[np.ndarray], found: Sequence[Blobs]) -> np.ndarray:
+    """(N,) uint8 the brightest byte in each blob's box, over the blobs `found` in (H, W, 3) uint8 `frames`
+    (one Blobs per frame), frame by frame: how bright the camera shows its balls."""
+    return np.array([frame[y0:y1 + 1, x0:x1 + 1].max()
+                     for frame, blobs in zip(frames, found, strict=True)
+                     for x0, y0, x1, y1 in blobs.bboxes.tolist()], np.uint8)
+
+
 def detect_blobs_in_frames(frames: Sequence[np.ndarray], settings: DetectionSettings,
                            bright: Sequence[np.ndarray] | None = None) -> list[Blobs]:
     """`detect_blobs` for several BGR frames of one size at once, one Blobs per frame (cheaper per frame);

@@ -13,7 +13,7 @@ from __future__ import annotations
 import functools
 import threading
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -35,6 +35,32 @@ class DetectionSettings:
     def min_area_for(self, width: int, height: int) -> float:
         """Noise threshold in pixels for an image of `width` x `height`."""
         return self.min_area * (width * height) / (640.0 * 480.0)
+
+
+DIM_REFERENCE = 150
+"""The brightest byte of a well exposed camera's balls (the upper quartile over its blobs), as the default gates
+expect them: a camera facing the light shows them at about 210, one that sees their shaded side at 60 to 90, and
+there the gates leave a third of each ball's disk or less, a small or partly hidden ball nothing."""
+DIM_SHARE = 0.6
+"""A camera whose balls show under this share of `DIM_REFERENCE` has its gates lowered in proportion ..."""
+MIN_GATE_SCALE = 0.45
+"""... but to no less than this share of the session's own (under it lie the suit's sheen and the video's noise)."""
+DIM_MIN_BLOBS = 10
+"""Blobs a camera's exposure is judged from (fewer, as before the actor comes in, tell nothing)."""
+
+
+def gates_for_exposure(settings: DetectionSettings, peaks: np.ndarray) -> DetectionSettings:
+    """The colour gates for a camera whose blobs' brightest bytes are `peaks` (N,): `settings` itself where its
+    balls show bright enough (`DIM_SHARE`) or there are too few blobs to tell (`DIM_MIN_BLOBS`); else its
+    brightness and chroma gates scaled by the balls' upper quartile over `DIM_REFERENCE` (`MIN_GATE_SCALE`)."""
+    if len(peaks) < DIM_MIN_BLOBS:
+        return settings
+    scale = float(np.percentile(peaks, 75)) / DIM_REFERENCE
+    if scale >= DIM_SHARE:
+        return settings
+    scale = max(scale, MIN_GATE_SCALE)
+    return replace(settings, min_value=max(1, round(settings.min_value * scale)),
+                   min_chroma=max(1, round(settings.min_chroma * scale)))
 
 
 @dataclass(frozen=True)

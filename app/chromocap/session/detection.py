@@ -26,9 +26,9 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import cv2
 import numpy as np
 
-from chromocap.core.blobs import BLOB_FIELDS, Blobs, Outlines, detect_blobs_in_frames, join_blob_arrays
+from chromocap.core.blobs import BLOB_FIELDS, Blobs, Outlines, blob_peaks, detect_blobs_in_frames, join_blob_arrays
 from chromocap.core.camera import Camera
-from chromocap.core.colour import bright_bytes
+from chromocap.core.colour import DIM_MIN_BLOBS, DIM_REFERENCE, bright_bytes, gates_for_exposure
 from chromocap.errors import ChromocapError, SessionError, VideoError
 from chromocap.session.forked import ForkedWorkers, SharedFlag, shared_integers
 from chromocap.session.session import Session
@@ -89,8 +89,8 @@ DETECTION_BATCH = 32
 """Frames of a camera detected together (numpy's cost per call shared) and handed on as one message."""
 
 Deliver = Callable[[int, list[int] | None, list[Any]], None]
-"""Called by a camera worker with (camera, session frames, their Blobs) for each batch,
-and once at the end with (camera, None, the problems met reading its video)."""
+"""Called by a camera worker with (camera, session frames, their Blobs) for each batch, and once at the
+end with (camera, None, [the problems met reading its video, the DetectionSettings it ended with])."""
 
 
 FINAL_BATCH = 8
@@ -135,15 +135,33 @@ class _Pacer:
 
 def _detect_camera(session: Session, index: int, deliver: Deliver, stop: Any, pacer: _Pacer) -> None:
     """Find the blobs of one camera at every session frame it has, in order, handing them
-    on a batch at a time (see `Deliver`), kept abreast of the other cameras by `pacer`."""
+    on a batch at a time (see `Deliver`), kept abreast of the other cameras by `pacer`.
+
+    A camera that shows its balls dim has its gates lowered from the first batch with blobs enough
+    to tell (`colour.gates_for_exposure`; that batch is detected again), and its problems say so."""
     entry = session.cameras[index]
     batch_frames: list[int] = []
     batch_images: list[np.ndarray] = []
     batch_bright: list[np.ndarray] = []
+    gates = session.detection
+    judged = False  # whether the camera's exposure has been judged
+    notes: list[str] = []
 
     def hand_on() -> None:
+        nonlocal gates, judged
         if batch_frames:
-            deliver(index, list(batch_frames), detect_blobs_in_frames(batch_images, session.detection, batch_bright))
+            found = detect_blobs_in_frames(batch_images, gates, batch_bright)
+            if not judged:
+                peaks = blob_peaks(batch_images, found)
+                gates = gates_for_exposure(session.detection, peaks)
+                judged = len(peaks) >= DIM_MIN_BLOBS
+                if gates != session.detection:
+                    found = detect_blobs_in_frames(batch_images, gates)
+                    notes.append(f"camera {entry.name!r} shows its balls dim (at about {np.percentile(peaks, 75):.0f} "
+                                 f"of 255, where the gates expect {DIM_REFERENCE}): its gates were lowered to "
+                                 f"min_value {gates.min_value}, min_chroma {gates.min_chroma} (more light or a "
+                                 f"longer exposure would show its balls better)")
+            deliver(index, list(batch_frames), found)
             pacer.reached(index, batch_frames[-1] + 1, stop)
             batch_frames.clear()
             batch_images.clear()
@@ -161,15 +179,15 @@ def _detect_camera(session: Session, index: int, deliver: Deliver, stop: Any, pa
                 batch_frames.append(f)
                 batch_images.append(frame)
                 # The brightness gate reads the whole frame: now, while the decoder's writing is still in cache.
-                batch_bright.append(bright_bytes(frame, session.detection.min_value))
+                batch_bright.append(bright_bytes(frame, gates.min_value))
                 left = video.frame_count - 1 - video_index
                 if len(batch_frames) >= (DETECTION_BATCH if left >= DETECTION_BATCH else FINAL_BATCH):
                     hand_on()
             hand_on()
-            problems = video.problems()
+            problems = video.problems() + notes
     finally:
         pacer.finished(index)
-    deliver(index, None, problems)
+    deliver(index, None, [problems, gates])
 
 
 class Detections:
@@ -177,8 +195,9 @@ class Detections:
 
     blobs : per camera, per session frame, the Blobs found (None until handed on, or where the
     camera has no image); problems : per camera, what reading its video met that `opened` did not
-    already warn of (None until the camera is done); frames_in : camera frames handed on so far,
-    of `total`.
+    already warn of (None until the camera is done); gates : per camera, the detection settings
+    its blobs were found with (the session's, or lower for a dim camera: `_detect_camera`);
+    frames_in : camera frames handed on so far, of `total`.
     """
 
     def __init__(self, opened: OpenedSession) -> None:
@@ -190,12 +209,14 @@ class Detections:
         self.blobs: list[list[Blobs | None]] = [[None] * frame_count for _ in range(cameras)]
         self.complete = [0] * cameras  # each camera's session frames before this are all in
         self.problems: list[list[str] | None] = [None] * cameras
+        self.gates = [opened.session.detection] * cameras
         self.frames_in = 0
 
     def take(self, index: int, frames: list[int] | None, payload: list[Any]) -> None:
         """Keep what camera `index`'s worker handed on (see `Deliver`)."""
         if frames is None:
-            self.problems[index] = [p for p in payload if p not in self._known]
+            problems, self.gates[index] = payload
+            self.problems[index] = [p for p in problems if p not in self._known]
             self.complete[index] = self.frame_count
             return
         for f, found in zip(frames, payload, strict=True):

@@ -8,14 +8,15 @@ one, supplies each camera's labels as the history to label from.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 
-from chromocap.core.blobs import Blobs, detect_blobs_in_frames
+from chromocap.core.blobs import Blobs, blob_peaks, detect_blobs_in_frames
 from chromocap.core.camera import Camera
-from chromocap.core.colour import DetectionSettings, coloured_pixels
+from chromocap.core.colour import DetectionSettings, coloured_pixels, gates_for_exposure
 from chromocap.core.labelling import label_blobs
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.triangulation import triangulate_normalized
@@ -76,15 +77,23 @@ def bgra_of(bgr: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(np.ascontiguousarray(bgr), cv2.COLOR_BGR2BGRA)
 
 
-def _detect_each(images: list[np.ndarray | None], detection: DetectionSettings) -> list[Blobs]:
-    """The blobs of each image (empty where None), images of one size detected together."""
+def _detect_each(images: list[np.ndarray | None], detection: DetectionSettings,
+                 processed: Sequence[DetectionSettings] = ()) -> tuple[list[Blobs], list[DetectionSettings]]:
+    """The blobs of each image (empty where None), images of one size detected together, and the gates each
+    image was detected with: a camera that shows its balls dim has them lowered, as processing does, to the
+    gates it was `processed` with (one per image), or else judged on the image itself
+    (`colour.gates_for_exposure`)."""
     found = [Blobs.empty() for _ in images]
+    gates = [detection for _ in images]
     sizes = {image.shape for image in images if image is not None}
     for size in sizes:
         same = [c for c, image in enumerate(images) if image is not None and image.shape == size]
         for c, blobs in zip(same, detect_blobs_in_frames([images[c] for c in same], detection), strict=True):
             found[c] = blobs
-    return found
+            gates[c] = processed[c] if processed else gates_for_exposure(detection, blob_peaks([images[c]], [blobs]))
+            if gates[c] != detection:
+                found[c] = detect_blobs_in_frames([images[c]], gates[c])[0]
+    return found, gates
 
 
 class Previewer:
@@ -108,10 +117,12 @@ class Previewer:
         """Decode, detect, label and triangulate session frame `request.frame`."""
         self._videos.offsets = list(request.offsets)
         images = self._videos.frame(request.frame)
-        found = _detect_each(images, request.detection)
+        # A processed take's gates where it was processed with the settings asked for (else the user is trying others).
+        processed = self.result.gates if self.result is not None and request.detection == self.session.detection else ()
+        found, gates = _detect_each(images, request.detection, processed)
         views = []
         pixels = np.full((len(self.cameras), len(JOINTS), 2), np.nan)
-        for c, (image, blobs) in enumerate(zip(images, found, strict=True)):
+        for c, (image, blobs, gate) in enumerate(zip(images, found, gates, strict=True)):
             video_frame = request.frame + request.offsets[c]
             if image is None:
                 views.append(CameraPreview(None, video_frame, Blobs.empty(), np.full(len(JOINTS), -1), None))
@@ -128,7 +139,7 @@ class Previewer:
             labelled = labels >= 0
             pixels[c, labelled] = blobs.centres[labels[labelled]]
             self._last_known[c, labelled] = pixels[c, labelled]
-            segmentation = coloured_pixels(image, request.detection).label_image() if request.segmentation else None
+            segmentation = coloured_pixels(image, gate).label_image() if request.segmentation else None
             views.append(CameraPreview(image, video_frame, blobs, labels, segmentation,
                                        bgra_of(image)))
         if self.result is not None and 0 <= request.frame < len(self.result.track.frames):

@@ -19,6 +19,7 @@ from chromocap.core.blobs import OUTLINE_MOMENTS, Blobs, Outlines, blob_outline,
 from chromocap.core.camera import Camera, Rig
 from chromocap.core.choices import LABELLINGS
 from chromocap.core.cleanup import FILLED, MEASURED, CleanupSettings, clean
+from chromocap.core.colour import DetectionSettings
 from chromocap.core.corrections import CORRECTED, apply_corrections
 from chromocap.core.labelling import (
     UNNAMED_VIEW,
@@ -120,6 +121,8 @@ class ProcessResult:
     cameras : the C per-camera tracks, in session camera order.
     status : (F, 12) `core.cleanup` bits: measured, filled, smoothed (0 = missing).
     suspect : (F, 12) a segment touching the joint changed length abruptly.
+    gates : per camera, the detection settings its blobs were found with (lower than the session's
+    for a camera that showed its balls dim); empty where not known.
     """
 
     track: JointTrack
@@ -129,6 +132,7 @@ class ProcessResult:
     status: np.ndarray
     suspect: np.ndarray
     warnings: tuple[str, ...] = ()
+    gates: tuple[DetectionSettings, ...] = ()
 
     @property
     def measured(self) -> np.ndarray:
@@ -418,11 +422,13 @@ def _drop_late_strays(per_view: tuple[np.ndarray, ...], solved: Triangulation, c
 def _split_merged_views(
     opened: OpenedSession, detected: list[list[Blobs | None]], per_view: tuple[np.ndarray, ...], flags: np.ndarray,
     joints: np.ndarray, radius_mm: float, colour_joints: dict[int, tuple[int, ...]], corrected: np.ndarray,
+    gates: Sequence[DetectionSettings],
 ) -> int:
     """Split the blobs where two balls of one colour met in an image into the two balls (`core.split`),
     and name each from its own part: the tracker could name neither from one blob.
 
-    detected : each camera's Blobs per session frame; per_view : as in `_mend_names`, changed in place;
+    detected : each camera's Blobs per session frame, found with its `gates`; per_view : as in `_mend_names`,
+    changed in place;
     flags : (C, F, 12) tracking flags, SPLIT set (MERGED cleared) where a view was split; joints :
     (F, 12, 3) the first triangulation, millimetres. Returns the number of views named so.
     """
@@ -459,7 +465,7 @@ def _split_merged_views(
         touching &= ~(corrected[:, :, j] & corrected[:, :, k])
         candidates += [(int(c), int(f), colour, j, k) for c, f in zip(*np.nonzero(touching), strict=True)]
     splitter = _ViewSplitter(opened, per_view, flags, joints, images, ball_px, radius_mm, corrected,
-                             depth.reshape(count_c, frame_count, len(JOINTS)), guessed)
+                             depth.reshape(count_c, frame_count, len(JOINTS)), guessed, gates)
     named = 0
     for c in sorted({c for c, *_ in candidates}):
         with open_recording(opened.session.video_path(c), opened.session.fps) as video:
@@ -475,15 +481,16 @@ class _ViewSplitter:
     joints : (F, 12, 3) mm, with the frames around a merged ball's standing in for it; images :
     (C, F, 12, 2) their pixels; ball_px : (C, F, 12) the balls' radii there, pixels; depth : (C, F, 12)
     their depths, millimetres; guessed : (F, 12) joints placed from the frames around only because their
-    twin is known there.
+    twin is known there; gates : each camera's detection settings.
     """
 
     def __init__(self, opened: OpenedSession, per_view: tuple[np.ndarray, ...], flags: np.ndarray,
                  joints: np.ndarray, images: np.ndarray, ball_px: np.ndarray, radius_mm: float,
-                 corrected: np.ndarray, depth: np.ndarray, guessed: np.ndarray) -> None:
+                 corrected: np.ndarray, depth: np.ndarray, guessed: np.ndarray,
+                 gates: Sequence[DetectionSettings]) -> None:
         self.opened, self.per_view, self.flags, self.corrected = opened, per_view, flags, corrected
         self.joints, self.images, self.ball_px, self.radius_mm = joints, images, ball_px, radius_mm
-        self.depth, self.guessed = depth, guessed
+        self.depth, self.guessed, self.gates = depth, guessed, gates
 
     def split(self, video: Any, c: int, f: int, found: Blobs | None, colour: int, pair: tuple[int, int]) -> int:
         """Split camera `c`'s blob of `colour` at session frame `f` (`video` its recording, `found` its
@@ -505,7 +512,7 @@ class _ViewSplitter:
         if frame is None:
             return 0
         blob = int(merged[0])
-        outline = blob_outline(frame, found.bboxes[blob], colour, self.opened.session.detection)
+        outline = blob_outline(frame, found.bboxes[blob], colour, self.gates[c])
         if outline is None:
             return 0
         shapes, centres, shifts = silhouette_shapes([self.opened.cameras[c]], self.joints[f][[j, k]], self.radius_mm)
@@ -878,7 +885,8 @@ def _finish(
         warnings.append(note)
     if labelling != "paper":
         _split_merged_views(opened, detected, per_view, view_flags,
-                            first.points.reshape(frame_count, len(JOINTS), 3), radius_mm, colour_joints, corrected)
+                            first.points.reshape(frame_count, len(JOINTS), 3), radius_mm, colour_joints, corrected,
+                            analysed.gates)
     free_centres = flat_pixels.copy()
     for done in range(1, KNOWN_OUTLINE_PASSES + 1):
         flat_pixels[...] = _refit_centres(spare, opened.cameras, first.points, free_centres,
@@ -936,4 +944,5 @@ def _finish(
         cleaned.status,
         cleaned.suspect,
         tuple(warnings) + report.warnings + unhuman_trunk_warnings(result.points.reshape(frame_count, len(JOINTS), 3)),
+        tuple(analysed.gates),
     )

@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import math
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +19,7 @@ import numpy as np
 
 from chromocap import __version__
 from chromocap.core.cleanup import FILLED, MEASURED, SMOOTHED
+from chromocap.core.colour import DetectionSettings
 from chromocap.core.labelling import SpareBlobs
 from chromocap.core.skeleton import JOINT_INDEX, JOINTS
 from chromocap.errors import FormatError
@@ -78,6 +80,8 @@ def write_outputs(result: ProcessResult, session: Session, out_dir: Path, deriva
             "csm_derivation": derivation,
             **_processed_with(session),
             "warnings": list(result.warnings),
+            # Each camera's gates as its blobs were found: lower than the session's for a dim camera.
+            "camera_gates": [[int(g.min_chroma), int(g.min_value)] for g in result.gates],
         },
     }
     joints_text = joints_csv_text(result.track)
@@ -151,4 +155,17 @@ def load_outputs(session: Session, frame_counts: list[int], out_dir: Path | None
                     empty, flags[c])
         for c in range(count_c)
     )
-    return ProcessResult(track, errors, views, cameras, status, suspect, tuple(manifest.get("warnings", ())))
+    return ProcessResult(track, errors, views, cameras, status, suspect, tuple(manifest.get("warnings", ())),
+                         _camera_gates(manifest.get("camera_gates"), session))
+
+
+def _camera_gates(saved: Any, session: Session) -> tuple[DetectionSettings, ...]:
+    """Each camera's detection settings from a manifest's [[min_chroma, min_value], ...] (the session's own
+    where missing or malformed: a take processed before cameras had their own)."""
+    try:
+        if len(saved) == len(session.cameras):
+            return tuple(replace(session.detection, min_chroma=int(chroma), min_value=int(value))
+                         for chroma, value in saved)
+    except (TypeError, ValueError):
+        pass
+    return tuple(session.detection for _ in session.cameras)
