@@ -132,8 +132,9 @@ def test_min_area_scales_with_image_area():
 
 
 def test_a_camera_showing_its_balls_dim_gets_gates_lowered_in_proportion():
-    """Balls at about 210 or 120 of 255 keep the session's gates; at 75 both gates are halved; darker still,
-    they go no lower than `MIN_GATE_SCALE` of them; a handful of blobs tells nothing."""
+    """Balls at about 210 or 120 of 255 keep the default gates; at 75 both gates are halved; darker still,
+    they go no lower than `MIN_GATE_SCALE` of them; a handful of blobs tells nothing. The brightness expected
+    goes with the session's own brightness gate."""
     from chromocap.core.colour import DIM_MIN_BLOBS, MIN_GATE_SCALE, gates_for_exposure
 
     settings = DetectionSettings(min_chroma=40, min_value=50, min_area=12.0)
@@ -144,3 +145,7 @@ def test_a_camera_showing_its_balls_dim_gets_gates_lowered_in_proportion():
     darkest = gates_for_exposure(settings, np.full(40, 20))
     assert (darkest.min_value, darkest.min_chroma) == (round(50 * MIN_GATE_SCALE), round(40 * MIN_GATE_SCALE))
     assert gates_for_exposure(settings, np.full(DIM_MIN_BLOBS - 1, 60)) is settings
+    # A session whose gates were set for dim footage expects its balls dimmer: 75 is bright enough for 20.
+    lowered = DetectionSettings(min_chroma=16, min_value=20, min_area=12.0)
+    assert gates_for_exposure(lowered, np.full(40, 75)) is lowered
+    assert gates_for_exposure(lowered, np.full(40, 30)).min_value == 10

@@ -37,25 +37,33 @@ class DetectionSettings:
         return self.min_area * (width * height) / (640.0 * 480.0)
 
 
-DIM_REFERENCE = 150
-"""The brightest byte of a well exposed camera's balls (the upper quartile over its blobs), as the default gates
-expect them: a camera facing the light shows them at about 210, one that sees their shaded side at 60 to 90, and
-there the gates leave a third of each ball's disk or less, a small or partly hidden ball nothing."""
+DIM_REFERENCE = 3.0
+"""The brightest byte of a well exposed camera's balls (the upper quartile over its blobs), as the gates expect
+them, in multiples of the brightness gate: 150 for the default `min_value` of 50. A camera facing the light shows
+them at about 210, one that sees their shaded side at 60 to 90, and there the default gates leave a third of
+each ball's disk or less, a small or partly hidden ball nothing."""
 DIM_SHARE = 0.6
-"""A camera whose balls show under this share of `DIM_REFERENCE` has its gates lowered in proportion ..."""
+"""A camera whose balls show under this share of the brightness `DIM_REFERENCE` gives has its gates lowered in
+proportion ..."""
 MIN_GATE_SCALE = 0.45
 """... but to no less than this share of the session's own (under it lie the suit's sheen and the video's noise)."""
 DIM_MIN_BLOBS = 10
 """Blobs a camera's exposure is judged from (fewer, as before the actor comes in, tell nothing)."""
 
 
+def expected_ball_brightness(settings: DetectionSettings) -> float:
+    """The brightest byte of a camera's balls that the gates of `settings` are made for (`DIM_REFERENCE`)."""
+    return DIM_REFERENCE * settings.min_value
+
+
 def gates_for_exposure(settings: DetectionSettings, peaks: np.ndarray) -> DetectionSettings:
     """The colour gates for a camera whose blobs' brightest bytes are `peaks` (N,): `settings` itself where its
-    balls show bright enough (`DIM_SHARE`) or there are too few blobs to tell (`DIM_MIN_BLOBS`); else its
-    brightness and chroma gates scaled by the balls' upper quartile over `DIM_REFERENCE` (`MIN_GATE_SCALE`)."""
+    balls show bright enough (`DIM_SHARE` of `expected_ball_brightness`) or there are too few blobs to tell
+    (`DIM_MIN_BLOBS`); else its brightness and chroma gates scaled by the balls' upper quartile over the
+    brightness expected (to no less than `MIN_GATE_SCALE` of them)."""
     if len(peaks) < DIM_MIN_BLOBS:
         return settings
-    scale = float(np.percentile(peaks, 75)) / DIM_REFERENCE
+    scale = float(np.percentile(peaks, 75)) / expected_ball_brightness(settings)
     if scale >= DIM_SHARE:
         return settings
     scale = max(scale, MIN_GATE_SCALE)

@@ -28,7 +28,7 @@ import numpy as np
 
 from chromocap.core.blobs import BLOB_FIELDS, Blobs, Outlines, blob_peaks, detect_blobs_in_frames, join_blob_arrays
 from chromocap.core.camera import Camera
-from chromocap.core.colour import DIM_MIN_BLOBS, DIM_REFERENCE, bright_bytes, gates_for_exposure
+from chromocap.core.colour import DIM_MIN_BLOBS, bright_bytes, expected_ball_brightness, gates_for_exposure
 from chromocap.errors import ChromocapError, SessionError, VideoError
 from chromocap.session.forked import ForkedWorkers, SharedFlag, shared_integers
 from chromocap.session.session import Session
@@ -157,10 +157,11 @@ def _detect_camera(session: Session, index: int, deliver: Deliver, stop: Any, pa
                 judged = len(peaks) >= DIM_MIN_BLOBS
                 if gates != session.detection:
                     found = detect_blobs_in_frames(batch_images, gates)
-                    notes.append(f"camera {entry.name!r} shows its balls dim (at about {np.percentile(peaks, 75):.0f} "
-                                 f"of 255, where the gates expect {DIM_REFERENCE}): its gates were lowered to "
-                                 f"min_value {gates.min_value}, min_chroma {gates.min_chroma} (more light or a "
-                                 f"longer exposure would show its balls better)")
+                    shown, expected = np.percentile(peaks, 75), expected_ball_brightness(session.detection)
+                    notes.append(f"camera {entry.name!r} shows its balls dim (at about {shown:.0f} of 255, where "
+                                 f"the gates expect {expected:.0f}): its gates were lowered to min_value "
+                                 f"{gates.min_value}, min_chroma {gates.min_chroma} (more light or a longer exposure "
+                                 f"would show its balls better)")
             deliver(index, list(batch_frames), found)
             pacer.reached(index, batch_frames[-1] + 1, stop)
             batch_frames.clear()
