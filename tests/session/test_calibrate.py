@@ -202,3 +202,45 @@ def test_calibrate_refine_needs_one_session(tmp_path, capsys):
     code = main(["calibrate", "refine"])
     _, err = capsys.readouterr()
     assert code == 2 and "chromocap calibrate refine SESSION" in err
+
+
+def test_a_dim_camera_sees_the_wand_with_gates_of_its_own(filmed, tmp_path, monkeypatch, report):
+    """cam2's wand footage filmed at 0.4 of the exposure: at the session's gates the wand's balls shrink to their
+    brightest cores (and are lost where small), so their centres move; with the camera's own gates each is found
+    where the well exposed footage finds it, and the report says so."""
+    import shutil
+
+    from chromocap.core import colour
+    from chromocap.session.calibrate import CalibrationReport, RigSettings, _observe, footage
+    from chromocap.session.video import open_capture, write_video
+
+    folder, truth, _ = filmed
+    settings = RigSettings.from_session(load_session(folder))
+    bright, _ = _observe(load_session(folder), truth, "extrinsics", settings.wand_colours, None, CalibrationReport())
+    shutil.copytree(folder, tmp_path / "dim")
+    session = load_session(tmp_path / "dim")
+    path = footage(session, "cam2", "extrinsics")
+    capture = open_capture(path)
+    frames = []
+    while (read := capture.read())[0]:
+        frames.append((read[1] * 0.4).astype(np.uint8))
+    capture.release()
+    write_video(path, frames, session.fps)
+    index = [c.name for c in truth].index("cam2")
+    seen = np.isfinite(bright[index, ..., 0])
+
+    def observed(share: float) -> tuple[float, float, list[str]]:
+        """(share of cam2's wand views found, their median distance from the well exposed footage's, px)."""
+        monkeypatch.setattr(colour, "DIM_SHARE", share)
+        said = CalibrationReport()
+        dim, _ = _observe(session, truth, "extrinsics", settings.wand_colours, None, said)
+        found = seen & np.isfinite(dim[index, ..., 0])
+        return found.sum() / seen.sum(), float(np.median(np.linalg.norm(dim[index] - bright[index], axis=-1)[found])), \
+            said.lines
+
+    own, kept = observed(colour.DIM_SHARE), observed(0.0)
+    report(f"wand footage at 0.4 exposure: {100 * own[0]:.1f} % of the wand views found, {own[1]:.2f} px from the "
+           f"well exposed footage's (own gates); {100 * kept[0]:.1f} %, {kept[1]:.2f} px (the session's)")
+    assert len(own[2]) == 1 and own[2][0].startswith("extrinsics: camera 'cam2' shows its balls dim")
+    assert not kept[2]
+    assert own[0] >= 0.98 and own[1] < 0.5 * kept[1]

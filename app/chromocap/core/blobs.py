@@ -19,7 +19,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from chromocap.core.colour import ColourPixels, DetectionSettings, PixelsOfFrames, classify_frames
+from chromocap.core.colour import (
+    DIM_MIN_BLOBS,
+    ColourPixels,
+    DetectionSettings,
+    PixelsOfFrames,
+    classify_frames,
+    expected_ball_brightness,
+    gates_for_exposure,
+)
 
 _FIT_ITERATIONS = 5
 _TERMINATOR_TOLERANCE_PX = 0.4
@@ -492,6 +500,41 @@ def blob_peaks(frames: Sequence[np.ndarray], found: Sequence[Blobs]) -> np.ndarr
     return np.array([frame[y0:y1 + 1, x0:x1 + 1].max()
                      for frame, blobs in zip(frames, found, strict=True)
                      for x0, y0, x1, y1 in blobs.bboxes.tolist()], np.uint8)
+
+
+class CameraGates:
+    """One camera's colour gates: `settings` at first, lowered once the blobs of its first frames show its balls
+    dim (`colour.gates_for_exposure`, judged on `colour.DIM_MIN_BLOBS` blobs or more; till then, every batch).
+
+    gates : the DetectionSettings to detect the camera's frames with now.
+    """
+
+    def __init__(self, settings: DetectionSettings) -> None:
+        self.settings = self.gates = settings
+        self.judged = False
+        self.shown = float("nan")  # the upper quartile of its blobs' brightest bytes, once judged dim
+        self._peaks: list[np.ndarray] = []
+
+    def judge(self, frames: Sequence[np.ndarray], found: Sequence[Blobs]) -> bool:
+        """Judge the camera by the blobs `found` in `frames` (one Blobs per frame, found with `gates`) with
+        those before, until judged; True where its gates were lowered now (those frames to be detected again)."""
+        if self.judged:
+            return False
+        self._peaks.append(blob_peaks(frames, found))
+        peaks = np.concatenate(self._peaks)
+        self.judged = len(peaks) >= DIM_MIN_BLOBS
+        self.gates = gates_for_exposure(self.settings, peaks)
+        if self.gates == self.settings:
+            return False
+        self.shown = float(np.percentile(peaks, 75))
+        return True
+
+    def note(self, camera: str) -> str:
+        """The warning that `camera`'s gates were lowered."""
+        return (f"camera {camera!r} shows its balls dim (at about {self.shown:.0f} of 255, where the gates expect "
+                f"{expected_ball_brightness(self.settings):.0f}): its gates were lowered to min_value "
+                f"{self.gates.min_value}, min_chroma {self.gates.min_chroma} (more light or a longer exposure would "
+                f"show its balls better)")
 
 
 def detect_blobs_in_frames(frames: Sequence[np.ndarray], settings: DetectionSettings,

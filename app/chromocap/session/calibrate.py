@@ -19,7 +19,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from chromocap.core.blobs import Blobs, detect_blobs
+from chromocap.core.blobs import Blobs, CameraGates, detect_blobs
 from chromocap.core.board import COVERAGE_GRID, BoardError, BoardSpec, Lens, calibrate_lens, find_corners
 from chromocap.core.camera import Camera
 from chromocap.core.floor import FloorError, floor_frame, move_world
@@ -175,8 +175,9 @@ def _ball_centres(blobs: Blobs, colours: Sequence[int]) -> np.ndarray:
 
 
 def _observe(session: Session, cameras: list[Camera], step: str, colours: Sequence[int],
-             progress: Progress | None) -> tuple[np.ndarray, list[Path]]:
-    """(C, F, len(colours), 2) ball centres in every camera's footage of `step`, in session frames."""
+             progress: Progress | None, report: CalibrationReport) -> tuple[np.ndarray, list[Path]]:
+    """(C, F, len(colours), 2) ball centres in every camera's footage of `step`, in session frames, and the
+    footage's paths; `report` says where a camera's gates were lowered."""
     paths = []
     for cam in cameras:
         path = footage(session, cam.name, step)
@@ -197,10 +198,22 @@ def _observe(session: Session, cameras: list[Camera], step: str, colours: Sequen
     pixels = np.full((len(cameras), frames, len(colours), 2), np.nan)
     done, total = 0, sum(counts)
     for c, path in enumerate(paths):
+        # A camera that shows the balls dim has its gates lowered (`blobs.CameraGates`): its frames are
+        # held until its first blobs tell, then detected again.
+        gates, held = CameraGates(session.detection), []
         for index, frame in _frames(path, 1, max(0, offsets[c])):
             f = index - offsets[c]
             if 0 <= f < frames:
-                pixels[c, f] = _ball_centres(detect_blobs(frame, session.detection), colours)
+                found = detect_blobs(frame, gates.gates)
+                pixels[c, f] = _ball_centres(found, colours)
+                if not gates.judged:
+                    held.append((f, frame))
+                    if gates.judge([frame], [found]):
+                        for g, image in held:
+                            pixels[c, g] = _ball_centres(detect_blobs(image, gates.gates), colours)
+                        report.say(f"{step}: {gates.note(cameras[c].name)}")
+                    if gates.judged:
+                        held.clear()
             done += 1
             if progress is not None:
                 progress(done, total)
@@ -213,7 +226,7 @@ def _colour_list(colours: Sequence[int]) -> str:
 
 def _extrinsics(session: Session, cameras: list[Camera], settings: RigSettings, report: CalibrationReport,
                 progress: Progress | None) -> list[Camera]:
-    pixels, paths = _observe(session, cameras, "extrinsics", settings.wand_colours, progress)
+    pixels, paths = _observe(session, cameras, "extrinsics", settings.wand_colours, progress, report)
     both = np.all(np.isfinite(pixels), axis=(2, 3))  # (C, F)
     for c, cam in enumerate(cameras):
         if both[c].sum() < 10:
@@ -236,7 +249,7 @@ def _extrinsics(session: Session, cameras: list[Camera], settings: RigSettings, 
 
 def _floor(session: Session, cameras: list[Camera], settings: RigSettings, report: CalibrationReport,
            progress: Progress | None) -> list[Camera]:
-    pixels, paths = _observe(session, cameras, "floor", settings.floor_colours, progress)
+    pixels, paths = _observe(session, cameras, "floor", settings.floor_colours, progress, report)
     centres = np.full((3, 3), np.nan)
     for k in range(3):
         points = triangulate(cameras, pixels[:, :, k]).points

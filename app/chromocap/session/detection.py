@@ -26,9 +26,9 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import cv2
 import numpy as np
 
-from chromocap.core.blobs import BLOB_FIELDS, Blobs, Outlines, blob_peaks, detect_blobs_in_frames, join_blob_arrays
+from chromocap.core.blobs import BLOB_FIELDS, Blobs, CameraGates, Outlines, detect_blobs_in_frames, join_blob_arrays
 from chromocap.core.camera import Camera
-from chromocap.core.colour import DIM_MIN_BLOBS, bright_bytes, expected_ball_brightness, gates_for_exposure
+from chromocap.core.colour import bright_bytes
 from chromocap.errors import ChromocapError, SessionError, VideoError
 from chromocap.session.forked import ForkedWorkers, SharedFlag, shared_integers
 from chromocap.session.session import Session
@@ -143,25 +143,13 @@ def _detect_camera(session: Session, index: int, deliver: Deliver, stop: Any, pa
     batch_frames: list[int] = []
     batch_images: list[np.ndarray] = []
     batch_bright: list[np.ndarray] = []
-    gates = session.detection
-    judged = False  # whether the camera's exposure has been judged
-    notes: list[str] = []
+    gates = CameraGates(session.detection)
 
     def hand_on() -> None:
-        nonlocal gates, judged
         if batch_frames:
-            found = detect_blobs_in_frames(batch_images, gates, batch_bright)
-            if not judged:
-                peaks = blob_peaks(batch_images, found)
-                gates = gates_for_exposure(session.detection, peaks)
-                judged = len(peaks) >= DIM_MIN_BLOBS
-                if gates != session.detection:
-                    found = detect_blobs_in_frames(batch_images, gates)
-                    shown, expected = np.percentile(peaks, 75), expected_ball_brightness(session.detection)
-                    notes.append(f"camera {entry.name!r} shows its balls dim (at about {shown:.0f} of 255, where "
-                                 f"the gates expect {expected:.0f}): its gates were lowered to min_value "
-                                 f"{gates.min_value}, min_chroma {gates.min_chroma} (more light or a longer exposure "
-                                 f"would show its balls better)")
+            found = detect_blobs_in_frames(batch_images, gates.gates, batch_bright)
+            if gates.judge(batch_images, found):
+                found = detect_blobs_in_frames(batch_images, gates.gates)
             deliver(index, list(batch_frames), found)
             pacer.reached(index, batch_frames[-1] + 1, stop)
             batch_frames.clear()
@@ -180,15 +168,15 @@ def _detect_camera(session: Session, index: int, deliver: Deliver, stop: Any, pa
                 batch_frames.append(f)
                 batch_images.append(frame)
                 # The brightness gate reads the whole frame: now, while the decoder's writing is still in cache.
-                batch_bright.append(bright_bytes(frame, gates.min_value))
+                batch_bright.append(bright_bytes(frame, gates.gates.min_value))
                 left = video.frame_count - 1 - video_index
                 if len(batch_frames) >= (DETECTION_BATCH if left >= DETECTION_BATCH else FINAL_BATCH):
                     hand_on()
             hand_on()
-            problems = video.problems() + notes
+            problems = video.problems() + ([gates.note(entry.name)] if gates.gates != session.detection else [])
     finally:
         pacer.finished(index)
-    deliver(index, None, [problems, gates])
+    deliver(index, None, [problems, gates.gates])
 
 
 class Detections:
