@@ -156,3 +156,27 @@ def test_frames_detected_together_give_each_frame_its_own_blobs(rng):
     assert [len(b) for b in together][:3] == [3, 0, 5]
     strips = together[3].areas == 60
     assert strips.sum() == 2 and sorted(together[3].colours[strips].tolist()) == [1, 2]  # they stay apart
+
+
+def test_a_camera_is_judged_dim_by_its_balls_not_by_dim_things_about_it():
+    """Twelve well lit balls among sixty dim red things of a background (bright 230, dim 64, both through the
+    gates): the camera keeps its gates; the sixty alone are dim, and lower them. Judged on every blob, the
+    background's would outnumber the balls and lower the gates of a camera that shows its balls well."""
+    from chromocap.core.blobs import CameraGates
+
+    def frame(balls: int) -> np.ndarray:
+        image = np.zeros((480, 640, 3), np.uint8)
+        for i in range(60):  # the background's dim red things
+            cv2.circle(image, (40 + 50 * (i % 12), 40 + 40 * (i // 12)), 6, (11, 11, 64), -1)
+        for i in range(balls):  # the actor's balls, lit
+            cv2.circle(image, (40 + 50 * i, 400), 8, (40, 40, 230), -1)
+        return image
+
+    settings = DetectionSettings()
+    for balls, lowered in ((12, False), (0, True)):
+        image = frame(balls)
+        found = detect_blobs(image, settings)
+        assert len(found) == 60 + balls
+        gates = CameraGates(settings)
+        assert gates.judge([image], [found]) is lowered and gates.judged
+        assert (gates.gates.min_value < settings.min_value) is lowered

@@ -494,12 +494,17 @@ def detect_blobs(frame: np.ndarray, settings: DetectionSettings) -> Blobs:
     return detect_blobs_in_frames([frame], settings)[0]
 
 
+BALLS_PER_FRAME = 12
+"""The balls an actor wears: `blob_peaks` counts a frame's brightest blobs up to this many."""
+
+
 def blob_peaks(frames: Sequence[np.ndarray], found: Sequence[Blobs]) -> np.ndarray:
     """(N,) uint8 the brightest byte in each blob's box, over the blobs `found` in (H, W, 3) uint8 `frames`
-    (one Blobs per frame), frame by frame: how bright the camera shows its balls."""
-    return np.array([frame[y0:y1 + 1, x0:x1 + 1].max()
-                     for frame, blobs in zip(frames, found, strict=True)
-                     for x0, y0, x1, y1 in blobs.bboxes.tolist()], np.uint8)
+    (one Blobs per frame), each frame's brightest `BALLS_PER_FRAME` of them: how bright the camera shows its
+    balls (the saturated balls, not the dim coloured things that may lie about in the background)."""
+    per_frame = [np.sort([frame[y0:y1 + 1, x0:x1 + 1].max() for x0, y0, x1, y1 in blobs.bboxes.tolist()])
+                 [::-1][:BALLS_PER_FRAME] for frame, blobs in zip(frames, found, strict=True)]
+    return np.concatenate([np.empty(0, np.uint8), *per_frame]).astype(np.uint8)
 
 
 class CameraGates:
