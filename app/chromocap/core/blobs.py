@@ -529,13 +529,18 @@ class CameraGates:
         peaks = np.concatenate(self._peaks)
         self.judged = len(peaks) >= DIM_MIN_BLOBS
         self.gates = gates_for_exposure(self.settings, peaks)
-        if self.gates == self.settings:
+        if not self.lowered:
             return False
         self.shown = float(np.percentile(peaks, 75))
         return True
 
+    @property
+    def lowered(self) -> bool:
+        """Whether the camera's gates were lowered."""
+        return self.gates != self.settings
+
     def note(self, camera: str) -> str:
-        """The warning that `camera`'s gates were lowered."""
+        """The warning that `camera`'s gates were lowered (only once they were: `lowered`)."""
         return (f"camera {camera!r} shows its balls dim (at about {self.shown:.0f} of 255, where the gates expect "
                 f"{expected_ball_brightness(self.settings):.0f}): its gates were lowered to min_value "
                 f"{self.gates.min_value}, min_chroma {self.gates.min_chroma} (more light or a longer exposure would "

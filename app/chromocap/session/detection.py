@@ -137,8 +137,8 @@ def _detect_camera(session: Session, index: int, deliver: Deliver, stop: Any, pa
     """Find the blobs of one camera at every session frame it has, in order, handing them
     on a batch at a time (see `Deliver`), kept abreast of the other cameras by `pacer`.
 
-    A camera that shows its balls dim has its gates lowered from the first batch with blobs enough
-    to tell (`colour.gates_for_exposure`; that batch is detected again), and its problems say so."""
+    A camera that shows its balls dim has its gates lowered as soon as its first batches hold blobs
+    enough to tell (`blobs.CameraGates`; that batch is detected again), and its problems say so."""
     entry = session.cameras[index]
     batch_frames: list[int] = []
     batch_images: list[np.ndarray] = []
@@ -173,7 +173,7 @@ def _detect_camera(session: Session, index: int, deliver: Deliver, stop: Any, pa
                 if len(batch_frames) >= (DETECTION_BATCH if left >= DETECTION_BATCH else FINAL_BATCH):
                     hand_on()
             hand_on()
-            problems = video.problems() + ([gates.note(entry.name)] if gates.gates != session.detection else [])
+            problems = video.problems() + ([gates.note(entry.name)] if gates.lowered else [])
     finally:
         pacer.finished(index)
     deliver(index, None, [problems, gates.gates])

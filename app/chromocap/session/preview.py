@@ -14,9 +14,9 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from chromocap.core.blobs import Blobs, blob_peaks, detect_blobs_in_frames
+from chromocap.core.blobs import Blobs, CameraGates, detect_blobs_in_frames
 from chromocap.core.camera import Camera
-from chromocap.core.colour import DetectionSettings, coloured_pixels, gates_for_exposure
+from chromocap.core.colour import DetectionSettings, coloured_pixels
 from chromocap.core.labelling import label_blobs
 from chromocap.core.skeleton import JOINTS
 from chromocap.core.triangulation import triangulate_normalized
@@ -79,20 +79,24 @@ def bgra_of(bgr: np.ndarray) -> np.ndarray:
 
 def _detect_each(images: list[np.ndarray | None], detection: DetectionSettings,
                  processed: Sequence[DetectionSettings] = ()) -> tuple[list[Blobs], list[DetectionSettings]]:
-    """The blobs of each image (empty where None), images of one size detected together, and the gates each
-    image was detected with: a camera that shows its balls dim has them lowered, as processing does, to the
-    gates it was `processed` with (one per image), or else judged on the image itself
-    (`colour.gates_for_exposure`)."""
+    """The blobs of each image (empty where None), images of one size and gates detected together, and the
+    gates each image was detected with: a camera that shows its balls dim has them lowered, as processing
+    does, to the gates it was `processed` with (one per image), or else judged on the image itself
+    (`blobs.CameraGates`)."""
     found = [Blobs.empty() for _ in images]
-    gates = [detection for _ in images]
-    sizes = {image.shape for image in images if image is not None}
-    for size in sizes:
-        same = [c for c, image in enumerate(images) if image is not None and image.shape == size]
-        for c, blobs in zip(same, detect_blobs_in_frames([images[c] for c in same], detection), strict=True):
+    gates = list(processed) if processed else [detection for _ in images]
+    keys = [None if image is None else (image.shape, gates[c]) for c, image in enumerate(images)]
+    for key in {key for key in keys if key is not None}:
+        settings = key[1]
+        same = [c for c, other in enumerate(keys) if other == key]
+        for c, blobs in zip(same, detect_blobs_in_frames([images[c] for c in same], settings), strict=True):
             found[c] = blobs
-            gates[c] = processed[c] if processed else gates_for_exposure(detection, blob_peaks([images[c]], [blobs]))
-            if gates[c] != detection:
-                found[c] = detect_blobs_in_frames([images[c]], gates[c])[0]
+    if not processed:
+        for c, image in enumerate(images):
+            judged = CameraGates(detection)
+            if image is not None and judged.judge([image], [found[c]]):
+                gates[c] = judged.gates
+                found[c] = detect_blobs_in_frames([image], gates[c])[0]
     return found, gates
 
 
