@@ -67,6 +67,22 @@ def test_smoothing_and_filling_are_options(demo_session, tmp_path, capsys):
     assert "measured+smoothed" in statuses and "filled" not in statuses
 
 
+def test_steadying_by_the_path_can_be_left_out(demo_session, tmp_path, capsys):
+    from chromocap.core.cleanup import CleanupSettings
+    from chromocap.session.outputs import read_joints_csv
+    from chromocap.session.processing import open_session, process_session
+
+    tracks = {}
+    for name, extra in (("steadied", ()), ("raw", ("--no-steady",))):
+        code, _, err = run(capsys, "process", demo_session.folder, "--out", tmp_path / name, *extra)
+        assert code == 0, err
+        tracks[name] = read_joints_csv(tmp_path / name / "joints.csv").joints
+    raw = process_session(open_session(demo_session), cleanup=CleanupSettings(steady=False), use_processes=False)
+    assert np.allclose(tracks["raw"], raw.track.joints, atol=0.01, equal_nan=True)  # joints.csv keeps 0.01 mm
+    moved = np.linalg.norm(tracks["steadied"] - tracks["raw"], axis=-1)
+    assert 0.1 < np.nanmax(moved) < 30.0 and np.nanmedian(moved) < 0.5
+
+
 def test_default_output_folder_is_session_out(demo_session, capsys, tmp_path):
     copy = tmp_path / "session"
     shutil.copytree(demo_session.folder, copy)

@@ -39,7 +39,7 @@ def _cmd_process(args: argparse.Namespace) -> int:
     from chromocap.session.session import load_session
 
     session = load_session(args.session)
-    cleanup = CleanupSettings(max_gap=args.fill_gaps, smooth_hz=args.smooth_hz)
+    cleanup = CleanupSettings(max_gap=args.fill_gaps, smooth_hz=args.smooth_hz, steady=not args.no_steady)
     check_cleanup(cleanup, session.fps)
     out_dir = Path(args.out) if args.out else session.folder / "out"
     check_writable(out_dir)
@@ -224,6 +224,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fill gaps up to this many frames with a shape-preserving spline (0 = off; default 10)")
     p.add_argument("--smooth-hz", type=float, default=CleanupSettings.smooth_hz, metavar="HZ",
                    help="zero-phase low-pass cut-off in Hz (0 = off, the default)")
+    p.add_argument("--no-steady", action="store_true",
+                   help="keep every frame's own triangulation: points their views pin down poorly (two cameras "
+                   "nearly in line, partly hidden balls) are otherwise steadied by their path")
     p.set_defaults(run=_cmd_process)
 
     p = sub.add_parser("export", help="convert a take between joints.csv, CSM, C3D and TRC, or write it as BVH")

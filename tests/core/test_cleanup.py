@@ -1,4 +1,4 @@
-"""Gap filling, smoothing and bone-length checks."""
+"""Steadying by the path, gap filling, smoothing and bone-length checks."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ from chromocap.core.cleanup import (
     fill_gaps,
     hold_to_rays,
     smooth,
+    steady,
 )
 from chromocap.core.skeleton import JOINT_INDEX
 
@@ -111,3 +112,73 @@ def test_pchip_matches_scipy(rng):
     y[10:14, 1] = y[9, 1]  # a flat stretch must stay flat
     at = np.linspace(x[0], x[-1], 500)
     assert np.allclose(pchip(x, y, at), PchipInterpolator(x, y, axis=0)(at), atol=1e-9)
+
+
+def loose_and_tight(rng, truth, loose_mm=25.0, tight_mm=1.0):
+    """Noisy points of `truth` and their information: joints 0-5 pinned down to `tight_mm` every way, joints
+    6-11 (two cameras nearly in line) to `loose_mm` along one direction and `tight_mm` across it."""
+    along = np.array([1.0, 1.0, 0.0]) / np.sqrt(2)
+    information = np.tile(np.eye(3) / tight_mm**2, truth.shape[:2] + (1, 1))
+    information[:, 6:] += np.outer(along, along) * (1 / loose_mm**2 - 1 / tight_mm**2)
+    noise = rng.normal(0, tight_mm, truth.shape)
+    noise[:, 6:] += rng.normal(0, np.sqrt(loose_mm**2 - tight_mm**2), truth.shape[:1] + (6, 1)) * along
+    return truth + noise, information, along
+
+
+def test_points_their_views_leave_loose_follow_their_path_and_well_seen_ones_stay(rng):
+    truth = swinging()
+    seen, information, along = loose_and_tight(rng, truth)
+    seen[50:53, 3] = np.nan
+    steadied = steady(seen, information, 30.0)
+    off_before = np.abs(np.einsum("fjk,k->fj", seen - truth, along))[:, 6:]
+    off_after = np.abs(np.einsum("fjk,k->fj", steadied - truth, along))[:, 6:]
+    assert np.sqrt((off_after**2).mean()) < 0.6 * np.sqrt((off_before**2).mean())  # 25 mm -> under 15
+    moved = np.linalg.norm(steadied[:, :6] - seen[:, :6], axis=-1)
+    assert np.nanmax(moved) < 2.5 and np.sqrt(np.nanmean(moved**2)) < 1.0  # well seen: as measured, within noise
+    assert np.isnan(steadied[50:53, 3]).all() and np.isfinite(np.delete(steadied, [50, 51, 52], axis=0)).all()
+
+
+def test_another_balls_point_stays_a_stray_of_its_own(rng):
+    """A point 400 mm off, its views agreeing on it (another ball's), between loosely seen ones: its neighbours
+    stay steadier than they were measured, and the path farther off is as without it."""
+    truth = swinging()
+    seen, information, _ = loose_and_tight(rng, truth)
+    clean_run = steady(seen, information, 30.0)
+    seen[60, 8] += [400.0, 0.0, 0.0]
+    with_stray = steady(seen, information, 30.0)
+    near = [55, 56, 57, 58, 59, 61, 62, 63, 64, 65]
+    off_seen = np.linalg.norm(seen[near, 8] - truth[near, 8], axis=-1)
+    off_steadied = np.linalg.norm(with_stray[near, 8] - truth[near, 8], axis=-1)
+    assert np.sqrt(np.mean(off_steadied**2)) < 0.8 * np.sqrt(np.mean(off_seen**2))
+    far = np.r_[:50, 71:len(truth)]
+    assert np.abs(with_stray[far, 8] - clean_run[far, 8]).max() < 1.0
+    assert np.array_equal(with_stray[:, :8], clean_run[:, :8])
+
+
+def test_steadying_can_be_left_out():
+    joints = swinging()
+    information = np.tile(np.eye(3) / 30.0**2, joints.shape[:2] + (1, 1))
+    joints[::7, 4, 0] += 40.0
+    raw = clean(joints, 30.0, CleanupSettings(steady=False), information=information)
+    assert np.array_equal(raw.joints, joints)
+    steadied = clean(joints, 30.0, CleanupSettings(), information=information)
+    assert np.abs(steadied.joints[7:-7:7, 4, 0] - joints[7:-7:7, 4, 0]).min() > 10.0  # the ends have one side
+    assert np.array_equal(steadied.status, raw.status)
+
+
+def test_a_foot_striking_the_floor_keeps_its_turn(rng):
+    """An ankle coming down at 3 m/s and off along the floor, two cameras nearly in line leaving it loose (25 mm)
+    the way the strike turns it: the steadied path still turns where the true one does."""
+    frames = np.arange(60)
+    truth = swinging(60)
+    truth[:, 6] = np.stack([np.maximum(frames - 30, 0) * 100.0, np.zeros(60),
+                            300.0 + np.maximum(30 - frames, 0) * 100.0], axis=-1)
+    turn = np.array([1.0, 0.0, 1.0]) / np.sqrt(2)
+    seen, information, _ = loose_and_tight(rng, truth)
+    information[:, 6] = np.eye(3) + np.outer(turn, turn) * (1 / 25.0**2 - 1)
+    seen[:, 6] = truth[:, 6] + rng.normal(0, 1.0, (60, 3)) + rng.normal(0, 25.0, (60, 1)) * turn
+    steadied = steady(seen, information, 30.0)
+    apex = np.linalg.norm(steadied[28:33, 6] - truth[28:33, 6], axis=-1)
+    raw = np.linalg.norm(seen[:, 6] - truth[:, 6], axis=-1)
+    assert apex.max() < 25.0, apex
+    assert np.sqrt(np.mean(np.linalg.norm(steadied[:, 6] - truth[:, 6], axis=-1) ** 2)) < 0.7 * np.sqrt(np.mean(raw**2))

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from chromocap.core.camera import Rig, ring_layout
-from chromocap.core.triangulation import triangulate
+from chromocap.core.camera import Camera, Rig, ring_layout
+from chromocap.core.triangulation import VIEW_SIGMA_PX, point_information, triangulate
 
 LENS = np.array([-0.18, 0.04, 0.001, -0.001, 0.0])
 
@@ -98,3 +98,26 @@ def test_a_wrong_view_whose_miss_the_point_spreads_over_every_view_is_dropped(rn
     err = np.linalg.norm(result.points - points, axis=-1)[:1000][spread[:1000]]
     before = np.linalg.norm(kept.points - points, axis=-1)[:1000][spread[:1000]]
     assert np.median(err) < 0.3 * np.median(before)
+
+
+def test_point_information_is_the_inverse_spread_of_the_triangulation(rng):
+    """Noisy views triangulated again and again: their points spread as the information says, most along the
+    line two cameras nearly in line both look along; a view trusted a quarter as much counts a quarter."""
+    cameras = [Camera.looking_at(f"c{i}", position, [0, 0, 1000], 800.0, (640, 480))
+               for i, position in enumerate([[3000, 0, 1200], [2800, 900, 1200]])]  # 18 degrees apart
+    point = np.array([[100.0, -50.0, 1000.0]])
+    exact = np.stack([c.project(point) for c in cameras])  # (2, 1, 2)
+    pixels = exact + rng.normal(0, VIEW_SIGMA_PX, (2, 600, 2))
+    solved = triangulate(cameras, pixels).points
+    information = point_information(cameras, np.repeat(point, 600, axis=0), np.ones((600, 2), bool),
+                                    np.ones((2, 600)))
+    assert np.allclose(information, information[0])
+    spread = np.cov((solved - point).T)
+    predicted = np.linalg.inv(information[0])
+    assert np.allclose(spread, predicted, rtol=0.2, atol=0.1 * predicted.max())
+    loosest = np.linalg.eigh(predicted)[1][:, -1]
+    assert abs(loosest @ [1.0, 0.0, 0.0]) > 0.9  # along the depth both cameras share
+    quarter = point_information(cameras, point, np.ones((1, 2), bool), np.array([[0.25], [0.25]]))
+    assert np.allclose(quarter[0], information[0] / 4)
+    one_view = point_information(cameras, point, np.array([[True, False]]), np.ones((2, 1)))
+    assert np.linalg.matrix_rank(one_view[0], tol=1e-9 * np.abs(information).max()) == 2  # a ray: nothing along it

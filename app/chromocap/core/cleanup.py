@@ -1,4 +1,5 @@
-"""Clean trajectories: short gaps filled, optional zero-phase smoothing, bone-length checks.
+"""Clean trajectories: uncertain points steadied by their path, short gaps filled, optional zero-phase
+smoothing, bone-length checks.
 
 Every value keeps a status so a user can always tell a measured joint from a
 filled or smoothed one.
@@ -24,10 +25,12 @@ BONE_JUMP = 0.15
 @dataclass(frozen=True)
 class CleanupSettings:
     """max_gap : longest run of missing frames to fill (0 = no filling).
-    smooth_hz : low-pass cut-off in Hz (0 = no smoothing)."""
+    smooth_hz : low-pass cut-off in Hz (0 = no smoothing).
+    steady : whether points their views pin down poorly are steadied by their path (`steady`)."""
 
     max_gap: int = 10
     smooth_hz: float = 0.0
+    steady: bool = True
 
 
 @dataclass(frozen=True)
@@ -125,6 +128,159 @@ def hold_to_rays(joints: np.ndarray, filled: np.ndarray, origins: np.ndarray, di
     return out
 
 
+ACCELERATION_NOISE = 5.0e6
+"""How freely a joint's path may bend: the spectral density of the white noise its acceleration is taken to be,
+mm^2/s^3 (at 30 frames/s, a path's second difference from frame to frame then spreads 11 mm: 10 m/s^2). On the
+random rigs 1-320 and the pairing sweep's 70 takes, 2e7, 1e7, 5e6 and 2e6 took the median take's RMS from 2.89
+to 2.76, 2.71, 2.64 and 2.57 mm (pairings 2.35 to 2.21, 2.15, 2.09, 2.03), but at 2e6 fifteen takes came out
+worse, by up to 0.32 mm (at 5e6, two, by 0.07 at most)."""
+
+PATH_BEND = 2.0
+"""A second difference of the path beyond this many of its spreads (a foot striking the floor, a hand stopped
+short) counts for less in each further round of `steady`, so that the path may turn where its points say so:
+without it, an ankle striking the floor at 3 m/s, loosely seen, had its turn cut short by 53 mm
+(`test_a_foot_striking_the_floor_keeps_its_turn`)."""
+
+STEADY_OUTLIER = 3.0
+"""A point its path leaves by more than this many of its own spreads (another ball's views, say) counts for less
+in each further round of `steady` (iteratively reweighted), so that it does not pull its neighbours after it."""
+
+STEADY_ROUNDS = 4
+"""Solves in `steady` at most, each but the first with the points and the path's turns reweighted by the one
+before: with one, 42 of the 390 takes above came out worse than unsteadied, by up to 1.6 mm (foot strikes cut
+short); with four, two, by 0.07 mm at most."""
+
+LEAN_SETTLED = 0.01
+"""A joint whose points' weights changed no more than this in a round of `steady` is not solved again."""
+
+RIDGE = 1e-6
+"""Information every point keeps about where it was triangulated, 1/mm^2 (a spread of a metre)."""
+
+
+def solve_block_tridiagonal(diagonal: np.ndarray, below: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """x of a symmetric positive definite block-tridiagonal system, by block cyclic reduction: log2(N) steps,
+    each vectorised over the blocks (no loop over them, and no scipy.linalg, a fifth of a second to import).
+
+    diagonal : (..., N, m, m) the diagonal blocks; below : (..., N - 1, m, m) the blocks under them, A[i + 1, i];
+    rhs : (..., N, m). Leading axes are independent systems. Returns (..., N, m).
+    """
+    count = diagonal.shape[-3]
+    size = diagonal.shape[-1]
+    padded = (1 << int(np.ceil(np.log2(count + 1)))) - 1  # 2^k - 1 blocks: every level halves evenly
+    if padded > count:  # decoupled identity blocks, solved by zero
+        extra = padded - count
+        lead = diagonal.shape[:-3]
+        diagonal = np.concatenate([diagonal, np.broadcast_to(np.eye(size), lead + (extra, size, size))], axis=-3)
+        below = np.concatenate([below, np.zeros(lead + (extra, size, size))], axis=-3)
+        rhs = np.concatenate([rhs, np.zeros(lead + (extra, size))], axis=-2)
+    return _cyclic_reduction(diagonal, below, rhs)[..., :count, :]
+
+
+def _cyclic_reduction(diagonal: np.ndarray, below: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """`solve_block_tridiagonal` of 2^k - 1 blocks: the even blocks eliminated, the odd ones solved alike."""
+    if diagonal.shape[-3] == 1:
+        return np.linalg.solve(diagonal, rhs[..., None])[..., 0]
+    inverse = np.linalg.inv(diagonal[..., 0::2, :, :])  # the even blocks', h + 1 of them
+    left, right = below[..., 0::2, :, :], below[..., 1::2, :, :]  # A[2t + 1, 2t] and A[2t + 2, 2t + 1]
+    right_t = np.swapaxes(right, -1, -2)  # A[2t + 1, 2t + 2]
+    left_inverse = left @ inverse[..., :-1, :, :]
+    right_inverse = right_t @ inverse[..., 1:, :, :]
+    reduced = (diagonal[..., 1::2, :, :] - left_inverse @ np.swapaxes(left, -1, -2) - right_inverse @ right)
+    reduced_rhs = (rhs[..., 1::2, :] - (left_inverse @ rhs[..., 0:-1:2, :, None])[..., 0]
+                   - (right_inverse @ rhs[..., 2::2, :, None])[..., 0])
+    # The odd blocks 2t + 1 and 2t + 3 meet through the even one between them.
+    reduced_below = -(left[..., 1:, :, :] @ inverse[..., 1:-1, :, :] @ right[..., :-1, :, :])
+    odd = _cyclic_reduction(reduced, reduced_below, reduced_rhs)
+    lead = odd.shape[:-2]
+    after = np.concatenate([odd, np.zeros(lead + (1, odd.shape[-1]))], axis=-2)  # x[2t + 1], none after the last
+    before = np.concatenate([np.zeros(lead + (1, odd.shape[-1])), odd], axis=-2)  # x[2t - 1], none before the first
+    zero = np.zeros(lead + (1,) + below.shape[-2:])
+    from_before = np.concatenate([zero, right], axis=-3)  # A[2t, 2t - 1]
+    from_after = np.concatenate([np.swapaxes(left, -1, -2), zero], axis=-3)  # A[2t, 2t + 1]
+    even = (inverse @ (rhs[..., 0::2, :] - (from_before @ before[..., None])[..., 0]
+                       - (from_after @ after[..., None])[..., 0])[..., None])[..., 0]
+    out = np.empty(rhs.shape)
+    out[..., 0::2, :] = even
+    out[..., 1::2, :] = odd
+    return out
+
+
+def _path_blocks(inside: np.ndarray, pairs: int) -> tuple[np.ndarray, np.ndarray]:
+    """The (J, pairs, 6, 6) diagonal blocks and (J, pairs - 1, 6, 6) blocks below them of the path's sum of squared
+    second differences, `inside` (J, F - 2) weighing the one from each frame f over f, f + 1, f + 2 (the same on
+    every axis); frames 2s and 2s + 1 make block s."""
+    count, triples = inside.shape
+    with_itself, with_next, with_second = (np.zeros((count, 2 * pairs)) for _ in range(3))
+    for shift, weight in ((0, 1.0), (1, 4.0), (2, 1.0)):
+        with_itself[:, shift:shift + triples] += weight * inside
+    for shift in (0, 1):
+        with_next[:, shift:shift + triples] -= 2.0 * inside
+    with_second[:, :triples] += inside
+    eye = np.eye(3)
+    first, second = slice(0, None, 2), slice(1, None, 2)
+    diagonal = np.zeros((count, pairs, 6, 6))
+    diagonal[..., :3, :3] = with_itself[:, first, None, None] * eye
+    diagonal[..., 3:, 3:] = with_itself[:, second, None, None] * eye
+    diagonal[..., :3, 3:] = diagonal[..., 3:, :3] = with_next[:, first, None, None] * eye
+    below = np.zeros((count, pairs - 1, 6, 6))  # frames 2s + 2 and 2s + 3 with 2s and 2s + 1
+    below[..., :3, :3] = with_second[:, first][:, :-1, None, None] * eye
+    below[..., :3, 3:] = with_next[:, second][:, :-1, None, None] * eye
+    below[..., 3:, 3:] = with_second[:, second][:, :-1, None, None] * eye
+    return diagonal, below
+
+
+def steady(joints: np.ndarray, information: np.ndarray, fps: float, noise: float = ACCELERATION_NOISE,
+           outlier: float = STEADY_OUTLIER) -> np.ndarray:
+    """Each measured joint where its own triangulation and its path agree best.
+
+    joints : (F, J, 3) millimetres, NaN where not measured; information : (F, J, 3, 3) the inverse covariance
+    of each point (`triangulation.point_information`). Minimises, joint by joint, the points' misfit to their
+    triangulations weighted by their information, plus their paths' second differences over three measured
+    frames in a row, each spreading as a path whose acceleration is white noise of density `noise` (mm^2/s^3)
+    would. A point seen whole by three cameras barely moves; one two cameras nearly in line see, or whose balls
+    are partly hidden, follows its neighbours along the directions its views leave loose (as aniposelib's
+    triangulation with a smoothness term does). Points the path leaves by more than `outlier` spreads, and turns
+    of the path beyond `PATH_BEND` of them, count for less in each further round (`STEADY_ROUNDS`).
+    Returns (F, J, 3), NaN where `joints` is.
+    """
+    frames, count = joints.shape[:2]
+    measured = np.isfinite(joints).all(axis=-1).T  # (J, F)
+    if frames < 3 or not measured.any():
+        return joints.copy()
+    pairs = -(-frames // 2)  # frames 2s and 2s + 1 make block s: the path's reach of two frames, tridiagonal
+    seen = np.zeros((count, 2 * pairs, 3))
+    seen[:, :frames] = np.where(measured[..., None], joints.transpose(1, 0, 2), 0.0)
+    trust = np.tile(np.eye(3), (count, 2 * pairs, 1, 1))  # unknowns nothing else touches
+    trust[:, :frames][measured] = information.transpose(1, 0, 2, 3)[measured]
+    trust += RIDGE * np.eye(3)  # solvable where a point's views leave it wholly loose along some line
+    # The path's second differences x[f] - 2 x[f + 1] + x[f + 2] where all three frames are measured.
+    spread2 = 2.0 / 3.0 * noise / fps**3
+    inside = (measured[:, :-2] & measured[:, 1:-1] & measured[:, 2:]) / spread2
+    bend = np.ones(inside.shape)
+    lean = np.ones((count, 2 * pairs))
+    solved = seen.copy()
+    again = np.ones(count, bool)  # the joints whose weights changed: the others' solution stands
+    first, second = slice(0, None, 2), slice(1, None, 2)
+    for _ in range(STEADY_ROUNDS):
+        weighted = trust[again] * lean[again][..., None, None]
+        diagonal, below = _path_blocks(inside[again] * bend[again], pairs)
+        diagonal[..., :3, :3] += weighted[:, first]
+        diagonal[..., 3:, 3:] += weighted[:, second]
+        rhs = (weighted @ seen[again][..., None])[..., 0].reshape(-1, pairs, 6)
+        solved[again] = solve_block_tridiagonal(diagonal, below, rhs).reshape(-1, 2 * pairs, 3)
+        off = solved - seen
+        distance2 = np.einsum("jfa,jfab,jfb->jf", off, trust, off)
+        leaning = np.where(distance2 > outlier**2, outlier**2 / np.maximum(distance2, 1e-12), 1.0)
+        turn2 = ((solved[:, :frames - 2] - 2 * solved[:, 1:frames - 1] + solved[:, 2:frames]) ** 2).sum(axis=-1)
+        bending = np.where(turn2 > PATH_BEND**2 * spread2, PATH_BEND**2 * spread2 / np.maximum(turn2, 1e-12), 1.0)
+        again = ((np.abs(leaning - lean) > LEAN_SETTLED).any(axis=1)
+                 | (np.abs(bending - bend) > LEAN_SETTLED).any(axis=1))
+        lean, bend = leaning, bending
+        if not again.any():
+            break
+    return np.where(measured.T[..., None], solved[:, :frames].transpose(1, 0, 2), np.nan)
+
+
 def smooth(joints: np.ndarray, cutoff_hz: float, fps: float, order: int = 2) -> tuple[np.ndarray, np.ndarray]:
     """Zero-phase Butterworth low-pass on each unbroken stretch of every joint.
 
@@ -169,10 +325,14 @@ def bone_jumps(joints: np.ndarray, tolerance: float = BONE_JUMP) -> np.ndarray:
 
 
 def clean(joints: np.ndarray, fps: float, settings: CleanupSettings,
-          lone_rays: tuple[np.ndarray, np.ndarray] | None = None) -> CleanTrack:
-    """Fill, smooth and check a triangulated take (see the functions above); `lone_rays`, the
-    (origins, directions) of `hold_to_rays`, hold the filled points to the views that saw them."""
+          lone_rays: tuple[np.ndarray, np.ndarray] | None = None,
+          information: np.ndarray | None = None) -> CleanTrack:
+    """Steady, fill, smooth and check a triangulated take (see the functions above); `lone_rays`, the
+    (origins, directions) of `hold_to_rays`, hold the filled points to the views that saw them; `information`
+    (F, J, 3, 3), how well the views pin down each point, lets `steady` work (where `settings.steady`)."""
     measured = np.all(np.isfinite(joints), axis=-1)
+    if settings.steady and information is not None:
+        joints = steady(joints, information, fps)
     suspect = bone_jumps(joints)
     filled_joints, filled = fill_gaps(joints, settings.max_gap)
     if lone_rays is not None:

@@ -226,3 +226,22 @@ def normalized_errors(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, p
         ideal = local[..., :2] / local[..., 2:3]
     offset = ideal - normalized
     return np.sqrt((offset * offset).sum(axis=-1)) * rig.matrices[:, 0, 0, None]
+
+
+VIEW_SIGMA_PX = 0.3
+"""Spread of a whole ball's centre in its view, pixels (blob centres of the rendered and filmed tests: 0.2-0.4)."""
+
+
+def point_information(cameras: Sequence[Camera] | Rig, points: np.ndarray, views: np.ndarray, weights: np.ndarray,
+                      sigma_px: float = VIEW_SIGMA_PX) -> np.ndarray:
+    """How well the views pin down each triangulated point: the inverse of its covariance.
+
+    points : (N, 3) millimetres (NaN where unsolved); views : (N, C) bool, the views each was solved from;
+    weights : (C, N) each view's trust as in `triangulate` (a view's spread is `sigma_px` / sqrt(weight)).
+    Returns (N, 3, 3) in 1/mm^2, zero where unsolved. Two views nearly in line, or far and partly hidden
+    balls, leave a point little information along some direction.
+    """
+    _, jacobian = Rig.of(cameras).project_with_jacobian(_zero_nan(np.asarray(points, float)))  # (C, N, 2, 3)
+    jacobian = _zero_nan(jacobian)
+    trust = np.where(views.T, np.clip(_zero_nan(weights), 0.0, None), 0.0) / sigma_px**2  # (C, N)
+    return np.einsum("cn,cnki,cnkj->nij", trust, jacobian, jacobian)

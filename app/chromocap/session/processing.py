@@ -71,7 +71,13 @@ from chromocap.core.tracking import (
     swapped_runs,
     twisted_runs,
 )
-from chromocap.core.triangulation import OUTLIER_PX, Triangulation, join_triangulations, triangulate
+from chromocap.core.triangulation import (
+    OUTLIER_PX,
+    Triangulation,
+    join_triangulations,
+    point_information,
+    triangulate,
+)
 from chromocap.session.detection import (  # noqa: F401 (Cancelled and open_session: processing's own API)
     CameraWorkers,
     Cancelled,
@@ -584,6 +590,12 @@ def _depths(cameras: list[Camera], points: np.ndarray) -> tuple[np.ndarray, np.n
             np.array([cam.matrix[0, 0] for cam in cameras])[:, None])
 
 
+def _view_weights(share: np.ndarray) -> np.ndarray:
+    """(C, N) the trust in each view of a ball showing `share` (C, N) of its disk: a partly hidden ball's centre
+    is less certain."""
+    return np.clip(share, 0.05, 1.0) ** 2
+
+
 def _ball_radius(opened: OpenedSession, points: np.ndarray, areas: np.ndarray, radii: np.ndarray,
                  ) -> tuple[float, str | None]:
     """The balls' radius in millimetres: `[calibration.balls]`'s, or the footage's with a warning
@@ -903,7 +915,7 @@ def _finish(
         """Each view's visible share (C, F * 12) with the balls at `points` (F * 12, 3), and the views
         triangulated weighted by it."""
         share = visible_share(opened.cameras, points, blob_areas.reshape(count_c, -1), blob_radii.reshape(count_c, -1))
-        return share, solve(flat_pixels, np.clip(share, 0.05, 1.0) ** 2)
+        return share, solve(flat_pixels, _view_weights(share))
 
     share, result = solve_weighted(first.points)
     if labelling != "paper":
@@ -928,8 +940,14 @@ def _finish(
         elsewhere = _views_of_other_balls(opened.cameras, result, flat_pixels, blob_radii.reshape(count_c, -1),
                                           (blob_areas.reshape(count_c, -1), share))
         _unname(per_view, elsewhere & ~corrected.reshape(count_c, -1))
+    # How well each point's views pin it down, each view trusted as in its triangulation (the shares again:
+    # points named late had none at the start).
+    share = visible_share(opened.cameras, result.points, blob_areas.reshape(count_c, -1),
+                          blob_radii.reshape(count_c, -1))
+    information = point_information(opened.cameras, result.points, result.views,
+                                    _view_weights(np.nan_to_num(share, nan=0.0)))
     cleaned = clean(result.points.reshape(frame_count, len(JOINTS), 3), session.fps, cleanup,
-                    _lone_rays(opened.cameras, pixels))
+                    _lone_rays(opened.cameras, pixels), information.reshape(frame_count, len(JOINTS), 3, 3))
     track = JointTrack(np.arange(frame_count), cleaned.joints, session.fps)
     errors = result.errors.reshape(frame_count, len(JOINTS))
     report = check_plausibility(opened.cameras, [c.name for c in session.cameras], pixels,
