@@ -151,7 +151,8 @@ before: with one, 42 of the 390 takes above came out worse than unsteadied, by u
 short); with four, two, by 0.07 mm at most."""
 
 LEAN_SETTLED = 0.01
-"""A joint whose points' weights changed no more than this in a round of `steady` is not solved again."""
+"""A joint whose points' and path's weights changed no more than this in a round of `steady` is not solved
+again."""
 
 RIDGE = 1e-6
 """Information every point keeps about where it was triangulated, 1/mm^2 (a spread of a metre)."""

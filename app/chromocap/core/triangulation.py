@@ -229,7 +229,9 @@ def normalized_errors(cameras: Sequence[Camera] | Rig, normalized: np.ndarray, p
 
 
 VIEW_SIGMA_PX = 0.3
-"""Spread of a whole ball's centre in its view, pixels (blob centres of the rendered and filmed tests: 0.2-0.4)."""
+"""Spread of a whole ball's centre in its view, pixels: the views the triangulation used that show at least 95 % of
+their ball sat 0.28-0.38 px RMS from its true image on random rigs 1-160 (balls of 3 to 8 px radius); at 60-80 %
+shown, 0.43-0.69 px, as the weights' 1 / share predicts."""
 
 
 def point_information(cameras: Sequence[Camera] | Rig, points: np.ndarray, views: np.ndarray, weights: np.ndarray,
