@@ -154,6 +154,10 @@ LEAN_SETTLED = 0.01
 """A joint whose points' and path's weights changed no more than this in a round of `steady` is not solved
 again."""
 
+STEADY_CHUNK = 4000
+"""Joint-frames `steady` solves together: a short take's joints all at once (the work vectorised over them), a
+long one's one at a time (10,000 frames of all twelve at once held 276 MB at the peak; one joint, 23 MB)."""
+
 RIDGE = 1e-6
 """Information every point keeps about where it was triangulated, 1/mm^2 (a spread of a metre)."""
 
@@ -245,9 +249,24 @@ def steady(joints: np.ndarray, information: np.ndarray, fps: float, noise: float
     Returns (F, J, 3), NaN where `joints` is.
     """
     frames, count = joints.shape[:2]
-    measured = np.isfinite(joints).all(axis=-1).T  # (J, F)
+    measured = np.isfinite(joints).all(axis=-1)
     if frames < 3 or not measured.any():
         return joints.copy()
+    out = np.full(joints.shape, np.nan)
+    group = max(1, STEADY_CHUNK // frames)  # joints solved together: all of a short take's, one of a long one's
+    for start in range(0, count, group):
+        part = slice(start, start + group)
+        out[:, part] = _steady_joints(joints[:, part], information[:, part], measured[:, part],
+                                      2.0 / 3.0 * noise / fps**3, outlier)
+    return out
+
+
+def _steady_joints(joints: np.ndarray, information: np.ndarray, measured: np.ndarray, spread2: float,
+                   outlier: float) -> np.ndarray:
+    """`steady` of a few joints (F, J, 3), their information (F, J, 3, 3) and measured frames (F, J), the path's
+    second differences spreading `spread2` (mm^2)."""
+    frames, count = joints.shape[:2]
+    measured = measured.T  # (J, F)
     pairs = -(-frames // 2)  # frames 2s and 2s + 1 make block s: the path's reach of two frames, tridiagonal
     seen = np.zeros((count, 2 * pairs, 3))
     seen[:, :frames] = np.where(measured[..., None], joints.transpose(1, 0, 2), 0.0)
@@ -255,7 +274,6 @@ def steady(joints: np.ndarray, information: np.ndarray, fps: float, noise: float
     trust[:, :frames][measured] = information.transpose(1, 0, 2, 3)[measured]
     trust += RIDGE * np.eye(3)  # solvable where a point's views leave it wholly loose along some line
     # The path's second differences x[f] - 2 x[f + 1] + x[f + 2] where all three frames are measured.
-    spread2 = 2.0 / 3.0 * noise / fps**3
     inside = (measured[:, :-2] & measured[:, 1:-1] & measured[:, 2:]) / spread2
     bend = np.ones(inside.shape)
     lean = np.ones((count, 2 * pairs))
@@ -268,7 +286,9 @@ def steady(joints: np.ndarray, information: np.ndarray, fps: float, noise: float
         diagonal[..., :3, :3] += weighted[:, first]
         diagonal[..., 3:, 3:] += weighted[:, second]
         rhs = (weighted @ seen[again][..., None])[..., 0].reshape(-1, pairs, 6)
+        del weighted
         solved[again] = solve_block_tridiagonal(diagonal, below, rhs).reshape(-1, 2 * pairs, 3)
+        del diagonal, below
         off = solved - seen
         distance2 = np.einsum("jfa,jfab,jfb->jf", off, trust, off)
         leaning = np.where(distance2 > outlier**2, outlier**2 / np.maximum(distance2, 1e-12), 1.0)
