@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from chromocap.core.camera import Rig, ring_layout
+from chromocap.core.camera import Camera, Rig, ring_layout
 from chromocap.core.csm import joints_from_markers, read_csm
+from chromocap.core.labelling import SpareBlobs
 from chromocap.core.relabel import (
     SUSPECT,
     camera_swaps,
@@ -16,6 +17,7 @@ from chromocap.core.relabel import (
     lone_view_runs,
     odd_camera_runs,
     passed_stretches,
+    repaired_pairings,
     run_misfit,
     steadier_camera_swaps,
     take_lengths,
@@ -694,3 +696,40 @@ def test_one_wildly_wandering_segment_does_not_make_a_swap_look_steadier():
     # A swap that steadies every segment still shows.
     wrong = wandering([0.3, 0.25, 0.4, 0.2, 0.1])
     assert _far_steadier(_rigidity(wandering([0.02, 0.03, 0.014, 0.047, 0.031])), _rigidity(wrong))
+
+
+def test_a_wrong_pair_of_two_views_gives_way_to_the_third_cameras_blob_on_the_path():
+    """Cameras 1 and 3 nearly in line see a wrist; at frames 9 and 10 the tracker paired camera 3's view with
+    camera 2's view of the hip ball of its colour 80 mm behind the wrist along camera 3's ray, and left camera 1's
+    blob of the wrist unnamed: the wrist's point jumped 80 mm off its path. Camera 1's blob takes camera 2's place."""
+    cams = [Camera.looking_at(f"cam{i + 1}", position, [0, 0, 900], 700.0, (640, 480))
+            for i, position in enumerate([[3000, 0, 1200], [-500, 3000, 1200], [2800, 900, 1200]])]
+    frames = 20
+    wrist = np.array([[100.0 + 20 * f, 0.0, 800.0] for f in range(frames)])
+    along = wrist - cams[2].position
+    hip = wrist + 80.0 * along / np.linalg.norm(along, axis=1, keepdims=True)  # hidden behind it in camera 3
+    seen_wrist = np.stack([c.project(wrist) for c in cams])  # (C, F, 2)
+    seen_hip = np.stack([c.project(hip) for c in cams])
+    pixels = np.full((3, frames, 12, 2), np.nan)
+    pixels[0, :, WRIST], pixels[2, :, WRIST] = seen_wrist[0], seen_wrist[2]
+    pixels[0, 9:11, WRIST] = np.nan
+    pixels[1, 9:11, WRIST] = seen_hip[1, 9:11]
+    areas, radii = np.where(np.isfinite(pixels[..., 0]), 40.0, 0.0), np.where(np.isfinite(pixels[..., 0]), 3.5, 0.0)
+    none = SpareBlobs(np.zeros(0, int), np.zeros(0, np.uint8), np.empty((0, 2)), np.zeros(0), np.zeros(0))
+    spares = [SpareBlobs(np.array([9, 10]), np.full(2, 5, np.uint8), seen_wrist[0, 9:11], np.full(2, 40.0),
+                         np.full(2, 3.5)), none, none]
+    points = triangulate(cams, pixels.reshape(3, -1, 2)).points.reshape(frames, 12, 3)
+    assert np.linalg.norm(points[9:11, WRIST] - wrist[9:11], axis=1).min() > 60  # the wrong pair's point
+    colour_joints = {5: (WRIST, HIP)}
+    repairs = repaired_pairings(cams, (pixels, areas, radii), spares, colour_joints, points)
+    assert sorted((r.frame, r.joint, r.camera, r.dropped, r.held_by) for r in repairs) == [
+        (9, WRIST, 0, 1, -1), (10, WRIST, 0, 1, -1)]
+    assert np.allclose([r.centre for r in sorted(repairs, key=lambda r: r.frame)], seen_wrist[0, 9:11])
+    # Named so by hand, the views stay as they are.
+    fixed = np.zeros((3, frames, 12), bool)
+    fixed[1, 9:11, WRIST] = True
+    assert repaired_pairings(cams, (pixels, areas, radii), spares, colour_joints, points, fixed) == []
+    # With the hip where it fits the wrist's path as well, nothing is exchanged.
+    pixels[1, 9:11, WRIST] = seen_wrist[1, 9:11]
+    points = triangulate(cams, pixels.reshape(3, -1, 2)).points.reshape(frames, 12, 3)
+    assert repaired_pairings(cams, (pixels, areas, radii), spares, colour_joints, points) == []

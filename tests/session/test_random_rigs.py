@@ -13,8 +13,11 @@ from tests.session.test_hard_motions import evaluate
 RANDOM_TAKES = {
     # Three uneven, tilted, distorted cameras, the actor jogging 2.6 m back and forth and falling. Lying, heights
     # no longer tell a colour's joints apart: elbows and knees lost and found again were named by the upright rule
-    # against their segments (98.96 % right); the skeleton now overrules it by a smaller margin.
-    40: {"words": "jog falling across 2.6 m", "swap": 4, "recall": 0.94, "rms": 6.6},
+    # against their segments (98.96 % right); the skeleton now overrules it by a smaller margin. As the right wrist
+    # strikes the floor, cameras 1 and 3 nearly in line, camera 2's view of it was the hip's ball of its colour in
+    # front of it, which either of theirs agrees with: two frames 72.8 and 60 mm off (RMS 6.12 mm); camera 1's blob
+    # that makes the point on the path now takes that view's place (`relabel.repaired_pairings`: 4.98 mm).
+    40: {"words": "jog falling across 2.6 m", "swap": 4, "recall": 0.94, "rms": 5.3},
     # A walk into a sit-to-stand, an elbow and the hip beside it of one colour; seated, two cameras alone see
     # both, and one followed each onto the other's ball. Either camera's pairing meets the other's within 2 px;
     # the whole run was swapped in both cameras, which only exchanged the wrong points (91.8 % right, RMS 57 mm):
@@ -46,7 +49,8 @@ RANDOM_TAKES = {
 labelled right (the farther cameras' shorter lenses see balls of 8-10 px: their RMS is higher). The RMS bounds
 hold the partly hidden balls' centres (`silhouette.fit_hidden_outlines`: without that fit, rig 40 took 7.8 mm) and
 the points their views pin down loosely steadied by their paths (`cleanup.steady`): without it the six take 3.80,
-3.21, 7.11, 3.52, 2.93 and 3.22 mm (rig 40 over its bound); with it 3.56, 2.97, 6.12, 3.40, 2.78 and 2.89."""
+3.21, 7.11, 3.52, 2.93 and 3.22 mm (rig 40 over its bound); with it 3.56, 2.97, 6.12, 3.40, 2.78 and 2.89 (and rig
+40 4.98 with its pairings repaired)."""
 
 
 @pytest.mark.parametrize("seed", sorted(RANDOM_TAKES))

@@ -142,7 +142,7 @@ def label_by_other_views(
     """
     cam_idx, blob_idx, joint_idx = [], [], []
     for c, spare in enumerate(spares):
-        named = _named_since(points[c], spare)
+        named = named_since(points[c], spare)
         for s, (frame, colour) in enumerate(zip(spare.frames, spare.colours, strict=True)):
             if named[s]:
                 continue
@@ -159,7 +159,7 @@ def label_by_other_views(
     frames = np.array([spares[c].frames[s] for c, s in zip(cam_idx, blob_idx, strict=True)])
     trial = points[:, frames, joint_idx].copy()  # (C, M, 2)
     trial[cam_idx, np.arange(len(cam_idx))] = [spares[c].centres[s] for c, s in zip(cam_idx, blob_idx, strict=True)]
-    worst = _worst_reprojection(cameras, trial)
+    worst = worst_reprojection(cameras, trial)
     labelled = 0
     # Best candidates first, so that a joint goes to the blob that fits it best.
     taken: set[tuple[int, int, int]] = set()
@@ -218,9 +218,9 @@ def trade_with_twins(
     named = np.isfinite(points[..., 0])  # (C, F, 12)
     found = []  # per camera and pair: (camera, frames, j, k, the other blob: a spare's index, or -1 for j's own)
     for c, spare in enumerate(spares):
-        free = ~_named_since(points[c], spare)
+        free = ~named_since(points[c], spare)
         pool = lone_pools[c]
-        pool_free = ~_named_since(points[c], pool)
+        pool_free = ~named_since(points[c], pool)
         for colour, joints in colour_joints.items():
             if len(joints) != 2:
                 continue
@@ -262,9 +262,9 @@ def trade_with_twins(
     j_trial = points[:, frames, js].copy()
     j_trial[cams, index] = points[cams, frames, ks]  # the blob k holds
     k_trial = points[:, frames, ks].copy()
-    k_now = _worst_reprojection(cameras, k_trial)
+    k_now = worst_reprojection(cameras, k_trial)
     k_trial[cams, index] = other
-    k_then = _worst_reprojection(cameras, k_trial)
+    k_then = worst_reprojection(cameras, k_trial)
     # k's views as they are must make a point (else another camera's view of k is wrong, not this one).
     held_radius = radii[cams, frames, ks]
     other_radius = np.array([pool.radii[s] if s >= 0 else np.nan
@@ -273,7 +273,7 @@ def trade_with_twins(
         # A lone k's other blob must be a ball of its own, not a piece of j's beside the blob k held.
         apart = np.linalg.norm(other - points[cams, frames, ks], axis=-1) > held_radius + other_radius
     judged = (k_then < k_now) & (k_now <= max_error_px)
-    fits = (_worst_reprojection(cameras, j_trial) <= TRADE_FIT_PX) & np.where(lone, apart, judged)
+    fits = (worst_reprojection(cameras, j_trial) <= TRADE_FIT_PX) & np.where(lone, apart, judged)
     traded = 0
     done: set[tuple[int, int, int]] = set()
     for m in np.flatnonzero(fits)[np.argsort(k_then[fits], kind="stable")].tolist():
@@ -430,7 +430,7 @@ def label_lone_pairs(
 
 def _views_disagree(cameras: Sequence[Camera], pair: np.ndarray) -> bool:
     """Whether the two views (C, 1, 2) cannot be one ball: their point reprojects `MULTIVIEW_MAX_ERROR_PX` off."""
-    return bool(_worst_reprojection(cameras, pair)[0] > MULTIVIEW_MAX_ERROR_PX)
+    return bool(worst_reprojection(cameras, pair)[0] > MULTIVIEW_MAX_ERROR_PX)
 
 
 UNNAMED_VIEW = (np.nan, 0, 0.0, np.nan, np.nan)
@@ -511,7 +511,7 @@ def give_to_front_twins(
     j_views = points[:, frames, js].copy()
     j_views[cams, index] = blob
     j_solved = triangulate(cameras, j_views, outlier_px=np.inf)
-    k_fit, j_fit = _worst_reprojection(cameras, k_views), _worst_reprojection(cameras, j_views)
+    k_fit, j_fit = worst_reprojection(cameras, k_views), worst_reprojection(cameras, j_views)
     k_image = np.full((len(cams), 2), np.nan)
     k_depth, j_depth = np.full(len(cams), np.nan), np.full(len(cams), np.nan)
     for c, cam in enumerate(cameras):
@@ -626,7 +626,7 @@ def name_twins_from_spares(
     # Per camera and colour, the one free spare of the colour in each frame (-1 where none, or several).
     alone: dict[tuple[int, int], np.ndarray] = {}
     for c, spare in enumerate(spares):
-        free = ~_named_since(points[c], spare)
+        free = ~named_since(points[c], spare)
         for colour in colour_joints:
             alone[c, colour] = _one_free_blob(spare, free, colour, frame_count)
     done = 0
@@ -647,7 +647,7 @@ def name_twins_from_spares(
                 views[c, has] = spares[c].centres[blob[c, index[has]]]
             other = triangulate(cameras, views, outlier_px=np.inf).points  # (n, 3)
             with np.errstate(invalid="ignore"):
-                found = (_worst_reprojection(cameras, views) <= MULTIVIEW_MAX_ERROR_PX) \
+                found = (worst_reprojection(cameras, views) <= MULTIVIEW_MAX_ERROR_PX) \
                     & (np.linalg.norm(other - poses[index, j], axis=-1) >= TWIN_APART_MM)
             point = np.full((frame_count, 3), np.nan)
             point[index[found]] = other[found]
@@ -694,8 +694,8 @@ def _pair(count_c: int, cams: tuple[int, int], views: np.ndarray, others: np.nda
 
 
 def _pair_miss(cameras: Sequence[Camera], cams: tuple[int, int], views: np.ndarray, others: np.ndarray) -> np.ndarray:
-    """(n,) `_worst_reprojection` of views (n, 2) in camera cams[0] and `others` (n, 2) in cams[1], together."""
-    return _worst_reprojection(cameras, _pair(len(cameras), cams, views, others))
+    """(n,) `worst_reprojection` of views (n, 2) in camera cams[0] and `others` (n, 2) in cams[1], together."""
+    return worst_reprojection(cameras, _pair(len(cameras), cams, views, others))
 
 
 def _stayed_on(cameras: Sequence[Camera], pixels: np.ndarray, cams: tuple[int, int], joint: int, start: int,
@@ -752,7 +752,7 @@ def part_mixed_pairs(
                 alone &= ~fixed[:, :, [j, k]].any(axis=(0, 2))
             if alone.sum() < MIXED_MIN_FRAMES:
                 continue
-            blob = _one_free_blob(spares[d], ~_named_since(pixels[d], spares[d]), colour, frame_count)
+            blob = _one_free_blob(spares[d], ~named_since(pixels[d], spares[d]), colour, frame_count)
             with_spare = np.flatnonzero(alone & (blob >= 0))
             if len(with_spare) < MIXED_MIN_FRAMES:
                 continue
@@ -824,13 +824,13 @@ def _one_free_blob(spare: SpareBlobs, free: np.ndarray, colour: int, frame_count
     return only
 
 
-def _named_since(points: np.ndarray, spare: SpareBlobs) -> np.ndarray:
+def named_since(points: np.ndarray, spare: SpareBlobs) -> np.ndarray:
     """(S,) bool: which of one camera's spare blobs some joint has been given since they were listed, by
     that camera's labelled pixels (F, 12, 2)."""
     return (points[spare.frames] == spare.centres[:, None]).all(axis=-1).any(axis=-1)
 
 
-def _worst_reprojection(cameras: Sequence[Camera], pixels: np.ndarray) -> np.ndarray:
+def worst_reprojection(cameras: Sequence[Camera], pixels: np.ndarray) -> np.ndarray:
     """(N,) pixels: the largest distance of any view (C, N, 2) from the reprojection of the point all of them
     make together (none left out); infinite where they make none."""
     solved = triangulate(cameras, pixels, outlier_px=np.inf)

@@ -14,12 +14,19 @@ Swapping the two names in that camera, and only there, brings them back.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
 
 from chromocap.core.camera import Camera, Rig
-from chromocap.core.labelling import true_runs
+from chromocap.core.labelling import (
+    MULTIVIEW_MAX_ERROR_PX,
+    SpareBlobs,
+    named_since,
+    true_runs,
+    worst_reprojection,
+)
 from chromocap.core.linalg import solve_symmetric_3x3
 from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import BONE_INDEX, BONE_LENGTHS_MM, JOINT_INDEX, JOINTS, segment_lengths
@@ -1142,3 +1149,104 @@ def _mean_of_known(values: np.ndarray) -> np.ndarray:
     known = np.isfinite(values)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(known, values, 0.0).sum(axis=0) / known.sum(axis=0)
+
+
+REPAIR_OFF_MM = 40.0
+"""A two-view point this far from where its path says it should be may be the wrong pairing of views ..."""
+REPAIR_GAIN = 2.0
+"""... and a third camera's blob of its colour, unnamed or a lone view of the twin, takes the place of one of its
+views where the point that pair makes lies this many times nearer the path, and within `REPAIR_OFF_MM` of it."""
+
+
+@dataclass(frozen=True)
+class Repair:
+    """A joint's view of the wrong ball exchanged for a third camera's view (`repaired_pairings`).
+
+    frame, joint; camera : where the blob is named as the joint; centre, area, radius : the blob; held_by : the
+    joint of its colour that camera named it as (a lone view, unnamed now), or -1 for an unnamed blob; dropped :
+    the camera whose view of the joint is unnamed.
+    """
+
+    frame: int
+    joint: int
+    camera: int
+    centre: tuple[float, float]
+    area: float
+    radius: float
+    held_by: int
+    dropped: int
+
+
+def repaired_pairings(
+    cameras: Sequence[Camera], per_view: Sequence[np.ndarray], spares: Sequence[SpareBlobs],
+    colour_joints: Mapping[int, Sequence[int]], points: np.ndarray, fixed: np.ndarray | None = None,
+    max_error_px: float = MULTIVIEW_MAX_ERROR_PX,
+) -> list[Repair]:
+    """Two-view points made of the wrong pair of views, each with a third camera's blob that makes the right one.
+
+    Where two cameras nearly in line see a ball, the view a third camera gives of its colour's other ball (a hip in
+    front of the wrist) can agree with either of theirs, and the tracker, its prediction off (the wrist striking the
+    floor), may pair the wrong two. The point then leaves its path by tens of millimetres for a frame or two, while
+    the third camera's view of the ball, left unnamed or named as the twin by elimination (its only view), pairs
+    with the other view on the path. Such a pair takes the point's place where it lies `REPAIR_GAIN` times nearer
+    the path (traced by the joint's frames around, none of them such a point) and within `REPAIR_OFF_MM` of it, and
+    the point is off by more than that.
+
+    per_view : (pixels (C, F, 12, 2) raw, areas, radii (C, F, 12)) of the named views; spares : per camera, the
+    blobs no joint has (those named since are skipped); points : (F, 12, 3) the joints as last triangulated,
+    millimetres, which trace the paths; fixed : (C, F, 12) views named by hand, which stay.
+    """
+    pixels, areas, radii = per_view[:3]
+    count_c, frame_count = pixels.shape[:2]
+    colour_of = np.zeros(len(JOINTS), int)
+    for colour, joints in colour_joints.items():
+        colour_of[list(joints)] = colour
+    views = np.isfinite(pixels[..., 0])  # (C, F, 12)
+    count = views.sum(axis=0)
+    locked = fixed.any(axis=0) if fixed is not None else np.zeros(count.shape, bool)
+    # The blobs that could be a joint's in a third camera: (camera, frame, colour, centre, area, radius, holder).
+    offers = []
+    for c, spare in enumerate(spares):
+        for s in np.flatnonzero(~named_since(pixels[c], spare)):
+            offers.append((c, int(spare.frames[s]), int(spare.colours[s]), tuple(spare.centres[s]),
+                           float(spare.areas[s]), float(spare.radii[s]), -1))
+    for c, f, k in zip(*np.nonzero(views & (count == 1) & ~locked), strict=True):
+        offers.append((int(c), int(f), int(colour_of[k]), tuple(pixels[c, f, k]), float(areas[c, f, k]),
+                       float(radii[c, f, k]), int(k)))
+    trials = []  # (offer, joint, kept view, dropped view)
+    for o, (c, f, colour, *_rest) in enumerate(offers):
+        for j in np.flatnonzero((count[f] == 2) & ~views[c, f] & (colour_of == colour) & ~locked[f]):
+            seen = np.flatnonzero(views[:, f, j])
+            trials.extend([(o, int(j), int(seen[0]), int(seen[1])), (o, int(j), int(seen[1]), int(seen[0]))])
+    if not trials:
+        return []
+    table = np.array(trials)
+    frames = np.array([offers[o][1] for o in table[:, 0]])
+    rows = np.arange(len(trials))
+    trial_pixels = np.full((count_c, len(trials), 2), np.nan)
+    trial_pixels[[offers[o][0] for o in table[:, 0]], rows] = [offers[o][3] for o in table[:, 0]]
+    trial_pixels[table[:, 2], rows] = pixels[table[:, 2], frames, table[:, 1]]
+    solved = triangulate(cameras, trial_pixels, outlier_px=np.inf).points
+    agree = worst_reprojection(cameras, trial_pixels) <= max_error_px
+    now_pixels = np.where(views[:, frames, table[:, 1], None], pixels[:, frames, table[:, 1]], np.nan)
+    now = triangulate(cameras, now_pixels, outlier_px=np.inf).points  # the pairs as they are
+    doubted = np.zeros((frame_count, len(JOINTS)), bool)
+    doubted[frames[agree], table[agree, 1]] = True
+    best: dict[tuple[int, int], tuple[float, int]] = {}
+    for m in np.flatnonzero(agree):
+        f, j = int(frames[m]), int(table[m, 1])
+        expected = expected_position(points[:, j], doubted[:, j], f)
+        if not np.isfinite(expected).all():
+            continue
+        off_now, off_then = np.linalg.norm(now[m] - expected), np.linalg.norm(solved[m] - expected)
+        better = off_now > REPAIR_OFF_MM and off_then <= REPAIR_OFF_MM and REPAIR_GAIN * off_then < off_now
+        if better and ((f, j) not in best or off_then < best[(f, j)][0]):
+            best[(f, j)] = (float(off_then), int(m))
+    repairs, used = [], set()
+    for _, m in sorted(best.values()):  # nearest the path first; an offer serves one joint
+        o = int(table[m, 0])
+        if o not in used:
+            used.add(o)
+            c, f, _, centre, area, radius, holder = offers[o]
+            repairs.append(Repair(f, int(table[m, 1]), c, centre, area, radius, holder, int(table[m, 3])))
+    return repairs

@@ -36,6 +36,7 @@ from chromocap.core.labelling import (
 from chromocap.core.medians import nan_median
 from chromocap.core.plausibility import blind_camera_warnings, check_plausibility, unhuman_trunk_warnings
 from chromocap.core.relabel import (
+    Repair,
     Solve,
     camera_swaps,
     crossed_view_runs,
@@ -47,6 +48,7 @@ from chromocap.core.relabel import (
     mirrored_body_runs,
     odd_camera_runs,
     passed_stretches,
+    repaired_pairings,
     steadier_camera_swaps,
     strays,
     take_lengths,
@@ -344,6 +346,23 @@ def _mend_names(
     freed = _unnamed_blobs(per_view, wrong.reshape(count_c, frame_count, len(JOINTS)), colour_joints)
     _unname(per_view, wrong)
     return (solve(flat_pixels) if met_by_chance.any() else first), freed
+
+
+def _repair_pairings(per_view: tuple[np.ndarray, ...], repairs: list[Repair]) -> None:
+    """`relabel.repaired_pairings`' exchanges made in `per_view` (as in `_mend_names`), in place: each joint's
+    dropped view unnamed, and the blob named as the joint (its lone view unnamed first where a twin held it)."""
+    pixels, areas, radii = per_view[:3]
+    gone = np.zeros(pixels.shape[:3], bool)
+    for repair in repairs:
+        gone[repair.dropped, repair.frame, repair.joint] = True
+        if repair.held_by >= 0:
+            gone[repair.camera, repair.frame, repair.held_by] = True
+    _unname(per_view, gone.reshape(len(pixels), -1))
+    for repair in repairs:
+        view = (repair.camera, repair.frame, repair.joint)
+        pixels[view] = repair.centre
+        areas[view] = repair.area
+        radii[view] = repair.radius
 
 
 def _unnamed_blobs(per_view: tuple[np.ndarray, ...], views: np.ndarray,
@@ -890,6 +909,11 @@ def _finish(
         # A twin's ball in front of a joint's, named as that joint in the one camera: the twin's.
         give_to_front_twins(opened.cameras, per_view, colour_joints,
                             first.points.reshape(frame_count, len(JOINTS), 3), corrected)
+        # Two cameras nearly in line paired with the wrong one of a third's: its unnamed blob makes the path's point.
+        # (The blobs the mending freed are such blobs too: the tracker may have named the ball as the twin.)
+        unnamed = [t.spare.joined(more) for t, more in zip(tracks, freed, strict=True)]
+        _repair_pairings(per_view, repaired_pairings(opened.cameras, per_view, unnamed, colour_joints,
+                                                     first.points.reshape(frame_count, len(JOINTS), 3), corrected))
         moments[~(pixels == lone).all(axis=-1)] = np.nan
     radius_mm, note = _ball_radius(opened, first.points, blob_areas.reshape(count_c, -1),
                                    blob_radii.reshape(count_c, -1))
