@@ -1155,7 +1155,8 @@ REPAIR_OFF_MM = 40.0
 """A two-view point this far from where its path says it should be may be the wrong pairing of views ..."""
 REPAIR_GAIN = 2.0
 """... and a third camera's blob of its colour, unnamed or a lone view of the twin, takes the place of one of its
-views where the point that pair makes lies this many times nearer the path, and within `REPAIR_OFF_MM` of it."""
+views where the point that pair makes lies this many times nearer the path, and within `REPAIR_OFF_MM` of it (at
+random rig 40's wrist striking the floor, 56 mm off against 22: the path bends there, and three times missed it)."""
 
 
 @dataclass(frozen=True)
