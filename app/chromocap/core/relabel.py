@@ -1205,27 +1205,35 @@ def repaired_pairings(
     views = np.isfinite(pixels[..., 0])  # (C, F, 12)
     count = views.sum(axis=0)
     locked = fixed.any(axis=0) if fixed is not None else np.zeros(count.shape, bool)
-    # The blobs that could be a joint's in a third camera: (camera, frame, colour, centre, area, radius, holder).
-    offers = []
-    for c, spare in enumerate(spares):
-        for s in np.flatnonzero(~named_since(pixels[c], spare)):
-            offers.append((c, int(spare.frames[s]), int(spare.colours[s]), tuple(spare.centres[s]),
-                           float(spare.areas[s]), float(spare.radii[s]), -1))
-    for c, f, k in zip(*np.nonzero(views & (count == 1) & ~locked), strict=True):
-        offers.append((int(c), int(f), int(colour_of[k]), tuple(pixels[c, f, k]), float(areas[c, f, k]),
-                       float(radii[c, f, k]), int(k)))
-    trials = []  # (offer, joint, kept view, dropped view)
-    for o, (c, f, colour, *_rest) in enumerate(offers):
-        for j in np.flatnonzero((count[f] == 2) & ~views[c, f] & (colour_of == colour) & ~locked[f]):
-            seen = np.flatnonzero(views[:, f, j])
-            trials.extend([(o, int(j), int(seen[0]), int(seen[1])), (o, int(j), int(seen[1]), int(seen[0]))])
+    # The blobs that could be a joint's in a third camera: those no joint has, and the joints' only views.
+    lone_c, lone_f, lone_k = np.nonzero(views & (count == 1) & ~locked)
+    free = [~named_since(pixels[c], spare) for c, spare in enumerate(spares)]
+    offer_camera = np.concatenate([np.full(int(m.sum()), c) for c, m in enumerate(free)] + [lone_c]).astype(int)
+    offer_frame = np.concatenate([spare.frames[m] for spare, m in zip(spares, free, strict=True)] + [lone_f])
+    offer_frame = offer_frame.astype(int)
+    offer_colour = np.concatenate([spare.colours[m] for spare, m in zip(spares, free, strict=True)]
+                                  + [colour_of[lone_k]]).astype(int)
+    offer_centre = np.concatenate([spare.centres[m] for spare, m in zip(spares, free, strict=True)]
+                                  + [pixels[lone_c, lone_f, lone_k]]).reshape(-1, 2)
+    offer_area = np.concatenate([spare.areas[m] for spare, m in zip(spares, free, strict=True)]
+                                + [areas[lone_c, lone_f, lone_k]])
+    offer_radius = np.concatenate([spare.radii[m] for spare, m in zip(spares, free, strict=True)]
+                                  + [radii[lone_c, lone_f, lone_k]])
+    offer_holder = np.concatenate([np.full(int(m.sum()), -1) for m in free] + [lone_k]).astype(int)
+    trials = []  # (offer, joint, kept view, dropped view), for each two-view joint an offer's camera lacks
+    for j in range(len(JOINTS)):
+        wanted = ((offer_colour == colour_of[j]) & (colour_of[j] > 0) & (count[offer_frame, j] == 2)
+                  & ~views[offer_camera, offer_frame, j] & ~locked[offer_frame, j])
+        for o in np.flatnonzero(wanted):
+            seen = np.flatnonzero(views[:, offer_frame[o], j])
+            trials.extend([(o, j, seen[0], seen[1]), (o, j, seen[1], seen[0])])
     if not trials:
         return []
-    table = np.array(trials)
-    frames = np.array([offers[o][1] for o in table[:, 0]])
+    table = np.array(trials, int)
+    frames = offer_frame[table[:, 0]]
     rows = np.arange(len(trials))
     trial_pixels = np.full((count_c, len(trials), 2), np.nan)
-    trial_pixels[[offers[o][0] for o in table[:, 0]], rows] = [offers[o][3] for o in table[:, 0]]
+    trial_pixels[offer_camera[table[:, 0]], rows] = offer_centre[table[:, 0]]
     trial_pixels[table[:, 2], rows] = pixels[table[:, 2], frames, table[:, 1]]
     solved = triangulate(cameras, trial_pixels, outlier_px=np.inf).points
     agree = worst_reprojection(cameras, trial_pixels) <= max_error_px
@@ -1248,6 +1256,7 @@ def repaired_pairings(
         o = int(table[m, 0])
         if o not in used:
             used.add(o)
-            c, f, _, centre, area, radius, holder = offers[o]
-            repairs.append(Repair(f, int(table[m, 1]), c, centre, area, radius, holder, int(table[m, 3])))
+            repairs.append(Repair(int(offer_frame[o]), int(table[m, 1]), int(offer_camera[o]),
+                                  tuple(float(v) for v in offer_centre[o]), float(offer_area[o]),
+                                  float(offer_radius[o]), int(offer_holder[o]), int(table[m, 3])))
     return repairs
