@@ -21,7 +21,7 @@ from chromocap.core.blobs import Blobs
 from chromocap.core.camera import Camera
 from chromocap.core.medians import nan_median
 from chromocap.core.skeleton import BONE_INDEX, BONE_LENGTHS_MM, JOINTS, segment_lengths, upright_rank
-from chromocap.core.triangulation import normalized_errors, triangulate, triangulate_normalized
+from chromocap.core.triangulation import Triangulation, normalized_errors, triangulate, triangulate_normalized
 
 MULTIVIEW_MAX_ERROR_PX = 3.0
 """Largest reprojection error at which a blob is taken to be a joint other cameras saw."""
@@ -507,11 +507,10 @@ def give_to_front_twins(
     blob = points[cams, frames, ks]  # (N, 2)
     k_views = points[:, frames, ks].copy()
     k_views[cams, index] = np.nan
-    k_solved = triangulate(cameras, k_views, outlier_px=np.inf)
+    k_solved, k_fit = solved_with_worst(cameras, k_views)
     j_views = points[:, frames, js].copy()
     j_views[cams, index] = blob
-    j_solved = triangulate(cameras, j_views, outlier_px=np.inf)
-    k_fit, j_fit = worst_reprojection(cameras, k_views), worst_reprojection(cameras, j_views)
+    j_solved, j_fit = solved_with_worst(cameras, j_views)
     k_image = np.full((len(cams), 2), np.nan)
     k_depth, j_depth = np.full(len(cams), np.nan), np.full(len(cams), np.nan)
     for c, cam in enumerate(cameras):
@@ -645,9 +644,10 @@ def name_twins_from_spares(
             for c in range(count_c):
                 has = blob[c, index] >= 0
                 views[c, has] = spares[c].centres[blob[c, index[has]]]
-            other = triangulate(cameras, views, outlier_px=np.inf).points  # (n, 3)
+            solved, worst = solved_with_worst(cameras, views)
+            other = solved.points  # (n, 3)
             with np.errstate(invalid="ignore"):
-                found = (worst_reprojection(cameras, views) <= MULTIVIEW_MAX_ERROR_PX) \
+                found = (worst <= MULTIVIEW_MAX_ERROR_PX) \
                     & (np.linalg.norm(other - poses[index, j], axis=-1) >= TWIN_APART_MM)
             point = np.full((frame_count, 3), np.nan)
             point[index[found]] = other[found]
@@ -833,8 +833,13 @@ def named_since(points: np.ndarray, spare: SpareBlobs) -> np.ndarray:
 def worst_reprojection(cameras: Sequence[Camera], pixels: np.ndarray) -> np.ndarray:
     """(N,) pixels: the largest distance of any view (C, N, 2) from the reprojection of the point all of them
     make together (none left out); infinite where they make none."""
+    return solved_with_worst(cameras, pixels)[1]
+
+
+def solved_with_worst(cameras: Sequence[Camera], pixels: np.ndarray) -> tuple[Triangulation, np.ndarray]:
+    """The point all the views (C, N, 2) make together (none left out), and its `worst_reprojection`."""
     solved = triangulate(cameras, pixels, outlier_px=np.inf)
     per_view = np.linalg.norm(np.stack([cam.project(solved.points) for cam in cameras]) - pixels, axis=-1)
     worst = np.nanmax(np.where(np.isfinite(per_view), per_view, -1.0), axis=0)
     worst[~np.isfinite(solved.points[:, 0])] = np.inf
-    return worst
+    return solved, worst

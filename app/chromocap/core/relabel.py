@@ -24,8 +24,8 @@ from chromocap.core.labelling import (
     MULTIVIEW_MAX_ERROR_PX,
     SpareBlobs,
     named_since,
+    solved_with_worst,
     true_runs,
-    worst_reprojection,
 )
 from chromocap.core.linalg import solve_symmetric_3x3
 from chromocap.core.medians import nan_median
@@ -1208,17 +1208,13 @@ def repaired_pairings(
     # The blobs that could be a joint's in a third camera: those no joint has, and the joints' only views.
     lone_c, lone_f, lone_k = np.nonzero(views & (count == 1) & ~locked)
     free = [~named_since(pixels[c], spare) for c, spare in enumerate(spares)]
+    lone = {"frames": lone_f, "colours": colour_of[lone_k], "centres": pixels[lone_c, lone_f, lone_k],
+            "areas": areas[lone_c, lone_f, lone_k], "radii": radii[lone_c, lone_f, lone_k]}
+    offered = {name: np.concatenate([getattr(spare, name)[m] for spare, m in zip(spares, free, strict=True)]
+                                    + [lone[name]]) for name in lone}
+    offer_frame, offer_colour = offered["frames"].astype(int), offered["colours"].astype(int)
+    offer_centre = offered["centres"].reshape(-1, 2)
     offer_camera = np.concatenate([np.full(int(m.sum()), c) for c, m in enumerate(free)] + [lone_c]).astype(int)
-    offer_frame = np.concatenate([spare.frames[m] for spare, m in zip(spares, free, strict=True)] + [lone_f])
-    offer_frame = offer_frame.astype(int)
-    offer_colour = np.concatenate([spare.colours[m] for spare, m in zip(spares, free, strict=True)]
-                                  + [colour_of[lone_k]]).astype(int)
-    offer_centre = np.concatenate([spare.centres[m] for spare, m in zip(spares, free, strict=True)]
-                                  + [pixels[lone_c, lone_f, lone_k]]).reshape(-1, 2)
-    offer_area = np.concatenate([spare.areas[m] for spare, m in zip(spares, free, strict=True)]
-                                + [areas[lone_c, lone_f, lone_k]])
-    offer_radius = np.concatenate([spare.radii[m] for spare, m in zip(spares, free, strict=True)]
-                                  + [radii[lone_c, lone_f, lone_k]])
     offer_holder = np.concatenate([np.full(int(m.sum()), -1) for m in free] + [lone_k]).astype(int)
     trials = []  # (offer, joint, kept view, dropped view), for each two-view joint an offer's camera lacks
     for j in range(len(JOINTS)):
@@ -1235,8 +1231,8 @@ def repaired_pairings(
     trial_pixels = np.full((count_c, len(trials), 2), np.nan)
     trial_pixels[offer_camera[table[:, 0]], rows] = offer_centre[table[:, 0]]
     trial_pixels[table[:, 2], rows] = pixels[table[:, 2], frames, table[:, 1]]
-    solved = triangulate(cameras, trial_pixels, outlier_px=np.inf).points
-    agree = worst_reprojection(cameras, trial_pixels) <= max_error_px
+    solved, worst = solved_with_worst(cameras, trial_pixels)
+    solved, agree = solved.points, worst <= max_error_px
     now_pixels = np.where(views[:, frames, table[:, 1], None], pixels[:, frames, table[:, 1]], np.nan)
     now = triangulate(cameras, now_pixels, outlier_px=np.inf).points  # the pairs as they are
     doubted = np.zeros((frame_count, len(JOINTS)), bool)
@@ -1257,6 +1253,6 @@ def repaired_pairings(
         if o not in used:
             used.add(o)
             repairs.append(Repair(int(offer_frame[o]), int(table[m, 1]), int(offer_camera[o]),
-                                  tuple(float(v) for v in offer_centre[o]), float(offer_area[o]),
-                                  float(offer_radius[o]), int(offer_holder[o]), int(table[m, 3])))
+                                  tuple(float(v) for v in offer_centre[o]), float(offered["areas"][o]),
+                                  float(offered["radii"][o]), int(offer_holder[o]), int(table[m, 3])))
     return repairs

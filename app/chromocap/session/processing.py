@@ -965,7 +965,7 @@ def _finish(
                                           (blob_areas.reshape(count_c, -1), share))
         _unname(per_view, elsewhere & ~corrected.reshape(count_c, -1))
     # How well each point's views pin it down, each view trusted as in its triangulation (the shares again:
-    # points named late had none at the start).
+    # points named late had none at the start), a view whose share is unknown the least.
     share = visible_share(opened.cameras, result.points, blob_areas.reshape(count_c, -1),
                           blob_radii.reshape(count_c, -1))
     information = point_information(opened.cameras, result.points, result.views,
