@@ -21,6 +21,7 @@ from chromocap.core.relabel import (
     run_misfit,
     steadier_camera_swaps,
     take_lengths,
+    twin_explained_runs,
     twin_paired_views,
 )
 from chromocap.core.skeleton import JOINT_INDEX
@@ -733,3 +734,39 @@ def test_a_wrong_pair_of_two_views_gives_way_to_the_third_cameras_blob_on_the_pa
     pixels[1, 9:11, WRIST] = seen_wrist[1, 9:11]
     points = triangulate(cams, pixels.reshape(3, -1, 2)).points.reshape(frames, 12, 3)
     assert repaired_pairings(cams, (pixels, areas, radii), spares, colour_joints, points) == []
+
+
+def _unnamed(frames: np.ndarray, centres: np.ndarray, colour: int) -> SpareBlobs:
+    """One camera's unnamed blobs of `colour` at `frames`, centred at `centres` (n, 2)."""
+    return SpareBlobs(frames, np.full(len(frames), colour, np.uint8), centres, np.full(len(frames), 40.0),
+                      np.full(len(frames), 3.5))
+
+
+def test_a_camera_naming_the_twins_ball_gives_it_back_where_a_third_cameras_blob_pairs_with_the_joints_other_view():
+    """Found on random rig 247 (lying; the hip 250-370 mm off for 33 frames, 97.4 % right): camera 1 named the
+    shoulder's ball as the hip of its colour, whose own ball it could not see, the hip's other view camera 2's.
+    Camera 0's view of the hip stayed unnamed: it pairs with camera 2's, and camera 1's view with the shoulder's two."""
+    shoulder, hip = JOINT_INDEX["RSHO"], JOINT_INDEX["RHIP"]
+    cams, pixels = seated_views()
+    pair, colour = {3: (shoulder, hip)}, 3
+    frames = np.arange(10, 40)
+    fresh = np.zeros((60, 12), bool)
+    fresh[[0, 10, 40]] = True  # the tracker's runs: 0-10, 10-40 and 40-60
+    none = _unnamed(np.zeros(0, int), np.empty((0, 2)), colour)
+    named = pixels.copy()
+    named[1, frames, hip] = pixels[1, frames, shoulder]  # camera 1 names the shoulder's ball as the hip ...
+    named[1, frames, shoulder] = np.nan
+    named[0, frames, hip] = np.nan  # ... and camera 0's view of the hip is left unnamed
+    spares = [_unnamed(frames, pixels[0, frames, hip], colour), none, none]
+    assert twin_explained_runs(cams, named, spares, fresh, pair) == [(shoulder, hip, 10, 40, 1)]
+    # Without camera 0's blob nothing tells the two pairings apart.
+    assert twin_explained_runs(cams, named, [none] * 3, fresh, pair) == []
+    # Named right, camera 1's view of the hip misses the shoulder's point, though camera 0's blob pairs with the hip.
+    right = pixels.copy()
+    right[0, frames, hip] = right[1, frames, shoulder] = np.nan
+    assert twin_explained_runs(cams, right, spares, fresh, pair) == []
+    # Two frames tell no more than two balls met by chance.
+    brief = pixels.copy()
+    brief[:, 10:12] = named[:, 10:12]
+    assert twin_explained_runs(cams, brief, [_unnamed(frames[:2], pixels[0, 10:12, hip], colour), none, none],
+                               fresh, pair) == []

@@ -26,6 +26,7 @@ from chromocap.core.labelling import (
     named_since,
     solved_with_worst,
     true_runs,
+    worst_reprojection,
 )
 from chromocap.core.linalg import solve_symmetric_3x3
 from chromocap.core.medians import nan_median
@@ -1256,3 +1257,76 @@ def repaired_pairings(
                                   tuple(float(v) for v in offer_centre[o]), float(offered["areas"][o]),
                                   float(offered["radii"][o]), int(offer_holder[o]), int(table[m, 3])))
     return repairs
+
+
+EXPLAINED_MIN_FRAMES = 3
+"""A camera's run of a joint's name is the twin's where at least this many of its frames show it
+(`twin_explained_runs`) ..."""
+EXPLAINED_SHARE = 0.5
+"""... and at least this share of the frames that can tell, of which at most `EXPLAINED_AGAINST` deny it."""
+EXPLAINED_AGAINST = 0.25
+
+
+def twin_explained_runs(
+    cameras: Sequence[Camera], pixels: np.ndarray, spares: Sequence[SpareBlobs], fresh: np.ndarray,
+    colour_joints: Mapping[int, Sequence[int]], max_error_px: float = CONFIRM_PX,
+) -> list[tuple[int, int, int, int, int]]:
+    """Runs where one camera named the twin's ball as a joint two cameras see, told by a better explanation of every
+    view: that camera's view joins the twin's point, and the joint's other view pairs with a third camera's unnamed
+    blob of the colour.
+
+    Two rays of two balls can meet by chance, and the tracker, pairing one camera's view of a shoulder with another
+    camera's view of the hip of its colour, follows the hip there for a whole run, the segment to the knee fitting
+    (random rig 247, lying: the hip 250-370 mm off for 33 frames). When a third camera sees the hip, its view cannot
+    join that point and stays unnamed, while it pairs with the hip's other view within a pixel, and the first
+    camera's view falls on the shoulder's point made by the two other cameras. Per frame of a tracker's run
+    (`fresh_runs`) where the joint has two views, one of them in camera c, and the twin two or more elsewhere, the
+    frame tells for the twin where both hold within `max_error_px`, and against where c's view misses the twin's
+    point. The run is swapped in camera c (`EXPLAINED_MIN_FRAMES`, `EXPLAINED_SHARE`, `EXPLAINED_AGAINST`): its
+    frames where the twin's other views were missing too, as the tracker followed one ball through them.
+
+    pixels : (C, F, 12, 2) named views, raw pixels; spares : per camera, the blobs no joint has (those named since
+    are skipped); fresh : (F, 12) the tracker's fresh namings. Returns (joint, twin, first frame, stop frame,
+    camera) for each run whose names to swap in that camera.
+    """
+    count_c = len(cameras)
+    seen = np.isfinite(pixels[..., 0])  # (C, F, 12)
+    count = seen.sum(axis=0)
+    free = [~named_since(pixels[c], spare) for c, spare in enumerate(spares)]
+    blob_camera = np.concatenate([np.full(int(m.sum()), c) for c, m in enumerate(free)]).astype(int)
+    blob_frame = np.concatenate([spare.frames[m] for spare, m in zip(spares, free, strict=True)]).astype(int)
+    blob_colour = np.concatenate([spare.colours[m] for spare, m in zip(spares, free, strict=True)]).astype(int)
+    blob_centre = np.concatenate([spare.centres[m] for spare, m in zip(spares, free, strict=True)]).reshape(-1, 2)
+    colour_of = {j: colour for colour, joints in colour_joints.items() for j in joints}
+    out: list[tuple[int, int, int, int, int]] = []
+    for j, k, start, stop in fresh_runs(fresh, colour_joints):
+        for one, other in ((j, k), (k, j)):
+            for c in range(count_c):
+                frames = np.arange(start, stop)
+                frames = frames[(count[frames, one] == 2) & seen[c, frames, one] & ~seen[c, frames, other]
+                                & (count[frames, other] >= 2)]
+                if len(frames) < EXPLAINED_MIN_FRAMES:
+                    continue
+                trial = pixels[:, frames, other].copy()
+                trial[c] = pixels[c, frames, one]
+                joins = worst_reprojection(cameras, trial) <= max_error_px
+                # The joint's other view with a third camera's unnamed blob: one trial per blob.
+                kept = seen[:, frames, one].copy()
+                kept[c] = False
+                kept_camera = np.argmax(kept, axis=0)  # (n,) the joint's other view's camera
+                at = np.full(len(pixels[0]), -1)
+                at[frames] = np.arange(len(frames))
+                offers = np.flatnonzero((blob_colour == colour_of[one]) & (at[blob_frame] >= 0) & (blob_camera != c))
+                offers = offers[blob_camera[offers] != kept_camera[at[blob_frame[offers]]]]
+                pairs = np.zeros(len(frames), bool)
+                if len(offers):
+                    row = at[blob_frame[offers]]
+                    pair = np.full((count_c, len(offers), 2), np.nan)
+                    pair[blob_camera[offers], np.arange(len(offers))] = blob_centre[offers]
+                    pair[kept_camera[row], np.arange(len(offers))] = pixels[kept_camera[row], frames[row], one]
+                    np.logical_or.at(pairs, row, worst_reprojection(cameras, pair) <= max_error_px)
+                votes, against = int((joins & pairs).sum()), int((~joins).sum())
+                if (votes >= max(EXPLAINED_MIN_FRAMES, EXPLAINED_SHARE * len(frames))
+                        and against <= EXPLAINED_AGAINST * votes):
+                    out.append((j, k, start, stop, c))
+    return sorted(out)

@@ -52,6 +52,7 @@ from chromocap.core.relabel import (
     steadier_camera_swaps,
     strays,
     take_lengths,
+    twin_explained_runs,
     twin_paired_views,
 )
 from chromocap.core.silhouette import fit_hidden_outlines, outline_radii, refit_centres, silhouette_shapes
@@ -906,6 +907,14 @@ def _finish(
         # Views of joints named only now (the tracker refused them beside a joint it had named wrongly).
         label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
                              fixed=corrected)
+        # A camera naming the twin's ball as a joint two cameras see, where a third camera's unnamed blob makes the
+        # joint's point with its other view: the twin's ball there, over the tracker's run; the blob is then named.
+        explained = _uncorrected(twin_explained_runs(opened.cameras, pixels, [t.spare for t in tracks], fresh,
+                                                     colour_joints), corrected)
+        if explained:
+            _swap_names(per_view, explained)
+            label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks],
+                                 colour_joints, fixed=corrected)
         # A twin's ball in front of a joint's, named as that joint in the one camera: the twin's.
         give_to_front_twins(opened.cameras, per_view, colour_joints,
                             first.points.reshape(frame_count, len(JOINTS), 3), corrected)
