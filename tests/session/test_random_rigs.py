@@ -44,6 +44,12 @@ RANDOM_TAKES = {
     # ball, all fitting the segments, and the wrong names came back late in the fall (98.13 % right, RMS
     # 22 mm); joints out of their standing order now cost misfit where the actor does not lie.
     158: {"words": "jog+walk2falldown", "swap": 3, "recall": 0.96, "rms": 3.3},
+    # A sit-to-stand lying: one camera named the shoulder's ball as the hip of its colour, whose own ball it could
+    # not see, and its view met the hip's other view by chance; the tracker followed the hip there for 33 frames
+    # (250-370 mm off; 97.39 % right, RMS 48.8 mm). A third camera's view of the hip, left unnamed, pairs with that
+    # other view, and the first camera's with the shoulder's: the run is the shoulder's there
+    # (`relabel.twin_explained_runs`: 2.54 mm).
+    247: {"words": "sit2stand lying", "swap": 2, "recall": 0.94, "rms": 3.0},
 }
 """Takes drawn by `tests.random_takes` (by seed) that once failed, with what each must reach beyond 99.5 %
 labelled right (the farther cameras' shorter lenses see balls of 8-10 px: their RMS is higher). The RMS bounds
