@@ -996,6 +996,33 @@ def test_a_handover_may_leave_a_frame_of_both_balls_and_give_back_a_frame_early(
     assert handed_over_runs(misnamed, errors, colours) == []
 
 
+def test_a_handover_back_may_come_a_few_frames_late_the_twin_found_apart_meanwhile():
+    """Found on random rig 214 (a sprint, 98.89 % right): the elbow, lost behind the body, was followed as the hip of
+    its colour for seven frames (the hip point 210-320 mm off); the hip's own ball was found again a frame after,
+    far from there, and the elbow two frames later, near where the hip's track let go."""
+    from chromocap.core.tracking import handed_over_runs
+
+    elbow, hip = JOINT_INDEX["LELB"], JOINT_INDEX["LHIP"]
+    take = swinging_walk(40)
+    misnamed = take.copy()
+    misnamed[18:29, [elbow, hip]] = np.nan
+    misnamed[20:27, hip] = take[20:27, elbow]  # the elbow's ball under the hip's name
+    misnamed[28, hip] = take[28, hip]  # the hip's own ball, found again
+    errors = np.where(np.isfinite(misnamed[..., 0]), 0.5, np.nan)
+    colours = {1: (elbow, hip)}
+    misnamed[19, elbow] = take[19, elbow]  # the elbow's last sure point, the frame before the hip takes up its ball
+    errors[19, elbow] = 0.5
+    found = handed_over_runs(misnamed, errors, colours)
+    assert found == [(elbow, hip, 20, 27)]
+    # Not where the elbow comes back later than that, nor where the hip's track goes on with the ball it held.
+    late = misnamed.copy()
+    late[29:31, elbow] = np.nan
+    assert handed_over_runs(late, np.where(np.isfinite(late[..., 0]), 0.5, np.nan), colours) == []
+    held = misnamed.copy()
+    held[28, hip] = take[27, elbow]
+    assert handed_over_runs(held, errors, colours) == []
+
+
 def test_a_ball_that_goes_on_under_its_twins_name_takes_the_later_name_back():
     """Found in the pairing sweep on a sit-to-stand (90.84 % right): the seated actor's elbow was followed as the
     ankle of its colour for 47 frames, the ankle hidden; as the ankle came into view the tracker named both

@@ -50,6 +50,10 @@ RANDOM_TAKES = {
     # other view, and the first camera's with the shoulder's: the run is the shoulder's there
     # (`relabel.twin_explained_runs`: 2.54 mm).
     247: {"words": "sit2stand lying", "swap": 2, "recall": 0.94, "rms": 3.0},
+    # A sprint into a fall: the elbow, lost behind the body, was followed as the hip of its colour for seven frames
+    # (210-320 mm off; 98.89 % right), the hip's own ball found again a frame after, far off, and the elbow two
+    # frames later near where the hip's track let go (`tracking.HANDOVER_RETURN_FRAMES`: 99.90 %).
+    214: {"words": "sprint falling", "swap": 2, "recall": 0.96, "rms": 4.2},
 }
 """Takes drawn by `tests.random_takes` (by seed) that once failed, with what each must reach beyond 99.5 %
 labelled right (the farther cameras' shorter lenses see balls of 8-10 px: their RMS is higher). The RMS bounds

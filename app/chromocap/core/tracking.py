@@ -1246,6 +1246,10 @@ HANDOVER_GAP_FRAMES = 1
 """... or, as the two pass, a frame after the joint's last sure point (this much further per frame between,
 where its views named both balls at once; a sprinter's elbow past the hip), or with the joint's own track
 taken up a frame before the twin's ends (there on the twin's ball)."""
+HANDOVER_RETURN_FRAMES = 3
+"""Where the twin's track ends with the joint not yet back, the joint may take up its ball again this many frames
+later (within `HANDOVER_MM` a frame of where the twin left it), the twin seen apart meanwhile on its own ball: a
+sprinter's elbow followed as the hip of its colour behind it, the hip found again two frames before the elbow."""
 
 
 def run_and_swapped(points: np.ndarray, j: int, k: int, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
@@ -1270,7 +1274,18 @@ def _handover_end(points: np.ndarray, known: np.ndarray, sure: np.ndarray, j: in
         near = np.linalg.norm(points[stop + 1, j] - points[stop, k]) <= HANDOVER_MM
         return stop + 1 if near else None
     if not sure[stop, j]:
-        return None
+        if known[stop, k]:
+            return None
+        # The twin lost, its own ball found again apart, the joint back a few frames on near where it let go.
+        back = next((f for f in range(stop + 1, min(stop + 1 + HANDOVER_RETURN_FRAMES, frame_count)) if sure[f, j]),
+                    None)
+        if back is None or known[stop:back, j].any():
+            return None
+        again = np.flatnonzero(known[stop:back, k])
+        if len(again) and np.linalg.norm(points[stop + again[0], k] - points[stop - 1, k]) <= HANDOVER_MM:
+            return None  # the twin goes on with the ball: it held its own
+        near = np.linalg.norm(points[back, j] - points[stop - 1, k]) <= HANDOVER_MM * (back - stop + 1)
+        return stop if near else None
     return stop if np.linalg.norm(points[stop, j] - points[stop - 1, k]) <= HANDOVER_MM else None
 
 
