@@ -64,6 +64,21 @@ def test_chained_takes_never_repeat_and_blend_without_jumps():
     assert np.nanmax(step) < max(own, 60.0)
 
 
+def test_the_blend_between_chained_takes_keeps_the_bodys_segments():
+    """Random rig 275's sprint went into a hop-on-one-leg with the left arm swung the other way: moved in straight
+    lines, its forearm shrank from 255 to 98 mm in the blend, a body no actor has, which the tracker was asked to
+    name (98.5 % right). Markers that ride one segment now keep its length through the blend."""
+    from chromocap.core.csm import joints_from_markers
+    from chromocap.core.skeleton import segment_lengths
+    from tests.random_takes import random_take
+
+    spec, words = random_take(275)
+    assert words.startswith("sprint+hoponeleg")
+    forearm = segment_lengths(joints_from_markers(spec.motion)[:90])[:, 3]  # LELB-LWRI, mm
+    assert np.abs(np.diff(forearm)).max() < 6.0  # a straight blend shrank it by 35 mm a frame
+    assert forearm.min() > 0.95 * min(forearm[0], forearm[-1])
+
+
 def test_tip_over_lays_the_actor_on_the_floor():
     m = tip_over(motion(), start=10, duration=20)
     head = np.mean([m.marker(n) for n in ("LFHD", "RFHD", "LBHD", "RBHD")], axis=0)

@@ -201,6 +201,55 @@ def ping_pong(motion: MarkerMotion, frame_count: int) -> MarkerMotion:
                         motion.points[idx], motion.rate)
 
 
+RIGID_SPREAD = 0.06
+"""Two markers whose distance varies by at most this share of it (standard deviation over mean) through each of
+two chained takes ride one segment of the body, which the blend between the takes keeps (`chain_takes`)."""
+RIGID_ROUNDS = 60
+"""Rounds of moving the blend's markers back towards their segments' lengths (each marker by the mean of what its
+segments ask): a forearm the straight blend shortened from 255 to 98 mm (random rig 275) now goes smoothly from the
+first recording's 255 mm to the second's 290."""
+
+
+def _rigid_pairs(before: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """(P, 2) marker indices of the pairs that keep their distance (`RIGID_SPREAD`) through both takes (F, M, 3)."""
+    first, second = np.triu_indices(before.shape[1], k=1)
+    rigid = np.ones(len(first), bool)
+    for points in (before, after):
+        with np.errstate(invalid="ignore"):
+            distance = np.linalg.norm(points[:, first] - points[:, second], axis=-1)  # (F, P)
+        mean = np.nanmean(np.where(np.isfinite(distance), distance, np.nan), axis=0) if len(points) else None
+        if mean is None:
+            return np.zeros((0, 2), int)
+        with np.errstate(invalid="ignore"):
+            rigid &= np.nanstd(distance, axis=0) <= RIGID_SPREAD * mean
+    return np.stack([first[rigid], second[rigid]], axis=1)
+
+
+def _blend(before: np.ndarray, after: np.ndarray, frame_count: int) -> np.ndarray:
+    """(frame_count, M, 3) frames going from the last of `before` (F, M, 3) to the first of `after`: each marker
+    moved along a straight line, then the markers that ride one segment moved back to its length (the straight
+    blend of an arm swinging the other way shortens it: no body does that)."""
+    weights = np.linspace(0.0, 1.0, frame_count + 2)[1:-1, None, None]
+    start, end = before[-1], after[0]
+    blend = (1 - weights) * start + weights * end
+    pairs = _rigid_pairs(before, after)
+    if not len(pairs) or not frame_count:
+        return blend
+    lengths = ((1 - weights[..., 0]) * np.linalg.norm(start[pairs[:, 0]] - start[pairs[:, 1]], axis=-1)
+               + weights[..., 0] * np.linalg.norm(end[pairs[:, 0]] - end[pairs[:, 1]], axis=-1))  # (B, P)
+    held = np.bincount(pairs.ravel(), minlength=blend.shape[1]).astype(float)[None, :, None]
+    for _ in range(RIGID_ROUNDS):
+        along = blend[:, pairs[:, 1]] - blend[:, pairs[:, 0]]  # (B, P, 3)
+        distance = np.linalg.norm(along, axis=-1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            pull = np.nan_to_num(0.5 * (distance - lengths) / distance)[..., None] * along
+        moves = np.zeros(blend.shape)
+        np.add.at(moves, (slice(None), pairs[:, 0]), pull)
+        np.add.at(moves, (slice(None), pairs[:, 1]), -pull)
+        blend += np.divide(moves, held, out=np.zeros(moves.shape), where=held > 0)
+    return blend
+
+
 def chain_takes(motions: Sequence[MarkerMotion], frame_count: int, blend_frames: int = 12,
                 facings_deg: Sequence[float] | None = None) -> MarkerMotion:
     """One long take that never repeats: `motions` played one after another, each
@@ -217,8 +266,7 @@ def chain_takes(motions: Sequence[MarkerMotion], frame_count: int, blend_frames:
         placed = place_in_volume(drop_reference_pose(motion), facing)
         points = placed.points[:, [placed.markers.index(m) for m in shared]]
         if pieces:
-            weights = np.linspace(0.0, 1.0, blend_frames + 2)[1:-1, None, None]
-            pieces.append((1 - weights) * pieces[-1][-1] + weights * points[0])
+            pieces.append(_blend(pieces[-1], points, blend_frames))
         pieces.append(points)
     chained = np.concatenate(pieces)
     base = motions[0]
