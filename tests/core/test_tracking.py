@@ -277,6 +277,24 @@ def test_a_swap_that_puts_joints_out_of_reach_is_not_taken():
     assert _swaps_one_at_a_time(wrong, [(wrist, ankle, 0, 20)], always) == [(wrist, ankle, 0, 20)]
 
 
+def test_a_swap_that_makes_a_segment_no_body_has_is_not_taken_however_steady():
+    """Found on random rig 296 (lying; 97.4 % right): a shoulder and the knee of its colour named right for 13
+    frames, the ankle seen in two of them; the shoulder's three segments wandering, named the other way round they
+    came out steadier, one of them a shin of 1275 mm in those two frames. A swap that makes a segment 1.8 times a
+    typical adult's in a fifth more of the frames that measure it is not taken, though those are two of thirteen."""
+    from chromocap.core.tracking import _swap_gain, run_and_swapped
+
+    shoulder, knee, ankle = JOINT_INDEX["RSHO"], JOINT_INDEX["RKNE"], JOINT_INDEX["RANK"]
+    take = np.repeat(lying_pose()[None], 13, axis=0)
+    take[:, shoulder] += np.random.default_rng(3).normal(0.0, 20.0, (13, 3))  # its segments wander ...
+    take[np.r_[0:5, 7:13], ankle] = np.nan  # ... and the ankle is seen in two frames
+    assert np.linalg.norm(take[5:7, shoulder] - take[5:7, ankle], axis=1).min() > 1.8 * 420
+    run, swapped = run_and_swapped(take, shoulder, knee, 0, 13)
+    keep, swap = segment_rigidity(run, (shoulder, knee)), segment_rigidity(swapped, (shoulder, knee))
+    assert swap < 0.5 * keep and keep - swap > 0.1  # far steadier swapped ...
+    assert _swap_gain(take, shoulder, knee, 0, 13) is None  # ... yet no body's
+
+
 def seated_pose() -> np.ndarray:
     """Seated, forearms on the lap: the hips below the knees."""
     return np.array([
@@ -898,6 +916,39 @@ def test_a_takes_short_first_run_before_a_swapped_run_is_swapped_where_its_ball_
     swapped = np.zeros((3, 40, 12), bool)
     swapped[:, 12:, [wrist, hip]] = True
     assert leading_runs(long_first, swapped, fresh, colours) == []
+
+
+def test_once_every_view_is_named_a_first_run_whose_ball_goes_on_as_the_twin_takes_the_later_name():
+    """Found on random rig 47 (a jog, lying from the first frame; 99.34 % right): the one camera that saw a
+    shoulder's ball named it as the knee of its colour for 12 frames, and the knee was 1082 mm off in the frame a
+    second camera named it so too. Once that camera's view of the shoulder was named, by elimination after the
+    tracker had named the knee afresh on its own ball, the shoulder's ball went on from the first run under the
+    shoulder's name: the first run was the shoulder's."""
+    shoulder, knee = JOINT_INDEX["RSHO"], JOINT_INDEX["RKNE"]
+    frames = np.arange(40)
+    balls = {shoulder: np.stack([400 - frames, 350 + 0.5 * frames], -1),
+             knee: np.stack([280 + frames, 340 + 0 * frames], -1)}  # 120 px apart
+    pixels = np.full((3, 40, 12, 2), np.nan)
+    pixels[2, :12, knee] = balls[shoulder][:12]  # camera 2 names the shoulder's ball as the knee ...
+    pixels[2, 12:, knee], pixels[2, 12:, shoulder] = balls[knee][12:], balls[shoulder][12:]  # ... then both right
+    pixels[1, 12:, knee] = balls[knee][12:] + 5.0
+    fresh = np.zeros((40, 12), bool)
+    fresh[[0, 12], knee] = True
+    colours = {3: (shoulder, knee)}
+    assert leading_runs(pixels, None, fresh, colours) == [(shoulder, knee, 0, 12, 2)]
+    # With the mending's record, only a short first run before a swapped run counts.
+    assert leading_runs(pixels, np.zeros((3, 40, 12), bool), fresh, colours) == []
+    # Where another camera named the first run's ball as the knee too, the first run stands.
+    borne_out = pixels.copy()
+    borne_out[1, :12, knee] = balls[shoulder][:12] + 5.0
+    assert leading_runs(borne_out, None, fresh, colours) == []
+    # Longer than a second, the first run is taken to be named on its own.
+    late = np.zeros((40, 12), bool)
+    late[[0, 35], knee] = True
+    shifted = np.full_like(pixels, np.nan)
+    shifted[2, :35, knee] = balls[shoulder][:35]
+    shifted[2, 35:, knee], shifted[2, 35:, shoulder] = balls[knee][35:], balls[shoulder][35:]
+    assert leading_runs(shifted, None, late, colours) == []
 
 
 def test_a_lone_ball_of_an_actor_no_typical_adult_fits_is_named_by_the_actors_own_lengths():

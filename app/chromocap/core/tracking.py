@@ -1193,26 +1193,49 @@ def sandwiched_runs(
             and not swapped[c, start:stop, j].any()]
 
 
+LEAD_FRAMES = 30
+"""A colour's first run, short (`SANDWICH_FRAMES`) before a run swapped in a camera, or of at most this many frames
+once every view is named, is swapped there where a ball named in its last frames goes on ..."""
 LEAD_CARRY_PX = 30.0
-"""A colour's first run, short (`SANDWICH_FRAMES`), before a run swapped in a camera, is swapped there too where
-a ball named in its last frames goes on within this many pixels per frame under its twin's name ..."""
+"""... within this many pixels per frame under its twin's name ..."""
 LEAD_GAP_FRAMES = 3
 """... from a frame at most this many before the run after it (a view may miss the ball for a frame or two)."""
+LEAD_LONE_SHARE = 0.5
+"""Once every view is named, a first run is swapped so only in a camera whose views of the colour in it were mostly
+(this share or more) their joint's only view: names no other camera bore out. Where other cameras named the joints
+alike, the first run stands (over random rigs 1-160, three takes so mended came out worse, by up to 0.6 %)."""
 
 
 def leading_runs(
-    pixels: np.ndarray, swapped: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+    pixels: np.ndarray, swapped: np.ndarray | None, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
 ) -> list[tuple[int, int, int, int, int]]:
-    """(joint, other joint, 0, stop frame, camera) of each colour's first run (`fresh_runs`) of at most
-    `SANDWICH_FRAMES`, left as named in a camera where the run after it was swapped, and whose ball goes on
-    there across the boundary under its twin's name (`LEAD_CARRY_PX`): the take's first frames, too few to
-    show it, were named as the run after them was before it was mended.
-    pixels : (C, F, 12, 2) the views as mended so far; swapped : (C, F, 12) as in `sandwiched_runs`."""
-    count_c, frame_count = swapped.shape[:2]
+    """(joint, other joint, 0, stop frame, camera) of each colour's first run (`fresh_runs`) whose ball goes on in a
+    camera across the boundary under its twin's name (`LEAD_CARRY_PX`): a ball cannot change joints, and the run
+    after was named with more seen, or mended.
+
+    With `swapped` (C, F, 12), as in `sandwiched_runs`: first runs of at most `SANDWICH_FRAMES`, left as named in
+    a camera where the run after was swapped. The take's first frames, too few to show it, were named as the run
+    after them was before it was mended. With None, once every view is named: first runs of at most `LEAD_FRAMES`
+    in a camera whose names in them no other camera bore out (`LEAD_LONE_SHARE`). The tracker, starting on an
+    actor lying, may name the one ball of a colour a camera sees as the other joint until a second camera sees the
+    pair (random rig 47: a shoulder's ball named as the knee for 12 frames, the knee 1082 mm off in the one frame
+    two cameras named it so), and the views naming the twin there are named only last.
+    pixels : (C, F, 12, 2) the views as mended so far."""
+    count_c, frame_count = pixels.shape[:2]
+    longest = SANDWICH_FRAMES if swapped is not None else LEAD_FRAMES
     return [(j, k, 0, stop, c) for j, k, start, stop in fresh_runs(fresh, colour_joints)
-            if start == 0 and 0 < stop < frame_count and stop <= SANDWICH_FRAMES
-            for c in range(count_c) if swapped[c, stop, j] and not swapped[c, :stop, j].any()
+            if start == 0 and 0 < stop < frame_count and stop <= longest
+            for c in range(count_c)
+            if (swapped[c, stop, j] and not swapped[c, :stop, j].any() if swapped is not None
+                else _lone_share(pixels, c, (j, k), stop) >= LEAD_LONE_SHARE)
             and _goes_on_as_twin(pixels[c], j, k, stop)]
+
+
+def _lone_share(pixels: np.ndarray, camera: int, joints: tuple[int, int], stop: int) -> float:
+    """The share of `camera`'s views (C, F, 12, 2) of `joints` before frame `stop` that are their joint's only view."""
+    seen = np.isfinite(pixels[:, :stop][:, :, list(joints), 0])  # (C, n, 2)
+    own = seen[camera]
+    return float((own & (seen.sum(axis=0) == 1)).sum() / max(own.sum(), 1))
 
 
 def _goes_on_as_twin(pixels: np.ndarray, j: int, k: int, stop: int) -> bool:
@@ -1665,12 +1688,32 @@ OUT_OF_REACH_SHARE = 0.2
 more of its frames than as named: no body could take such poses, however steady or human they look otherwise."""
 
 
+OVERLONG_SEGMENT = 1.8
+"""A segment this many times a typical adult's (`skeleton.BONE_LENGTHS_MM`) is no body's either: over the truth of
+the random rigs' takes the longest reach 1.44 times (an upper arm, to the shoulder's ball on the acromion)."""
+_SEGMENT_LIMITS = OVERLONG_SEGMENT * BONE_LENGTHS_MM
+
+
 def out_of_reach(points: np.ndarray, joints: Sequence[int]) -> np.ndarray:
     """(n,) bool: frames of poses (n, 12, 3) mm where one of `joints` lies beyond another joint's reach
     (`REACH_SLACK` times `skeleton.REACH_MM`)."""
     pairs = np.isin(_REACH_PAIRS, joints).any(axis=1)
     with np.errstate(invalid="ignore"):
         return (joint_distances(points, _REACH_PAIRS[pairs]) > _REACH_LIMITS[pairs]).any(axis=1)
+
+
+def _overlong_share(points: np.ndarray, joints: Sequence[int]) -> float:
+    """The largest share, over the segments of `joints` that poses (n, 12, 3) mm measure in two frames or more, of
+    those frames where the segment is `OVERLONG_SEGMENT` times too long (0 where none): each segment judged on the
+    frames that measure it, as a run's other joints may be seen in a few of its frames only (a shoulder's ball
+    named as the knee of its colour, a shin of 1275 mm in both frames of 13 that saw the ankle: random rig 296)."""
+    segments = np.isin(BONE_INDEX, joints).any(axis=1)
+    lengths = joint_distances(points, BONE_INDEX[segments])  # (n, S)
+    measured = np.isfinite(lengths).sum(axis=0)
+    with np.errstate(invalid="ignore"):
+        overlong = (lengths > _SEGMENT_LIMITS[segments]).sum(axis=0)
+    shares = overlong[measured >= 2] / measured[measured >= 2]
+    return float(shares.max()) if len(shares) else 0.0
 
 
 def _swap_out_of_reach(points: np.ndarray, j: int, k: int, start: int, stop: int) -> bool:
@@ -1683,8 +1726,11 @@ def _swap_out_of_reach(points: np.ndarray, j: int, k: int, start: int, stop: int
 def _swap_gain(points: np.ndarray, j: int, k: int, start: int, stop: int) -> float | None:
     """How much steadier (summed relative spread) swapping joints j and k over frames start..stop makes
     their segments, where it is enough to swap (`SWAP_GAIN`, `SWAP_MIN_GAIN`, `SWAP_BOTH_SEEN`,
-    `SWAP_BOTH_MIN_FRAMES`); else None."""
+    `SWAP_BOTH_MIN_FRAMES`) and makes no segment far too long in more of the frames that measure it
+    (`_overlong_share`, by `OUT_OF_REACH_SHARE`); else None."""
     run, swapped = run_and_swapped(points, j, k, start, stop)
+    if _overlong_share(swapped, (j, k)) - _overlong_share(run, (j, k)) >= OUT_OF_REACH_SHARE:
+        return None  # steadier or not, no body has such a segment
     if not both_seen(run, (j, k)):
         lone = lone_swap_gain(run, swapped, (j, k), lambda: lengths_outside(points, start, stop))
         if lone is not None:

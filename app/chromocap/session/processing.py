@@ -915,6 +915,10 @@ def _finish(
             _swap_names(per_view, explained)
             label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks],
                                  colour_joints, fixed=corrected)
+        # A colour's first run whose ball goes on, in a camera, under the twin's name, now every view is named.
+        leading = _uncorrected(leading_runs(pixels, None, fresh, colour_joints), corrected)
+        if leading:
+            _swap_names(per_view, leading)
         # A twin's ball in front of a joint's, named as that joint in the one camera: the twin's.
         give_to_front_twins(opened.cameras, per_view, colour_joints,
                             first.points.reshape(frame_count, len(JOINTS), 3), corrected)
