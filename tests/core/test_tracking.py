@@ -38,6 +38,7 @@ from chromocap.core.tracking import (
     order_misfit,
     out_of_reach,
     renamings,
+    run_and_swapped,
     sandwiched_runs,
     segment_rigidity,
     skeleton_misfit,
@@ -282,8 +283,6 @@ def test_a_swap_that_makes_a_segment_no_body_has_is_not_taken_however_steady():
     frames, the ankle seen in two of them; the shoulder's three segments wandering, named the other way round they
     came out steadier, one of them a shin of 1275 mm in those two frames. A swap that makes a segment 1.8 times a
     typical adult's in a fifth more of the frames that measure it is not taken, though those are two of thirteen."""
-    from chromocap.core.tracking import _swap_gain, run_and_swapped
-
     shoulder, knee, ankle = JOINT_INDEX["RSHO"], JOINT_INDEX["RKNE"], JOINT_INDEX["RANK"]
     take = np.repeat(lying_pose()[None], 13, axis=0)
     take[:, shoulder] += np.random.default_rng(3).normal(0.0, 20.0, (13, 3))  # its segments wander ...
@@ -710,9 +709,10 @@ def test_a_run_the_heights_vouch_for_is_not_swapped_for_steadiness():
     fresh = np.zeros((40, 12), bool)
     fresh[0, :] = True
     assert swapped_runs(take, fresh, {4: (shoulder, ankle)}) == []
-    seated = take.copy()  # too little height to tell: steadiness would swap them, as before ...
+    seated = take.copy()  # too little height to tell: the swap is far steadier, as before ...
     seated[..., 2] *= 0.8
-    assert _swap_gain(seated, shoulder, ankle, 0, 40) is not None
+    run, swapped = run_and_swapped(seated, shoulder, ankle, 0, 40)
+    assert segment_rigidity(swapped, (shoulder, ankle)) < 0.5 * segment_rigidity(run, (shoulder, ankle))
     # ... but no body has a shoulder at its ankle, a metre from the other shoulder.
     assert swapped_runs(seated, fresh, {4: (shoulder, ankle)}) == []
 
