@@ -60,7 +60,8 @@ labelled right (the farther cameras' shorter lenses see balls of 8-10 px: their 
 hold the partly hidden balls' centres (`silhouette.fit_hidden_outlines`: without that fit, rig 40 took 7.8 mm) and
 the points their views pin down loosely steadied by their paths (`cleanup.steady`): without it the six take 3.80,
 3.21, 7.11, 3.52, 2.93 and 3.22 mm (rig 40 over its bound); with it 3.56, 2.97, 6.12, 3.40, 2.78 and 2.89 (and rig
-40 4.98 with its pairings repaired)."""
+40 4.98 with its pairings repaired; rig 158, chained, 3.10 since the blend between its two recordings keeps the
+body's segments, `synth.chain_takes`)."""
 
 
 @pytest.mark.parametrize("seed", sorted(RANDOM_TAKES))
