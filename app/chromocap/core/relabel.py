@@ -1282,8 +1282,9 @@ def twin_explained_runs(
     camera's view falls on the shoulder's point made by the two other cameras. Per frame of a tracker's run
     (`fresh_runs`) where the joint has two views, one of them in camera c, and the twin two or more elsewhere, the
     frame tells for the twin where both hold within `max_error_px`, and against where c's view misses the twin's
-    point. The run is swapped in camera c (`EXPLAINED_MIN_FRAMES`, `EXPLAINED_SHARE`, `EXPLAINED_AGAINST`): its
-    frames where the twin's other views were missing too, as the tracker followed one ball through them.
+    point. Where enough frames tell for it and few against (`EXPLAINED_MIN_FRAMES`, `EXPLAINED_SHARE`,
+    `EXPLAINED_AGAINST`), the whole run is swapped in camera c, the frames that cannot tell too: the tracker
+    followed one ball through them.
 
     pixels : (C, F, 12, 2) named views, raw pixels; spares : per camera, the blobs no joint has (those named since
     are skipped); fresh : (F, 12) the tracker's fresh namings. Returns (joint, twin, first frame, stop frame,

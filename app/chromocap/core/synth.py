@@ -215,13 +215,12 @@ def _rigid_pairs(before: np.ndarray, after: np.ndarray) -> np.ndarray:
     first, second = np.triu_indices(before.shape[1], k=1)
     rigid = np.ones(len(first), bool)
     for points in (before, after):
-        with np.errstate(invalid="ignore"):
-            distance = np.linalg.norm(points[:, first] - points[:, second], axis=-1)  # (F, P)
-        mean = np.nanmean(np.where(np.isfinite(distance), distance, np.nan), axis=0) if len(points) else None
-        if mean is None:
-            return np.zeros((0, 2), int)
-        with np.errstate(invalid="ignore"):
-            rigid &= np.nanstd(distance, axis=0) <= RIGID_SPREAD * mean
+        distance = np.linalg.norm(points[:, first] - points[:, second], axis=-1)  # (F, P), NaN where a marker drops
+        known = np.isfinite(distance)
+        count = np.maximum(known.sum(axis=0), 1)
+        mean = np.where(known, distance, 0.0).sum(axis=0) / count
+        spread = np.sqrt((np.where(known, distance - mean, 0.0) ** 2).sum(axis=0) / count)
+        rigid &= (known.sum(axis=0) > 1) & (spread <= RIGID_SPREAD * mean)
     return np.stack([first[rigid], second[rigid]], axis=1)
 
 
