@@ -1267,6 +1267,15 @@ EXPLAINED_SHARE = 0.5
 EXPLAINED_AGAINST = 0.25
 
 
+def _joins(cameras: Sequence[Camera], pixels: np.ndarray, frames: np.ndarray, camera: int, joint: int, twin: int,
+           max_error_px: float) -> np.ndarray:
+    """(n,) bool: at `frames`, whether `camera`'s view of `joint` (pixels (C, F, 12, 2)) falls within `max_error_px`
+    of the point it makes with the twin's views in the other cameras."""
+    trial = pixels[:, frames, twin].copy()
+    trial[camera] = pixels[camera, frames, joint]
+    return worst_reprojection(cameras, trial) <= max_error_px
+
+
 def twin_explained_runs(
     cameras: Sequence[Camera], pixels: np.ndarray, spares: Sequence[SpareBlobs], fresh: np.ndarray,
     colour_joints: Mapping[int, Sequence[int]], max_error_px: float = CONFIRM_PX,
@@ -1298,36 +1307,47 @@ def twin_explained_runs(
     blob_frame = np.concatenate([spare.frames[m] for spare, m in zip(spares, free, strict=True)]).astype(int)
     blob_colour = np.concatenate([spare.colours[m] for spare, m in zip(spares, free, strict=True)]).astype(int)
     blob_centre = np.concatenate([spare.centres[m] for spare, m in zip(spares, free, strict=True)]).reshape(-1, 2)
-    colour_of = {j: colour for colour, joints in colour_joints.items() for j in joints}
+    frame_count = pixels.shape[1]
     out: list[tuple[int, int, int, int, int]] = []
-    for j, k, start, stop in fresh_runs(fresh, colour_joints):
-        for one, other in ((j, k), (k, j)):
+    for colour, joints in colour_joints.items():
+        if len(joints) != 2:
+            continue
+        runs = [run for run in fresh_runs(fresh, {colour: joints})]
+        run_of = np.zeros(frame_count, int)  # each frame's run
+        for r, (_, _, start, stop) in enumerate(runs):
+            run_of[start:stop] = r
+        for one, other in (joints, joints[::-1]):
             for c in range(count_c):
-                frames = np.arange(start, stop)
-                frames = frames[(count[frames, one] == 2) & seen[c, frames, one] & ~seen[c, frames, other]
-                                & (count[frames, other] >= 2)]
+                frames = np.flatnonzero((count[:, one] == 2) & seen[c, :, one] & ~seen[c, :, other]
+                                        & (count[:, other] >= 2))
                 if len(frames) < EXPLAINED_MIN_FRAMES:
                     continue
-                trial = pixels[:, frames, other].copy()
-                trial[c] = pixels[c, frames, one]
-                joins = worst_reprojection(cameras, trial) <= max_error_px
                 # The joint's other view with a third camera's unnamed blob: one trial per blob.
                 kept = seen[:, frames, one].copy()
                 kept[c] = False
                 kept_camera = np.argmax(kept, axis=0)  # (n,) the joint's other view's camera
-                at = np.full(len(pixels[0]), -1)
+                at = np.full(frame_count, -1)
                 at[frames] = np.arange(len(frames))
-                offers = np.flatnonzero((blob_colour == colour_of[one]) & (at[blob_frame] >= 0) & (blob_camera != c))
+                offers = np.flatnonzero((blob_colour == colour) & (at[blob_frame] >= 0) & (blob_camera != c))
                 offers = offers[blob_camera[offers] != kept_camera[at[blob_frame[offers]]]]
+                if len(offers) < EXPLAINED_MIN_FRAMES:
+                    continue
+                row = at[blob_frame[offers]]
+                pair = np.full((count_c, len(offers), 2), np.nan)
+                pair[blob_camera[offers], np.arange(len(offers))] = blob_centre[offers]
+                pair[kept_camera[row], np.arange(len(offers))] = pixels[kept_camera[row], frames[row], one]
                 pairs = np.zeros(len(frames), bool)
-                if len(offers):
-                    row = at[blob_frame[offers]]
-                    pair = np.full((count_c, len(offers), 2), np.nan)
-                    pair[blob_camera[offers], np.arange(len(offers))] = blob_centre[offers]
-                    pair[kept_camera[row], np.arange(len(offers))] = pixels[kept_camera[row], frames[row], one]
-                    np.logical_or.at(pairs, row, worst_reprojection(cameras, pair) <= max_error_px)
-                votes, against = int((joins & pairs).sum()), int((~joins).sum())
-                if (votes >= max(EXPLAINED_MIN_FRAMES, EXPLAINED_SHARE * len(frames))
-                        and against <= EXPLAINED_AGAINST * votes):
-                    out.append((j, k, start, stop, c))
+                np.logical_or.at(pairs, row, worst_reprojection(cameras, pair) <= max_error_px)
+                told = np.bincount(run_of[frames], minlength=len(runs))
+                # That camera's view with the twin's views: first where a blob pairs (the votes), then over the
+                # runs those could carry, everywhere (the frames against).
+                joins = np.zeros(len(frames), bool)
+                joins[pairs] = _joins(cameras, pixels, frames[pairs], c, one, other, max_error_px)
+                votes = np.bincount(run_of[frames], weights=joins, minlength=len(runs))
+                likely = (votes >= EXPLAINED_MIN_FRAMES) & (votes >= EXPLAINED_SHARE * told)
+                rest = ~pairs & likely[run_of[frames]]
+                joins[rest] = _joins(cameras, pixels, frames[rest], c, one, other, max_error_px)
+                against = np.bincount(run_of[frames], weights=~joins & (pairs | rest), minlength=len(runs))
+                for r in np.flatnonzero(likely & (against <= EXPLAINED_AGAINST * votes)):
+                    out.append((*runs[r], c))
     return sorted(out)
