@@ -1223,12 +1223,18 @@ def leading_runs(
     pixels : (C, F, 12, 2) the views as mended so far."""
     count_c, frame_count = pixels.shape[:2]
     longest = SANDWICH_FRAMES if swapped is not None else LEAD_FRAMES
-    return [(j, k, 0, stop, c) for j, k, start, stop in fresh_runs(fresh, colour_joints)
-            if start == 0 and 0 < stop < frame_count and stop <= longest
-            for c in range(count_c)
-            if (swapped[c, stop, j] and not swapped[c, :stop, j].any() if swapped is not None
-                else _lone_share(pixels, c, (j, k), stop) >= LEAD_LONE_SHARE)
-            and _goes_on_as_twin(pixels[c], j, k, stop)]
+    out = []
+    for j, k, start, stop in fresh_runs(fresh, colour_joints):
+        if start > 0 or not 0 < stop < min(frame_count, longest + 1):
+            continue
+        for c in range(count_c):
+            if swapped is not None:
+                due = bool(swapped[c, stop, j] and not swapped[c, :stop, j].any())
+            else:
+                due = _lone_share(pixels, c, (j, k), stop) >= LEAD_LONE_SHARE
+            if due and _goes_on_as_twin(pixels[c], j, k, stop):
+                out.append((j, k, 0, stop, c))
+    return out
 
 
 def _lone_share(pixels: np.ndarray, camera: int, joints: tuple[int, int], stop: int) -> float:
