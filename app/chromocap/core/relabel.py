@@ -1263,8 +1263,9 @@ EXPLAINED_MIN_FRAMES = 3
 """A camera's run of a joint's name is the twin's where at least this many of its frames show it
 (`twin_explained_runs`) ..."""
 EXPLAINED_SHARE = 0.5
-"""... and at least this share of the frames that can tell, of which at most `EXPLAINED_AGAINST` deny it."""
+"""... and at least this share of the frames that can tell ..."""
 EXPLAINED_AGAINST = 0.25
+"""... and at most this many frames per frame that shows it deny it (the view misses the twin's point)."""
 
 
 def _joins(cameras: Sequence[Camera], pixels: np.ndarray, frames: np.ndarray, camera: int, joint: int, twin: int,
@@ -1312,7 +1313,7 @@ def twin_explained_runs(
     for colour, joints in colour_joints.items():
         if len(joints) != 2:
             continue
-        runs = [run for run in fresh_runs(fresh, {colour: joints})]
+        runs = fresh_runs(fresh, {colour: joints})
         run_of = np.zeros(frame_count, int)  # each frame's run
         for r, (_, _, start, stop) in enumerate(runs):
             run_of[start:stop] = r
