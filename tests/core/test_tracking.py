@@ -34,6 +34,7 @@ from chromocap.core.tracking import (
     inverted_runs,
     leading_runs,
     lying_verdict,
+    misproportioned_beginnings,
     misproportioned_colours,
     order_misfit,
     out_of_reach,
@@ -1153,6 +1154,34 @@ def test_several_colours_named_the_other_way_round_from_a_seated_start_fit_a_hum
     assert misproportioned_colours(late, fresh, pairs) == [(*pairs[2], 0, 80), (*pairs[3], 0, 80)]
     assert misproportioned_colours(misnamed[:7], fresh[:7], pairs) == []  # too short to judge
     assert misproportioned_colours(misnamed, fresh, {c: (joint,) for c, joint in enumerate(range(12))}) == []
+
+
+def test_colours_named_the_other_way_round_from_the_start_until_named_afresh_are_swapped_there():
+    """Found on random rig 299 (a hop into a sprint, lying from the first frame; 90.6 % right, RMS 105 mm): the body
+    named upside down, four colours so to the end and two until named right again midway. Over the whole take those
+    two fit either way; over the frames from the first to their fresh naming, swapped together, they make a human."""
+    from chromocap.core.synth import tip_over
+
+    take = joints_from_markers(tip_over(read_csm(csm_sample("jog.csm")), start=0, duration=1))[:90]  # lying
+    j = JOINT_INDEX
+    pairs = {1: (j["LSHO"], j["LANK"]), 2: (j["LELB"], j["RKNE"]), 3: (j["LWRI"], j["RHIP"]),
+             4: (j["RSHO"], j["LKNE"]), 5: (j["RELB"], j["LHIP"]), 6: (j["RWRI"], j["RANK"])}
+    misnamed = take.copy()
+    for a, b in (pairs[5], pairs[6]):
+        misnamed[:25, [a, b]] = take[:25, [b, a]]
+    fresh = np.zeros((90, 12), bool)
+    fresh[[0, 25]] = True
+    assert misproportioned_colours(misnamed, fresh, pairs) == []  # mostly right over the whole take
+    assert misproportioned_beginnings(misnamed, fresh, pairs) == [(*pairs[5], 0, 25), (*pairs[6], 0, 25)]
+    assert misproportioned_beginnings(take, fresh, pairs) == []
+    # Named wrongly only after the take's first five seconds, it is the whole-take rules' to judge.
+    late = np.concatenate([take, take[::-1], take])[:200]
+    late_misnamed = late.copy()
+    for a, b in (pairs[5], pairs[6]):
+        late_misnamed[155:180, [a, b]] = late[155:180, [b, a]]
+    late_fresh = np.zeros((200, 12), bool)
+    late_fresh[[0, 155, 180]] = True
+    assert misproportioned_beginnings(late_misnamed, late_fresh, pairs) == []
 
 
 def test_a_body_that_fits_a_human_only_upside_down_keeps_the_names_its_heights_vouch_for():

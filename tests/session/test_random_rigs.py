@@ -54,6 +54,11 @@ RANDOM_TAKES = {
     # (210-320 mm off; 98.89 % right), the hip's own ball found again a frame after, far off, and the elbow two
     # frames later near where the hip's track let go (`tracking.HANDOVER_RETURN_FRAMES`: 99.90 %).
     214: {"words": "sprint falling", "swap": 2, "recall": 0.96, "rms": 4.2},
+    # A hop chained into a sprint, lying from the first frame, each colour an arm and a leg joint: named upside
+    # down, four colours to the end and two until named right again midway, a wrist at the ankle's ball 1.3 m off
+    # for 45 frames (90.58 % right, RMS 105 mm). The stretches from the first frame to each fresh naming tell those
+    # two (`tracking.misproportioned_beginnings`: 99.90 %).
+    299: {"words": "hoponeleg+sprint lying", "swap": 2, "recall": 0.91, "rms": 3.1},
 }
 """Takes drawn by `tests.random_takes` (by seed) that once failed, with what each must reach beyond 99.5 %
 labelled right (the farther cameras' shorter lenses see balls of 8-10 px: their RMS is higher). The RMS bounds

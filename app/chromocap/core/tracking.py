@@ -1569,6 +1569,57 @@ def misproportioned_colours(
     return [run for run in runs if named_back[run] % 2 == 0]
 
 
+BEGINNING_FRAMES = 150
+"""The first frames of a take (five seconds at 30 frames/s) whose stretches from the first frame
+`misproportioned_beginnings` judges: where the tracker started with nothing to follow ..."""
+BEGINNING_MIN_FRAMES = 15
+"""... each stretch at least this long (half a second): over random rigs 1-320, stretches of 9-11 frames found
+swaps by chance in the first runs of seven takes named right (a take 100 -> 99.35 %, another's recall 98.2 ->
+94.6 %)."""
+
+
+def misproportioned_beginnings(
+    points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]],
+) -> list[tuple[int, int, int, int]]:
+    """Runs from a take's beginning where several colours' two joints were named the other way round at once until
+    the tracker named them right again: an actor lying from the first frame, each colour an arm and a leg joint,
+    named upside down (random rig 299). `misproportioned_colours` turns round the colours named so throughout;
+    a colour named right again midway there fits as well either way over the whole take, and alone, in the frames
+    before, it fits no better swapped, its segments running to another such colour's wrong joint (a wrist at the
+    ankle's ball 1.3 m off, the elbow at the hip's). Here the take's stretches from its first frame to each fresh
+    naming within `BEGINNING_FRAMES` (and `BEGINNING_MIN_FRAMES` on) are judged as whole takes are
+    (`_proportioned_swaps`); the longest that swaps a colour decides, and its runs within that stretch are swapped
+    where each then fits the actor's own lengths over the rest of the take better (`lengths_outside`). A colour
+    the heights vouch for (`_Heights`) keeps its names.
+
+    points : (F, 12, 3) triangulated joints, millimetres, z up; fresh : (F, 12) from `TrackedLabels`.
+    Returns (joint, other joint, first frame, stop frame) of each run to swap.
+    """
+    frame_count = len(points)
+    pairs = [(int(j), int(k)) for j, k in (joints for joints in colour_joints.values() if len(joints) == 2)]
+    runs = fresh_runs(fresh, colour_joints)
+    last = min(BEGINNING_FRAMES, frame_count - 1)
+    ends = sorted({stop for *_, stop in runs if BEGINNING_MIN_FRAMES <= stop <= last})
+    reach: dict[tuple[int, int], int] = {}  # each colour's longest stretch from the first frame that swaps it
+    for end in ends:
+        for pair, swap in zip(pairs, _proportioned_swaps(points[:end], pairs), strict=True):
+            if swap:
+                reach[pair] = end
+    heights = _Heights(points, colour_joints)
+    chosen = [run for run in runs if run[:2] in reach and run[3] <= reach[run[:2]] and not heights.vouch_for(*run)]
+    swapped = points.copy()
+    for j, k, start, stop in chosen:
+        swapped[start:stop, [j, k]] = swapped[start:stop, [k, j]]
+
+    def fits_better(run: Run) -> bool:
+        j, k, start, stop = run
+        own = lengths_outside(swapped, start, stop)
+        named_back = run_and_swapped(swapped, j, k, start, stop)[1]
+        return _mean_misfit(swapped[start:stop], own) < _mean_misfit(named_back, own)
+
+    return [run for run in chosen if fits_better(run)]
+
+
 def swapped_runs(
     points: np.ndarray, fresh: np.ndarray, colour_joints: Mapping[int, Sequence[int]], min_frames: int = 3,
 ) -> list[tuple[int, int, int, int]]:

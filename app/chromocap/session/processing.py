@@ -67,6 +67,7 @@ from chromocap.core.tracking import (
     handed_over_runs,
     inverted_runs,
     leading_runs,
+    misproportioned_beginnings,
     misproportioned_colours,
     renamings,
     sandwiched_runs,
@@ -295,6 +296,8 @@ def _mend_names(
         lambda: [(*run, slice(None)) for run in mirrored_body_runs(joints_of(first), colour_joints)],
         # Several colours named the other way round from the first frame to the last show in the body's proportions.
         lambda: [(*run, slice(None)) for run in misproportioned_colours(joints_of(first), fresh, colour_joints)],
+        # Several colours named the other way round at once from the take's first frame, until named right again.
+        lambda: [(*run, slice(None)) for run in misproportioned_beginnings(joints_of(first), fresh, colour_joints)],
         # A run one camera followed onto the twin's balls shows in views that disagree with the other cameras'.
         lambda: disagreeing_runs(cameras, pixels, joints_of(first), fresh, colour_joints),
         # A camera following the twin's ball under the name the others give the one they see misses their point.
