@@ -14,7 +14,7 @@ Swapping the two names in that camera, and only there, brings them back.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import partial
 
 import numpy as np
@@ -1179,6 +1179,16 @@ class Repair:
     dropped: int
 
 
+def free_blobs(pixels: np.ndarray, spares: Sequence[SpareBlobs]) -> tuple[np.ndarray, SpareBlobs]:
+    """The blobs of every camera's `spares` that no joint has been given since (by the named views, pixels
+    (C, F, 12, 2)), in one SpareBlobs camera after camera, and each blob's camera (S,)."""
+    free = [~named_since(pixels[c], spare) for c, spare in enumerate(spares)]
+    cameras = np.concatenate([np.full(int(m.sum()), c) for c, m in enumerate(free)]).astype(int)
+    return cameras, SpareBlobs(*(np.concatenate([getattr(spare, field.name)[m]
+                                                 for spare, m in zip(spares, free, strict=True)])
+                                 for field in fields(SpareBlobs)))
+
+
 def repaired_pairings(
     cameras: Sequence[Camera], per_view: Sequence[np.ndarray], spares: Sequence[SpareBlobs],
     colour_joints: Mapping[int, Sequence[int]], points: np.ndarray, fixed: np.ndarray | None = None,
@@ -1208,15 +1218,14 @@ def repaired_pairings(
     locked = fixed.any(axis=0) if fixed is not None else np.zeros(count.shape, bool)
     # The blobs that could be a joint's in a third camera: those no joint has, and the joints' only views.
     lone_c, lone_f, lone_k = np.nonzero(views & (count == 1) & ~locked)
-    free = [~named_since(pixels[c], spare) for c, spare in enumerate(spares)]
+    free_camera, free = free_blobs(pixels, spares)
     lone = {"frames": lone_f, "colours": colour_of[lone_k], "centres": pixels[lone_c, lone_f, lone_k],
             "areas": areas[lone_c, lone_f, lone_k], "radii": radii[lone_c, lone_f, lone_k]}
-    offered = {name: np.concatenate([getattr(spare, name)[m] for spare, m in zip(spares, free, strict=True)]
-                                    + [lone[name]]) for name in lone}
+    offered = {name: np.concatenate([getattr(free, name), lone[name]]) for name in lone}
     offer_frame, offer_colour = offered["frames"].astype(int), offered["colours"].astype(int)
     offer_centre = offered["centres"].reshape(-1, 2)
-    offer_camera = np.concatenate([np.full(int(m.sum()), c) for c, m in enumerate(free)] + [lone_c]).astype(int)
-    offer_holder = np.concatenate([np.full(int(m.sum()), -1) for m in free] + [lone_k]).astype(int)
+    offer_camera = np.concatenate([free_camera, lone_c]).astype(int)
+    offer_holder = np.concatenate([np.full(len(free_camera), -1), lone_k]).astype(int)
     trials = []  # (offer, joint, kept view, dropped view), for each two-view joint an offer's camera lacks
     for j in range(len(JOINTS)):
         wanted = ((offer_colour == colour_of[j]) & (colour_of[j] > 0) & (count[offer_frame, j] == 2)
@@ -1303,11 +1312,9 @@ def twin_explained_runs(
     count_c = len(cameras)
     seen = np.isfinite(pixels[..., 0])  # (C, F, 12)
     count = seen.sum(axis=0)
-    free = [~named_since(pixels[c], spare) for c, spare in enumerate(spares)]
-    blob_camera = np.concatenate([np.full(int(m.sum()), c) for c, m in enumerate(free)]).astype(int)
-    blob_frame = np.concatenate([spare.frames[m] for spare, m in zip(spares, free, strict=True)]).astype(int)
-    blob_colour = np.concatenate([spare.colours[m] for spare, m in zip(spares, free, strict=True)]).astype(int)
-    blob_centre = np.concatenate([spare.centres[m] for spare, m in zip(spares, free, strict=True)]).reshape(-1, 2)
+    blob_camera, free = free_blobs(pixels, spares)
+    blob_frame, blob_colour = free.frames.astype(int), free.colours.astype(int)
+    blob_centre = free.centres.reshape(-1, 2)
     frame_count = pixels.shape[1]
     out: list[tuple[int, int, int, int, int]] = []
     for colour, joints in colour_joints.items():

@@ -865,9 +865,10 @@ def _finish(
     tracks = tuple(replace(t, points=pixels[c], areas=blob_areas[c], radii=blob_radii[c], flags=view_flags[c],
                            centroids=centroids[c], moments=moments[c]) for c, t in enumerate(tracks))
     per_view = (pixels, blob_areas, blob_radii, centroids, moments)  # the named views, changed in place below
+    spares = [t.spare for t in tracks]  # each camera's blobs its own pass named no joint
     if labelling != "paper":
         own = pixels.copy()
-        label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints)
+        label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, spares, colour_joints)
         # A blob named from the other views kept no outline moments here: it keeps its free fit.
         moments[~(pixels == own).all(axis=-1)] = np.nan
     flat_pixels = pixels.reshape(count_c, -1, 2)
@@ -877,7 +878,7 @@ def _finish(
         corrected = (view_flags & CORRECTED) > 0  # (C, F, 12)
         # A joint named on two balls, one camera's view and a spare blob of its colour in the other one ball.
         fresh = tracked.fresh.copy()
-        parted = part_mixed_pairs(opened.cameras, per_view, [t.spare for t in tracks], colour_joints,
+        parted = part_mixed_pairs(opened.cameras, per_view, spares, colour_joints,
                                   first.points.reshape(frame_count, len(JOINTS), 3), corrected)
         if parted:
             first = solve(flat_pixels)
@@ -886,16 +887,16 @@ def _finish(
             if stop < frame_count:
                 fresh[stop, [j, k]] = True
         # A colour's other ball, unnamed in every camera, where the tracker named only one of its joints.
-        if name_twins_from_spares(opened.cameras, per_view, [t.spare for t in tracks], colour_joints,
+        if name_twins_from_spares(opened.cameras, per_view, spares, colour_joints,
                                   first.points.reshape(frame_count, len(JOINTS), 3), corrected):
             first = solve(flat_pixels)
         first, freed = _mend_names(opened.cameras, per_view, first, fresh, colour_joints, corrected, solve)
         # A blob the twin holds in one camera where the joint's other views point: the two trade there.
-        trade_with_twins(opened.cameras, per_view, [t.spare for t in tracks], colour_joints, corrected, taken=freed)
+        trade_with_twins(opened.cameras, per_view, spares, colour_joints, corrected, taken=freed)
         # Balls only one camera sees, named by elimination: they add no 3D, but they are those joints.
         lone = pixels.copy()
         lengths = _lengths_or_typical(first.points)
-        label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
+        label_lone_balls(opened.cameras, pixels, blob_areas, blob_radii, spares, colour_joints,
                          first.points.reshape(frame_count, len(JOINTS), 3), corrected, lengths=lengths)
         # A twin named now by elimination, by one camera alone, and both named the other way round everywhere.
         lone_swaps = _uncorrected(lone_view_runs(opened.cameras, pixels,
@@ -904,19 +905,19 @@ def _finish(
         if lone_swaps:
             _swap_names(per_view, lone_swaps)
         # A colour neither of whose joints is known, each ball seen by one camera alone: the rays tell which.
-        label_lone_pairs(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
+        label_lone_pairs(opened.cameras, pixels, blob_areas, blob_radii, spares, colour_joints,
                          first.points.reshape(frame_count, len(JOINTS), 3), lengths,
                          corrected)
         # Views of joints named only now (the tracker refused them beside a joint it had named wrongly).
-        label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks], colour_joints,
+        label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, spares, colour_joints,
                              fixed=corrected)
         # A camera naming the twin's ball as a joint two cameras see, where a third camera's unnamed blob makes the
         # joint's point with its other view: the twin's ball there, over the tracker's run; the blob is then named.
-        explained = _uncorrected(twin_explained_runs(opened.cameras, pixels, [t.spare for t in tracks], fresh,
+        explained = _uncorrected(twin_explained_runs(opened.cameras, pixels, spares, fresh,
                                                      colour_joints), corrected)
         if explained:
             _swap_names(per_view, explained)
-            label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, [t.spare for t in tracks],
+            label_by_other_views(opened.cameras, pixels, blob_areas, blob_radii, spares,
                                  colour_joints, fixed=corrected)
         # A colour's first run whose ball goes on, in a camera, under the twin's name, now every view is named.
         leading = _uncorrected(leading_runs(pixels, None, fresh, colour_joints), corrected)
@@ -927,7 +928,7 @@ def _finish(
                             first.points.reshape(frame_count, len(JOINTS), 3), corrected)
         # Two cameras nearly in line paired with the wrong one of a third's: its unnamed blob makes the path's point.
         # (The blobs the mending freed are such blobs too: the tracker may have named the ball as the twin.)
-        unnamed = [t.spare.joined(more) for t, more in zip(tracks, freed, strict=True)]
+        unnamed = [spare.joined(more) for spare, more in zip(spares, freed, strict=True)]
         _repair_pairings(per_view, repaired_pairings(opened.cameras, per_view, unnamed, colour_joints,
                                                      first.points.reshape(frame_count, len(JOINTS), 3), corrected))
         moments[~(pixels == lone).all(axis=-1)] = np.nan
